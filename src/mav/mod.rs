@@ -17,6 +17,8 @@
 //! Network addresses must be loopback unless the caller allows remote ones
 //! ([`Address::check_loopback`]).
 
+pub mod frame;
+
 use crate::error::{Error, Result};
 use dialect::MavMessage;
 pub use mavlink::dialects::ardupilotmega as dialect;
