@@ -10,17 +10,21 @@
 //! - [`plan`]: one algorithm per module: [`plan::svg`] (svg2paths), [`plan::corners`]
 //!   (split-corners), and the later planning steps.
 //! - [`render`]: the operator's preview and the rasteriser that tests measure coverage with.
+//! - [`vision`], [`lidar`], [`fixlink`]: localization (ground camera, LiDAR wall fit, signed fixes).
 //! - [`cli`]: the only code that talks to the terminal; [`error`]: the error type and exit codes.
 
 pub mod atomic;
 pub mod cli;
 pub mod doc;
 pub mod error;
+pub mod fixlink;
 pub mod geom;
+pub mod lidar;
 pub mod mav;
 pub mod plan;
 pub mod render;
 pub mod score;
 pub mod sim;
+pub mod vision;
 
 pub use error::{Error, Result, Warning};

@@ -1,0 +1,329 @@
+//! Synthetic camera images with known truth: the morning's calibration photo of the wall with
+//! its ArUco markers, and the tracking camera's IR frames of the drone's three LEDs.
+//!
+//! Both are rendered through the full camera model ([`Camera`]: pose and OpenCV distortion):
+//! every pixel integrates the scene over its area (supersampled where it is not uniform), then
+//! the optics blur it (Gaussian), the sensor adds Gaussian noise, and values clip to 0-255.
+//! The tests and benchmarks measure detectors against the truth these renderers know, and the
+//! simulator uses them to give `calibrate` and `track` what a real camera would.
+
+use super::aruco;
+use super::camera::Camera;
+use super::gray::Gray;
+use crate::sim::rng::Noise;
+
+/// An ArUco marker on the wall: its dictionary id, its centre (wall frame, metres) and the side
+/// of its black square (metres). Edges run along the wall's axes, the marker upright.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallMarker {
+    /// DICT_4X4_50 id, 0-49.
+    pub id: u16,
+    /// Centre `[x, y]`, metres.
+    pub centre: [f64; 2],
+    /// Side of the black square, metres.
+    pub size: f64,
+}
+
+impl WallMarker {
+    /// Its four corners on the wall in ArUco's order: top-left, top-right, bottom-right,
+    /// bottom-left (as seen facing the wall), `[x, y]` metres.
+    pub fn corners(&self) -> [[f64; 2]; 4] {
+        let h = self.size / 2.0;
+        let [x, y] = self.centre;
+        [[x - h, y + h], [x + h, y + h], [x + h, y - h], [x - h, y - h]]
+    }
+}
+
+/// How a photo is degraded.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Degrade {
+    /// Gaussian blur sigma, pixels (0: none).
+    pub blur: f64,
+    /// Sensor noise sigma, grey levels.
+    pub noise: f64,
+    /// Seed of the noise.
+    pub seed: u64,
+}
+
+impl Default for Degrade {
+    fn default() -> Self {
+        Degrade {
+            blur: 0.7,
+            noise: 2.0,
+            seed: 1,
+        }
+    }
+}
+
+/// Grey levels of the calibration scene.
+const WALL: f64 = 120.0;
+const BLACK: f64 = 25.0;
+const WHITE: f64 = 225.0;
+
+/// The scene's brightness at a wall point: markers (with a white quiet zone one cell wide) on a
+/// mid-grey wall.
+fn wall_texture(markers: &[WallMarker], x: f64, y: f64) -> f64 {
+    for m in markers {
+        let cell = m.size / 6.0;
+        let lx = x - (m.centre[0] - m.size / 2.0);
+        let ly = (m.centre[1] + m.size / 2.0) - y;
+        if lx < -cell || ly < -cell || lx >= m.size + cell || ly >= m.size + cell {
+            continue;
+        }
+        if lx < 0.0 || ly < 0.0 || lx >= m.size || ly >= m.size {
+            return WHITE;
+        }
+        let c = (lx / cell) as usize;
+        let r = (ly / cell) as usize;
+        return if aruco::marker_cell(m.id, r, c) {
+            WHITE
+        } else {
+            BLACK
+        };
+    }
+    WALL
+}
+
+/// Renders the calibration photo: the wall with `markers`, seen by `cam`.
+pub fn marker_photo(cam: &Camera, markers: &[WallMarker], deg: Degrade) -> Gray {
+    let (w, h) = (cam.k.width as usize, cam.k.height as usize);
+    // Wall coordinates of every pixel corner (pixel (i, j) spans i-0.5..i+0.5).
+    let gw = w + 1;
+    let mut grid = vec![[f64::NAN; 2]; gw * (h + 1)];
+    for j in 0..=h {
+        for i in 0..=w {
+            if let Some(p) = cam.pixel_to_plane(i as f64 - 0.5, j as f64 - 0.5, 0.0) {
+                grid[j * gw + i] = [p[0], p[1]];
+            }
+        }
+    }
+    let mut img = vec![0f32; w * h];
+    const SS: usize = 6;
+    for j in 0..h {
+        for i in 0..w {
+            let c = [
+                grid[j * gw + i],
+                grid[j * gw + i + 1],
+                grid[(j + 1) * gw + i],
+                grid[(j + 1) * gw + i + 1],
+            ];
+            if c.iter().any(|p| p[0].is_nan()) {
+                img[j * w + i] = 0.0;
+                continue;
+            }
+            let v: Vec<f64> = c.iter().map(|p| wall_texture(markers, p[0], p[1])).collect();
+            let val = if v.iter().all(|&a| a == v[0]) && !straddles(markers, &c) {
+                v[0]
+            } else {
+                let mut s = 0.0;
+                for b in 0..SS {
+                    let fy = (b as f64 + 0.5) / SS as f64;
+                    for a in 0..SS {
+                        let fx = (a as f64 + 0.5) / SS as f64;
+                        let x = (c[0][0] * (1.0 - fx) + c[1][0] * fx) * (1.0 - fy)
+                            + (c[2][0] * (1.0 - fx) + c[3][0] * fx) * fy;
+                        let y = (c[0][1] * (1.0 - fx) + c[1][1] * fx) * (1.0 - fy)
+                            + (c[2][1] * (1.0 - fx) + c[3][1] * fx) * fy;
+                        s += wall_texture(markers, x, y);
+                    }
+                }
+                s / (SS * SS) as f64
+            };
+            img[j * w + i] = val as f32;
+        }
+    }
+    finish(img, w, h, deg)
+}
+
+/// True when a pixel (its four corners on the wall) could hold a marker cell boundary although
+/// its corners agree: it is small against a cell, so only when a marker's corner lies inside.
+fn straddles(markers: &[WallMarker], c: &[[f64; 2]; 4]) -> bool {
+    let (mut x0, mut y0, mut x1, mut y1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+    for p in c {
+        x0 = x0.min(p[0]);
+        x1 = x1.max(p[0]);
+        y0 = y0.min(p[1]);
+        y1 = y1.max(p[1]);
+    }
+    markers.iter().any(|m| {
+        let cell = m.size / 6.0;
+        let (mx0, my1) = (
+            m.centre[0] - m.size / 2.0 - cell,
+            m.centre[1] + m.size / 2.0 + cell,
+        );
+        let inside = x1 > mx0 && x0 < mx0 + 8.0 * cell && y0 < my1 && y1 > my1 - 8.0 * cell;
+        // Any grid line of the marker (7 + 2 lines each way) inside the pixel's box.
+        inside
+            && ((0..=8)
+                .map(|k| mx0 + k as f64 * cell)
+                .any(|gx| gx > x0 && gx < x1)
+                || (0..=8)
+                    .map(|k| my1 - k as f64 * cell)
+                    .any(|gy| gy > y0 && gy < y1))
+    })
+}
+
+/// Blur, noise, clip and quantise a float image.
+pub(crate) fn finish(mut img: Vec<f32>, w: usize, h: usize, deg: Degrade) -> Gray {
+    if deg.blur > 0.0 {
+        gaussian_blur(&mut img, w, h, deg.blur);
+    }
+    let mut noise = Noise::new(deg.seed);
+    let mut out = Gray::new(w, h);
+    for (o, v) in out.data.iter_mut().zip(&img) {
+        let n = if deg.noise > 0.0 {
+            noise.gauss(deg.noise)
+        } else {
+            0.0
+        };
+        *o = (f64::from(*v) + n).round().clamp(0.0, 255.0) as u8;
+    }
+    out
+}
+
+/// Separable Gaussian blur in place, edges clamped.
+pub(crate) fn gaussian_blur(img: &mut [f32], w: usize, h: usize, sigma: f64) {
+    let r = (3.0 * sigma).ceil() as isize;
+    let k: Vec<f32> = (-r..=r)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp() as f32)
+        .collect();
+    let sum: f32 = k.iter().sum();
+    let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
+    let mut tmp = vec![0f32; img.len()];
+    for y in 0..h {
+        let row = &img[y * w..(y + 1) * w];
+        for x in 0..w {
+            let mut s = 0.0;
+            for (o, kv) in k.iter().enumerate() {
+                let xx = (x as isize + o as isize - r).clamp(0, w as isize - 1) as usize;
+                s += row[xx] * kv;
+            }
+            tmp[y * w + x] = s;
+        }
+    }
+    for y in 0..h {
+        for x in 0..w {
+            let mut s = 0.0;
+            for (o, kv) in k.iter().enumerate() {
+                let yy = (y as isize + o as isize - r).clamp(0, h as isize - 1) as usize;
+                s += tmp[yy * w + x] * kv;
+            }
+            img[y * w + x] = s;
+        }
+    }
+}
+
+/// What the IR camera sees in one frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct IrScene {
+    /// The LEDs' centres at mid-exposure, wall frame, metres.
+    pub leds: Vec<[f64; 3]>,
+    /// The drone's velocity, wall frame, m/s (motion blur over the exposure).
+    pub velocity: [f64; 3],
+    /// Exposure time, s.
+    pub exposure: f64,
+    /// Spot size of an LED (optics and emitter), Gaussian sigma, pixels.
+    pub led_sigma: f64,
+    /// An LED's peak grey level before clipping (above 255 saturates, as bright LEDs do).
+    pub led_peak: f64,
+    /// LEDs lit in this frame.
+    pub on: bool,
+    /// Mean background grey level (sunlit wall through the IR filter).
+    pub background: f64,
+    /// Extra sunlight across the frame, grey levels from left to right.
+    pub sun: f64,
+    /// Sunlight glints: small bright specks at places fixed by `glint_seed`.
+    pub glints: usize,
+    /// Seed of the glints' places (the same seed: the same glints, as on a static wall).
+    pub glint_seed: u64,
+    /// The LEDs reflected by a window in the wall (mirrored in the wall plane), at this fraction
+    /// of their brightness; `None`: no reflection.
+    pub reflection: Option<f64>,
+}
+
+impl Default for IrScene {
+    fn default() -> Self {
+        IrScene {
+            leds: Vec::new(),
+            velocity: [0.0; 3],
+            exposure: 0.002,
+            led_sigma: 1.6,
+            led_peak: 400.0,
+            on: true,
+            background: 40.0,
+            sun: 30.0,
+            glints: 12,
+            glint_seed: 7,
+            reflection: None,
+        }
+    }
+}
+
+/// Adds a Gaussian spot (clipped to 4.5 sigma).
+fn add_spot(img: &mut [f32], w: usize, h: usize, c: [f64; 2], sigma: f64, peak: f64) {
+    let r = (4.5 * sigma).ceil();
+    let (x0, x1) = ((c[0] - r).floor().max(0.0), (c[0] + r).ceil().min(w as f64 - 1.0));
+    let (y0, y1) = ((c[1] - r).floor().max(0.0), (c[1] + r).ceil().min(h as f64 - 1.0));
+    if x1 < x0 || y1 < y0 {
+        return;
+    }
+    let k = -1.0 / (2.0 * sigma * sigma);
+    for y in y0 as usize..=y1 as usize {
+        let dy = y as f64 - c[1];
+        for x in x0 as usize..=x1 as usize {
+            let dx = x as f64 - c[0];
+            img[y * w + x] += (peak * ((dx * dx + dy * dy) * k).exp()) as f32;
+        }
+    }
+}
+
+/// The pixels of the LEDs as the renderer places them (mid-exposure projection): the truth a
+/// detector is measured against.
+pub fn led_pixels(cam: &Camera, s: &IrScene) -> Vec<Option<[f64; 2]>> {
+    s.leds.iter().map(|p| cam.project(*p)).collect()
+}
+
+/// Renders one IR frame.
+pub fn ir_frame(cam: &Camera, s: &IrScene, deg: Degrade) -> Gray {
+    let (w, h) = (cam.k.width as usize, cam.k.height as usize);
+    let mut img = vec![0f32; w * h];
+    for y in 0..h {
+        let row = &mut img[y * w..(y + 1) * w];
+        for (x, v) in row.iter_mut().enumerate() {
+            *v = (s.background + s.sun * x as f64 / w as f64) as f32;
+        }
+    }
+    let mut g = Noise::new(s.glint_seed);
+    for _ in 0..s.glints {
+        let c = [g.between(0.0, w as f64), g.between(0.0, h as f64)];
+        let sigma = g.between(0.5, 1.4);
+        let peak = g.between(150.0, 450.0);
+        add_spot(&mut img, w, h, c, sigma, peak);
+    }
+    if s.on {
+        // Motion blur: the spot integrated over the exposure, symmetric about mid-exposure.
+        const SUB: usize = 7;
+        let mut draw = |p: [f64; 3], peak: f64| {
+            for i in 0..SUB {
+                let f = (i as f64 + 0.5) / SUB as f64 - 0.5;
+                let q = [
+                    p[0] + s.velocity[0] * s.exposure * f,
+                    p[1] + s.velocity[1] * s.exposure * f,
+                    p[2] + s.velocity[2] * s.exposure * f,
+                ];
+                if let Some(px) = cam.project(q) {
+                    add_spot(&mut img, w, h, px, s.led_sigma, peak / SUB as f64);
+                }
+            }
+        };
+        for &p in &s.leds {
+            draw(p, s.led_peak);
+        }
+        if let Some(f) = s.reflection {
+            for &p in &s.leds {
+                draw([p[0], p[1], -p[2]], s.led_peak * f);
+            }
+        }
+    }
+    finish(img, w, h, deg)
+}
