@@ -1,7 +1,7 @@
 //! Every document the tools write, and every document shipped in examples/ and tests/fixtures/,
 //! conforms to docs/path-document.schema.json.
 
-mod common;
+use crate::common;
 
 use common::{root, run};
 use serde_json::Value;

@@ -1,7 +1,7 @@
 //! End-to-end tests of `extend-paths`: lead geometry along robust tangents, the flyable area,
 //! idempotence, closed paths, bad input, and the corpus.
 
-mod common;
+use crate::common;
 
 use muralist::doc::{self, Cap, Color, Document, Path, Point, Role, Wall};
 use muralist::geom::{direction, polyline_length};

@@ -1,6 +1,6 @@
 //! plan-spray: valve timing against the time model, flight budgets, the summary, bad input.
 
-mod common;
+use crate::common;
 
 use muralist::doc::{self, Cap, Color, Document, Path, Point, Role, Wall};
 use muralist::geom::{dist, point_at, polyline_length};

@@ -1,6 +1,6 @@
 //! End-to-end tests of the `split-corners` binary: real svg2paths output and documents built here.
 
-mod common;
+use crate::common;
 
 use common::{root, run, run_doc, stderr, temp_file};
 use muralist::doc::{self, Cap, Color, Document, Path, Role};

@@ -2,7 +2,7 @@
 //! combs, slanted and self-intersecting shapes, measured by rasterising what the lines paint; bad
 //! input; and property tests of the document reader and of the fill on random polygons.
 
-mod common;
+use crate::common;
 
 use muralist::doc::{self, Cap, Color, Document, Extra, FillRule, Path, Point, Region, Role};
 use muralist::render::raster::{Frame, paths_mask, region_mask};

@@ -3,7 +3,7 @@
 //!
 //! Skips with a message when the corpus is absent.
 
-mod common;
+use crate::common;
 
 use common::corpus;
 use muralist::doc::{self, Document};

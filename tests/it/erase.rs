@@ -1,6 +1,6 @@
 //! erase: patches cover the wrong segments (rasterised), boxes are covered, bad lists rejected.
 
-mod common;
+use crate::common;
 
 use muralist::doc::{self, Cap, Color, Document, FillRule, Path, Point, Region, Role, Wall};
 use muralist::geom::{polyline_length, sub_polyline};

@@ -1,7 +1,7 @@
 //! End-to-end tests of `sort-paths`, and a property test of its exactness against the obvious
 //! O(n²) scan written out here independently.
 
-mod common;
+use crate::common;
 
 use indicatif::ProgressBar;
 use muralist::doc::{self, Cap, Color, Document, Path, Point, Role, Spray};

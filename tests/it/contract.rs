@@ -2,7 +2,7 @@
 //! vpype does): what it does on an empty document, a wrong version, broken JSON, a zero-length
 //! path and a duplicate id, and that unknown fields survive it.
 
-mod common;
+use crate::common;
 
 use common::{run, stderr, temp_file};
 use serde_json::{Value, json};

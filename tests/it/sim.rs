@@ -1,7 +1,7 @@
 //! `sim` end to end: the simulated vehicle in lock-step through the library (fixed steps, no
 //! clock), and the real binary over loopback MAVLink with a Rust client.
 
-mod common;
+use crate::common;
 
 use mavlink::MavHeader;
 use muralist::mav::dialect::{self, MavCmd, MavMessage, MavResult};

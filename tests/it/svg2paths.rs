@@ -1,6 +1,6 @@
 //! End-to-end tests of the `svg2paths` binary.
 
-mod common;
+use crate::common;
 
 use common::{root, run, run_doc, stderr, temp_file};
 use muralist::doc::{Color, FillRule};

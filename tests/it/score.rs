@@ -1,6 +1,6 @@
 //! `score` end to end: synthetic paint logs with known errors against a plan, through the binary.
 
-mod common;
+use crate::common;
 
 use muralist::doc::{self, Cap, Color, Document, Path, Role};
 use muralist::sim::paint::{PaintSample, write_log};

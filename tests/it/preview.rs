@@ -1,6 +1,6 @@
 //! End-to-end tests of the `preview` binary: it draws what the document says, where it says.
 
-mod common;
+use crate::common;
 
 use common::{run, stderr, temp_file};
 use muralist::doc::{self, Cap, Color, Document, Extra, FillRule, Path, Region, Role, Wall};

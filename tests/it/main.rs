@@ -1,0 +1,18 @@
+//! The end-to-end tests: one test binary (one link instead of one per file; see docs/testing.md).
+//! Each module runs the built tools (`env!("CARGO_BIN_EXE_<tool>")`) on real inputs.
+
+mod common;
+
+mod contract;
+mod corpus;
+mod erase;
+mod extend_paths;
+mod infill;
+mod plan_spray;
+mod preview;
+mod schema;
+mod score;
+mod sim;
+mod sort_paths;
+mod split_corners;
+mod svg2paths;
