@@ -8,7 +8,6 @@
 //! `cargo bench --bench infill` (env `INFILL_LIMIT=N` to take every k-th icon so that N are used,
 //! `INFILL_WIDTHS=2,4` for the widths in metres). Needs ../shared/corpus; skips without it.
 
-use indicatif::ProgressBar;
 use muralist::doc::Document;
 use muralist::plan::{infill, svg};
 use muralist::render::raster::{Frame, paths_mask, region_mask};
@@ -48,8 +47,8 @@ fn measure(doc: &Document, f: &mut Figures) {
         outline: std::env::var("INFILL_OUTLINE").is_ok(),
         ..Default::default()
     };
-    let (out, _) =
-        infill::run(doc.clone(), &opts, &ProgressBar::hidden()).expect("infill accepts what svg2paths wrote");
+    let (out, _) = infill::run(doc.clone(), &opts, &mut muralist::report::Quiet)
+        .expect("infill accepts what svg2paths wrote");
     f.fill_time += t.elapsed();
     f.paths += out.paths.len();
     let t = Instant::now();
@@ -97,10 +96,12 @@ fn scaling() {
             color: muralist::doc::Color::BLACK,
             fill_rule: muralist::doc::FillRule::Nonzero,
             rings: vec![ring],
+            source: None,
             extra: muralist::doc::Extra::new(),
         });
         let t = Instant::now();
-        let (out, _) = infill::run(doc, &infill::Options::default(), &ProgressBar::hidden()).expect("fills");
+        let (out, _) =
+            infill::run(doc, &infill::Options::default(), &mut muralist::report::Quiet).expect("fills");
         let secs = t.elapsed().as_secs_f64();
         // Work: edges plus crossings (two ends per line, three sub-scanlines per line).
         let work = n as f64 + 6.0 * out.paths.len() as f64;

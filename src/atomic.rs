@@ -1,38 +1,132 @@
 //! Atomic file writes: write a temporary file beside the target, fsync, rename.
 //!
 //! A reader (or a crash) sees either the old file or the whole new one, never half of it.
+//! [`Batch`] does the same for several files at once: every file is written to its temporary
+//! first, and only when all of them are written are they renamed into place, so a tool with
+//! several outputs (`plan-spray -o plan.json --json-summary s.json`) writes all or none.
+//!
+//! Temporary files are registered while they exist; [`remove_temporaries`] deletes them, which
+//! [`crate::cli`]'s SIGINT/SIGTERM handler does before the process exits, so an interrupted write
+//! leaves nothing behind (a normal error path deletes them on drop).
 
 use crate::error::{Error, Result};
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+/// Temporary files being written, removed by [`remove_temporaries`] on an interrupt.
+static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+fn register(p: &Path) {
+    if let Ok(mut t) = TEMPORARIES.lock() {
+        t.push(p.to_path_buf());
+    }
+}
+
+fn unregister(p: &Path) {
+    if let Ok(mut t) = TEMPORARIES.lock() {
+        t.retain(|q| q != p);
+    }
+}
+
+/// Deletes every temporary file still being written (for a signal handler, before exiting).
+pub fn remove_temporaries() {
+    let paths = match TEMPORARIES.lock() {
+        Ok(mut t) => std::mem::take(&mut *t),
+        Err(_) => return,
+    };
+    for p in paths {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// One file written to its temporary, not yet in place.
+struct Pending {
+    target: PathBuf,
+    tmp: Option<tempfile::NamedTempFile>,
+    tmp_path: PathBuf,
+}
+
+impl Drop for Pending {
+    fn drop(&mut self) {
+        // The temporary is deleted by NamedTempFile's own drop; forget it here.
+        unregister(&self.tmp_path);
+    }
+}
+
+/// Several files written all or none (see the module docs).
+#[derive(Default)]
+pub struct Batch {
+    pending: Vec<Pending>,
+}
+
+impl Batch {
+    /// An empty batch.
+    pub fn new() -> Self {
+        Batch::default()
+    }
+
+    /// Writes `bytes` to a temporary beside `path` (synced to disk); the file appears at `path`
+    /// only on [`Batch::commit`]. An error leaves no temporary behind.
+    pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        let dir = match path.parent() {
+            Some(d) if !d.as_os_str().is_empty() => d,
+            _ => Path::new("."),
+        };
+        if path.is_dir() {
+            return Err(Error::io(
+                path,
+                std::io::Error::new(std::io::ErrorKind::IsADirectory, "is a directory"),
+            ));
+        }
+        let tmp = tempfile::Builder::new()
+            .prefix(".muralist-")
+            .tempfile_in(dir)
+            .map_err(|e| Error::io(path, e))?;
+        let pending = Pending {
+            target: path.to_path_buf(),
+            tmp_path: tmp.path().to_path_buf(),
+            tmp: Some(tmp),
+        };
+        register(&pending.tmp_path);
+        let file = pending.tmp.as_ref().expect("just created").as_file();
+        (&*file).write_all(bytes).map_err(|e| Error::io(path, e))?;
+        // Temporary files are private (0600); the result is an ordinary file: keep the mode of the
+        // file it replaces, else readable by all (0644) like a file made by `>`.
+        let perms = match std::fs::metadata(path) {
+            Ok(m) => m.permissions(),
+            Err(_) => default_permissions(file).map_err(|e| Error::io(path, e))?,
+        };
+        file.set_permissions(perms).map_err(|e| Error::io(path, e))?;
+        file.sync_all().map_err(|e| Error::io(path, e))?;
+        self.pending.push(pending);
+        Ok(())
+    }
+
+    /// Renames every file into place.
+    pub fn commit(mut self) -> Result<()> {
+        for mut p in self.pending.drain(..) {
+            let tmp = p.tmp.take().expect("a pending file has its temporary");
+            tmp.persist(&p.target)
+                .map_err(|e| Error::io(&p.target, e.error))?;
+            let dir = match p.target.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if let Ok(d) = std::fs::File::open(dir) {
+                // Makes the rename itself durable; not all platforms allow syncing a directory.
+                let _ = d.sync_all();
+            }
+        }
+        Ok(())
+    }
+}
 
 /// Replaces `path` with `bytes` atomically.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".muralist-")
-        .tempfile_in(dir)
-        .map_err(|e| Error::io(path, e))?;
-    tmp.write_all(bytes).map_err(|e| Error::io(path, e))?;
-    // Temporary files are private (0600); the result is an ordinary file: keep the mode of the
-    // file it replaces, else readable by all (0644) like a file made by `>`.
-    let perms = match std::fs::metadata(path) {
-        Ok(m) => m.permissions(),
-        Err(_) => default_permissions(tmp.as_file()).map_err(|e| Error::io(path, e))?,
-    };
-    tmp.as_file()
-        .set_permissions(perms)
-        .map_err(|e| Error::io(path, e))?;
-    tmp.as_file().sync_all().map_err(|e| Error::io(path, e))?;
-    tmp.persist(path).map_err(|e| Error::io(path, e.error))?;
-    if let Ok(d) = std::fs::File::open(dir) {
-        // Makes the rename itself durable; not all platforms allow syncing a directory.
-        let _ = d.sync_all();
-    }
-    Ok(())
+    let mut b = Batch::new();
+    b.add(path, bytes)?;
+    b.commit()
 }
 
 #[cfg(unix)]
@@ -78,5 +172,54 @@ mod tests {
         let e = write_atomic(Path::new("/nonexistent-dir/x.json"), b"x").unwrap_err();
         assert_eq!(e.exit_code(), 1);
         assert!(e.to_string().starts_with("/nonexistent-dir/x.json: "));
+    }
+
+    #[test]
+    fn a_batch_writes_all_or_none() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.json");
+        std::fs::write(&a, "old").unwrap();
+        let mut b = Batch::new();
+        b.add(&a, b"new").unwrap();
+        // The second target is a directory: the batch fails, and the first file is untouched.
+        let e = b.add(dir.path(), b"x").unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
+        drop(b);
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "old");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "no temporary left"
+        );
+        let mut b = Batch::new();
+        b.add(&a, b"new").unwrap();
+        b.add(&dir.path().join("b.json"), b"bee").unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&a).unwrap(),
+            "old",
+            "nothing moves before commit"
+        );
+        b.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "new");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+    }
+
+    #[test]
+    fn temporaries_are_registered_while_they_exist() {
+        let dir = tempfile::tempdir().unwrap();
+        let mine = || {
+            TEMPORARIES
+                .lock()
+                .unwrap()
+                .iter()
+                .filter(|p| p.starts_with(dir.path()))
+                .count()
+        };
+        let mut b = Batch::new();
+        b.add(&dir.path().join("a.json"), b"x").unwrap();
+        assert_eq!(mine(), 1, "an interrupt would remove it");
+        drop(b);
+        assert_eq!(mine(), 0);
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0);
     }
 }

@@ -1,16 +1,43 @@
-//! The only code that touches stdin, stdout, stderr, progress bars and exit codes.
+//! The only code that touches stdin, stdout, stderr, progress bars, signals and exit codes.
 //!
-//! Each binary is `fn main() -> ExitCode { cli::main("tool", |cli| { ... }) }`: it parses its
-//! clap arguments, reads its input through [`Cli`], calls the library, and writes the result.
-//! Errors print as `TOOL: FILE: WHERE: WHAT` and exit 2 (bad input, usage) or 1 (runtime).
+//! A planning stage's binary is one call, [`stage`]; other tools are
+//! `fn main() -> ExitCode { cli::main("tool", |cli| { let args: Args = cli.parse()?; ... }) }`.
+//!
+//! # What the user sees
+//! - Errors: `TOOL: error: FILE: WHERE: WHAT` (file and location when known), and clap's own
+//!   usage errors the same way (`plan-spray: error: invalid value 'abc' for '--speed <M/S>'`),
+//!   so in a pipeline the message says which tool complained. Exit 2 for bad input or usage, 1
+//!   for a runtime failure, 130 when interrupted (SIGINT, SIGTERM).
+//! - Warnings: `TOOL: warning: AT: WHAT`, the first of each kind as it happens, then one line per
+//!   kind that came back, with its count and first locations ([`crate::report::Grouped`]).
+//! - Notes and the summary: `TOOL: ...` on stderr. Stdout carries data only.
+//! - Progress: an indicatif bar on stderr, drawn only when stderr is a terminal and the work has
+//!   run for half a second.
+//! - `--version`: `TOOL 0.1.0` for every tool.
+//!
+//! # Interrupts
+//! [`main`] installs the SIGINT/SIGTERM handler: it deletes the temporary files of writes in
+//! progress ([`crate::atomic`]) and exits 130, so an interrupted tool leaves no temporary behind
+//! and never a half-written output. A tool that must finish cleanly instead (the simulator
+//! writes its outputs on a signal) asks for [`Cli::stop_flag`]: the first signal then only sets
+//! the flag; a second one exits as above.
 
-use crate::atomic::write_atomic;
+use crate::atomic::{self, Batch};
 use crate::doc::{self, Document};
 use crate::error::{Error, Result, Warning};
+use crate::plan::Stage;
+use crate::report::{Grouped, Report, Seen};
+use clap::{Args, Command, FromArgMatches};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{IsTerminal, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// Exit code after SIGINT or SIGTERM.
+pub const EXIT_INTERRUPTED: u8 = 130;
 
 /// Input and output arguments shared by every document tool.
 #[derive(clap::Args, Debug, Clone)]
@@ -23,23 +50,60 @@ pub struct InOut {
     pub output: Option<PathBuf>,
 }
 
-/// What a binary uses to talk to the user.
-#[derive(Debug)]
+/// What a binary uses to talk to the user: the tool's name and its terminal reporter.
 pub struct Cli {
     tool: &'static str,
+    terminal: Terminal,
 }
 
-/// Runs a tool's body, printing its error and choosing the exit code.
-pub fn main(tool: &'static str, body: impl FnOnce(&Cli) -> Result<()>) -> ExitCode {
-    let cli = Cli { tool };
-    match body(&cli) {
+/// Runs a tool's body: installs the signal handler, prints its error, flushes its warnings and
+/// chooses the exit code.
+pub fn main(tool: &'static str, body: impl FnOnce(&mut Cli) -> Result<()>) -> ExitCode {
+    install_signal_handler(tool);
+    let mut cli = Cli {
+        tool,
+        terminal: Terminal::new(tool),
+    };
+    let result = body(&mut cli);
+    cli.terminal.finish();
+    cli.flush_warnings();
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{tool}: {e}");
+            eprintln!("{tool}: error: {e}");
             ExitCode::from(e.exit_code())
         }
     }
+}
+
+/// The binary of a planning stage: parses its options (`about` and `after_help` are its help
+/// text), checks them, reads the document, runs the stage, prints its warnings and summary, and
+/// writes the document and the stage's other outputs all or none.
+pub fn stage<S: Stage>(about: &'static str, after_help: &'static str) -> ExitCode {
+    main(S::NAME, |cli| {
+        let cmd = S::Options::augment_args(InOut::augment_args(
+            command(S::NAME).about(about).after_help(after_help),
+        ));
+        let m = cli.matches(cmd)?;
+        let io = InOut::from_arg_matches(&m).map_err(|e| cli.clap_error(e))?;
+        let opts = S::Options::from_arg_matches(&m).map_err(|e| cli.clap_error(e))?;
+        S::check(&opts)?;
+        let doc = cli.read_document(&io)?;
+        let name = input_name(&io.input);
+        let (out, stats) = S::run(doc, &opts, cli.report()).map_err(|e| e.in_file(&name))?;
+        let extra = S::outputs(&opts, &stats)?;
+        cli.flush_warnings();
+        for line in stats.to_string().lines() {
+            cli.note(line);
+        }
+        cli.write_document_with(&io, out, extra)
+    })
+}
+
+/// A clap command named `tool`, with the version format every tool shares (`TOOL 0.1.0`).
+pub fn command(tool: &'static str) -> Command {
+    Command::new(tool).version(env!("CARGO_PKG_VERSION"))
 }
 
 /// The arguments after the program name, as recorded in `history`.
@@ -47,22 +111,10 @@ pub fn args() -> Vec<String> {
     std::env::args().skip(1).collect()
 }
 
-/// Parses `X,Y` (two finite numbers) for clap: `--origin 1,0.5`, `--start -2,3`.
+/// Parses `X,Y` (two finite numbers) for clap: `--origin 1,0.5`, `--start -2,3`; see
+/// [`crate::args::pair`], which it is.
 pub fn parse_pair(s: &str) -> std::result::Result<[f64; 2], String> {
-    let (a, b) = s
-        .split_once(',')
-        .ok_or_else(|| format!("expected two numbers X,Y, got '{s}'"))?;
-    let num = |v: &str| {
-        v.trim()
-            .parse::<f64>()
-            .map_err(|_| format!("'{v}' is not a number"))
-    };
-    let pair = [num(a)?, num(b)?];
-    if pair.iter().all(|v| v.is_finite()) {
-        Ok(pair)
-    } else {
-        Err("values must be finite".into())
-    }
+    crate::args::pair(s)
 }
 
 /// A display name for an input path: `<stdin>` for `-`.
@@ -80,21 +132,73 @@ impl Cli {
         self.tool
     }
 
-    /// Prints a warning on stderr.
-    pub fn warn(&self, w: &Warning) {
-        eprintln!("{}: warning: {w}", self.tool);
+    /// Parses the command line into `A` (a clap `Parser`), with this tool's name and version
+    /// format. `--help` and `--version` print and exit 0; a usage error comes back as
+    /// [`Error::Usage`] holding clap's message (printed `TOOL: error: ...`, exit 2).
+    pub fn parse<A: clap::Parser>(&self) -> Result<A> {
+        let cmd = A::command().name(self.tool).version(env!("CARGO_PKG_VERSION"));
+        let m = self.matches(cmd)?;
+        A::from_arg_matches(&m).map_err(|e| self.clap_error(e))
     }
 
-    /// Prints all warnings.
-    pub fn warn_all(&self, ws: &[Warning]) {
+    fn matches(&self, cmd: Command) -> Result<clap::ArgMatches> {
+        cmd.try_get_matches().map_err(|e| self.clap_error(e))
+    }
+
+    fn clap_error(&self, e: clap::Error) -> Error {
+        use clap::error::ErrorKind;
+        match e.kind() {
+            ErrorKind::DisplayHelp | ErrorKind::DisplayVersion => {
+                let _ = e.print();
+                std::process::exit(0);
+            }
+            _ => {
+                let text = e.render().to_string();
+                let text = text.strip_prefix("error: ").unwrap_or(&text);
+                Error::Usage(text.trim_end().to_string())
+            }
+        }
+    }
+
+    /// The reporter to pass to the library: warnings grouped on stderr, progress on a terminal.
+    pub fn report(&mut self) -> &mut dyn Report {
+        &mut self.terminal
+    }
+
+    /// Prints a warning on stderr (grouped with others of its kind).
+    pub fn warn(&mut self, w: &Warning) {
+        self.terminal.warn(w.clone());
+    }
+
+    /// Prints all warnings (grouped by kind).
+    pub fn warn_all(&mut self, ws: &[Warning]) {
         for w in ws {
             self.warn(w);
         }
     }
 
+    /// Prints, for every kind of warning that came more than once, its count and first
+    /// locations, and starts counting afresh.
+    pub fn flush_warnings(&mut self) {
+        let grouped = std::mem::take(&mut self.terminal.grouped);
+        for line in grouped.summary() {
+            self.terminal.print(&format!("{}: warning: {line}", self.tool));
+        }
+    }
+
     /// Prints a summary or note line on stderr.
     pub fn note(&self, line: impl std::fmt::Display) {
-        eprintln!("{}: {line}", self.tool);
+        self.terminal.print(&format!("{}: {line}", self.tool));
+    }
+
+    /// A flag set by the first SIGINT or SIGTERM, for a tool that stops cleanly (writes its
+    /// outputs) instead of exiting at once; a second signal exits 130.
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        let flag = Arc::new(AtomicBool::new(false));
+        if let Ok(mut s) = STOP.lock() {
+            *s = Some(flag.clone());
+        }
+        flag
     }
 
     /// Reads a whole input file, or stdin for `-`.
@@ -110,6 +214,13 @@ impl Cli {
         Ok(buf)
     }
 
+    /// Reads a whole input file as UTF-8 text; errors name the file.
+    pub fn read_text(&self, path: &Path) -> Result<String> {
+        let name = input_name(path);
+        String::from_utf8(self.read_bytes(path)?)
+            .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))
+    }
+
     /// Reads and validates the input document; errors name the file.
     pub fn read_document(&self, io: &InOut) -> Result<Document> {
         self.read_document_at(&io.input)
@@ -118,39 +229,122 @@ impl Cli {
     /// Reads and validates a document from a file or stdin (`-`).
     pub fn read_document_at(&self, path: &Path) -> Result<Document> {
         let name = input_name(path);
-        let bytes = self.read_bytes(path)?;
-        let text =
-            String::from_utf8(bytes).map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))?;
+        let text = self.read_text(path)?;
         doc::read_str(&text).map_err(|e| e.in_file(&name))
     }
 
     /// Writes bytes to `-o FILE` atomically, or to stdout.
     pub fn write_output(&self, output: Option<&Path>, bytes: &[u8]) -> Result<()> {
+        self.write_outputs(output, bytes, Vec::new())
+    }
+
+    /// Writes `main` to `-o FILE` (or stdout) and every `(file, bytes)` of `others`, all or none:
+    /// the files are written to temporaries first and renamed into place only once the main
+    /// output (stdout included) is written.
+    pub fn write_outputs(
+        &self,
+        output: Option<&Path>,
+        main: &[u8],
+        others: Vec<(PathBuf, Vec<u8>)>,
+    ) -> Result<()> {
+        let mut batch = Batch::new();
+        for (path, bytes) in &others {
+            batch.add(path, bytes)?;
+        }
         match output {
-            Some(p) if p != Path::new("-") => write_atomic(p, bytes),
+            Some(p) if p != Path::new("-") => batch.add(p, main)?,
             _ => {
                 let mut out = std::io::stdout().lock();
-                out.write_all(bytes)
+                out.write_all(main)
                     .and_then(|()| out.flush())
-                    .map_err(|e| Error::io(Path::new("<stdout>"), e))
+                    .map_err(|e| Error::io(Path::new("<stdout>"), e))?;
             }
         }
+        batch.commit()
     }
 
     /// Appends this tool's history entry and writes the document.
-    pub fn write_document(&self, io: &InOut, mut doc: Document) -> Result<()> {
-        doc.push_history(self.tool, args());
-        self.write_output(io.output.as_deref(), doc::write_string(&doc).as_bytes())
+    pub fn write_document(&self, io: &InOut, doc: Document) -> Result<()> {
+        self.write_document_with(io, doc, Vec::new())
     }
 
-    /// A progress bar on stderr, drawn only when stderr is a terminal.
-    pub fn progress(&self, len: u64, what: &str) -> ProgressBar {
-        let target = if std::io::stderr().is_terminal() {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        };
-        let bar = ProgressBar::with_draw_target(Some(len), target);
+    /// Appends this tool's history entry and writes the document and `others`, all or none.
+    pub fn write_document_with(
+        &self,
+        io: &InOut,
+        mut doc: Document,
+        others: Vec<(PathBuf, Vec<u8>)>,
+    ) -> Result<()> {
+        doc.push_history(self.tool, args());
+        self.write_outputs(io.output.as_deref(), doc::write_string(&doc).as_bytes(), others)
+    }
+
+    /// Checks that every output path can be written before a long run: its directory exists and
+    /// it is not itself a directory. Errors name the flag.
+    pub fn check_outputs<'a>(&self, outputs: impl IntoIterator<Item = (&'a str, &'a Path)>) -> Result<()> {
+        for (flag, p) in outputs {
+            if p == Path::new("-") {
+                continue;
+            }
+            if p.is_dir() {
+                return Err(Error::Usage(format!("{flag} {}: is a directory", p.display())));
+            }
+            let dir = match p.parent() {
+                Some(d) if !d.as_os_str().is_empty() => d,
+                _ => Path::new("."),
+            };
+            if !dir.is_dir() {
+                return Err(Error::Usage(format!(
+                    "{flag} {}: the directory {} does not exist",
+                    p.display(),
+                    dir.display()
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The terminal [`Report`]: warnings grouped on stderr, a progress bar when stderr is a terminal.
+struct Terminal {
+    tool: &'static str,
+    grouped: Grouped,
+    bar: Option<(ProgressBar, Instant, bool)>,
+    tty: bool,
+}
+
+/// How long work runs before its progress bar appears.
+const BAR_AFTER: Duration = Duration::from_millis(500);
+
+impl Terminal {
+    fn new(tool: &'static str) -> Self {
+        Terminal {
+            tool,
+            grouped: Grouped::default(),
+            bar: None,
+            tty: std::io::stderr().is_terminal(),
+        }
+    }
+
+    /// Prints a line on stderr, above the progress bar if one is drawn.
+    fn print(&self, line: &str) {
+        match &self.bar {
+            Some((bar, _, true)) => bar.suspend(|| eprintln!("{line}")),
+            _ => eprintln!("{line}"),
+        }
+    }
+}
+
+impl Report for Terminal {
+    fn warn(&mut self, w: Warning) {
+        if self.grouped.add(&w) == Seen::First {
+            self.print(&format!("{}: warning: {w}", self.tool));
+        }
+    }
+
+    fn start(&mut self, what: &str, len: u64) {
+        self.finish();
+        let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden());
         bar.set_style(
             ProgressStyle::with_template("{prefix}: {msg} [{bar:30}] {pos}/{len} ({eta})")
                 .expect("the template is valid")
@@ -158,8 +352,47 @@ impl Cli {
         );
         bar.set_prefix(self.tool.to_string());
         bar.set_message(what.to_string());
-        bar
+        self.bar = Some((bar, Instant::now(), false));
     }
+
+    fn advance(&mut self, steps: u64) {
+        if let Some((bar, started, shown)) = &mut self.bar {
+            bar.inc(steps);
+            if !*shown && self.tty && started.elapsed() >= BAR_AFTER {
+                bar.set_draw_target(ProgressDrawTarget::stderr());
+                *shown = true;
+            }
+        }
+    }
+
+    fn finish(&mut self) {
+        if let Some((bar, _, _)) = self.bar.take() {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// The flag of a tool that stops cleanly on the first signal ([`Cli::stop_flag`]).
+static STOP: Mutex<Option<Arc<AtomicBool>>> = Mutex::new(None);
+/// Signals received.
+static SIGNALS: AtomicU8 = AtomicU8::new(0);
+
+fn install_signal_handler(tool: &'static str) {
+    // Fails only when a handler is already installed (a second `main` in one process, as in a
+    // test): that one does the same.
+    let _ = ctrlc::set_handler(move || {
+        let n = SIGNALS.fetch_add(1, Ordering::SeqCst);
+        if n == 0
+            && let Ok(s) = STOP.lock()
+            && let Some(flag) = s.as_ref()
+        {
+            flag.store(true, Ordering::SeqCst);
+            return;
+        }
+        atomic::remove_temporaries();
+        eprintln!("{tool}: interrupted");
+        std::process::exit(i32::from(EXIT_INTERRUPTED));
+    });
 }
 
 #[cfg(test)]
@@ -172,5 +405,23 @@ mod tests {
         assert!(parse_pair("1").is_err());
         assert!(parse_pair("1,x").is_err());
         assert!(parse_pair("inf,0").is_err());
+    }
+
+    #[test]
+    fn output_checks_name_the_flag() {
+        let cli = Cli {
+            tool: "t",
+            terminal: Terminal::new("t"),
+        };
+        let dir = tempfile::tempdir().unwrap();
+        let e = cli.check_outputs([("--trace", dir.path())]).unwrap_err();
+        assert!(e.to_string().starts_with("--trace ") && e.to_string().ends_with("is a directory"));
+        let missing = dir.path().join("no/such/file.json");
+        let e = cli
+            .check_outputs([("--paint-log", missing.as_path())])
+            .unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        cli.check_outputs([("-o", dir.path().join("ok.json").as_path())])
+            .unwrap();
     }
 }

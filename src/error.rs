@@ -110,12 +110,21 @@ impl Error {
 }
 
 /// A warning: something the user should know that did not stop the tool.
+///
+/// Warnings of one *kind* are grouped by the reporter ([`crate::report`]): the first is printed
+/// in full, the rest are counted, and one line at the end gives their number and first locations.
+/// The kind is [`Warning::kind`] when set, else the message itself, so identical messages group
+/// without help; a warning whose message carries numbers of its own (`shortened from 0.300 m to
+/// 0.120 m`) should say its kind with [`Warning::of_kind`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Warning {
     /// Where: a path id, an SVG element id, a line; may be empty.
     pub at: String,
     /// What happened.
     pub what: String,
+    /// What kind of warning this is, for grouping (a short phrase, e.g. `lead shortened at the
+    /// flyable area's edge`); `None` groups by the message.
+    pub kind: Option<String>,
 }
 
 impl Warning {
@@ -124,7 +133,19 @@ impl Warning {
         Warning {
             at: at.into(),
             what: what.to_string(),
+            kind: None,
         }
+    }
+
+    /// The same warning, grouped under `kind`.
+    pub fn of_kind(mut self, kind: impl Into<String>) -> Self {
+        self.kind = Some(kind.into());
+        self
+    }
+
+    /// The grouping key: the kind, else the message.
+    pub fn key(&self) -> &str {
+        self.kind.as_deref().unwrap_or(&self.what)
     }
 }
 

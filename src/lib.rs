@@ -13,6 +13,7 @@
 //! - [`vision`], [`lidar`], [`fixlink`]: localization (ground camera, LiDAR wall fit, signed fixes).
 //! - [`cli`]: the only code that talks to the terminal; [`error`]: the error type and exit codes.
 
+pub mod args;
 pub mod atomic;
 pub mod cli;
 pub mod doc;
@@ -23,6 +24,7 @@ pub mod lidar;
 pub mod mav;
 pub mod plan;
 pub mod render;
+pub mod report;
 pub mod score;
 pub mod sim;
 pub mod vision;

@@ -25,10 +25,10 @@
 //! width). Interior vertices: a sample nearest to a vertex is measured by its distance to it.
 //! Paths with fewer than two points, or a plan without paths, are reported with zero coverage.
 
+use crate::doc::paint_log::PaintSample;
 use crate::doc::{Color, Document, Path};
 use crate::error::{Error, Result};
 use crate::render::raster::{Frame, paths_mask};
-use crate::sim::paint::PaintSample;
 use rstar::primitives::{GeomWithData, Line};
 use rstar::{PointDistance, RTree};
 use serde::Serialize;

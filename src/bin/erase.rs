@@ -1,7 +1,6 @@
 //! `erase`: eraser patches for wrong segments and smears, in the wall's background colour.
 
 use clap::Parser;
-use muralist::doc::Color;
 use muralist::plan::erase::{self, Params};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -33,21 +32,8 @@ struct Args {
     #[arg(long = "box", value_name = "X0,Y0,X1,Y1", value_parser = erase::parse_box,
           allow_hyphen_values = true)]
     boxes: Vec<[f64; 4]>,
-    /// Patch colour, #rrggbb. Default: the wall's background colour.
-    #[arg(long, value_name = "#RRGGBB")]
-    color: Option<Color>,
-    /// Extra cover on every side of a segment (and box), metres.
-    #[arg(long, default_value_t = 0.03, value_name = "M")]
-    margin: f64,
-    /// Patches wider than this get the wide cap, metres.
-    #[arg(long, default_value_t = 0.08, value_name = "M")]
-    wide_above: f64,
-    /// Width of the strokes covering a box, metres.
-    #[arg(long, default_value_t = 0.15, value_name = "M")]
-    box_width: f64,
-    /// Overlap of neighbouring box strokes, fraction of their width (0 to 0.9).
-    #[arg(long, default_value_t = 0.2, value_name = "FRACTION")]
-    box_overlap: f64,
+    #[command(flatten)]
+    params: Params,
     /// Instead of the patch, write the repaint: each wrong segment exactly as planned, in its own
     /// colour, to fly once the patch is dry (ids f0, f1, ...). Segments only.
     #[arg(long)]
@@ -56,14 +42,8 @@ struct Args {
 
 fn main() -> ExitCode {
     muralist::cli::main("erase", |cli| {
-        let args = Args::parse();
-        let params = Params {
-            margin: args.margin,
-            color: args.color,
-            wide_above: args.wide_above,
-            box_width: args.box_width,
-            box_overlap: args.box_overlap,
-        };
+        let args: Args = cli.parse()?;
+        let params = &args.params;
         params.check()?;
         if args.segments.is_none() && args.boxes.is_empty() {
             return Err(muralist::Error::Usage(
@@ -72,11 +52,8 @@ fn main() -> ExitCode {
         }
         let segments = match &args.segments {
             Some(path) => {
-                let name = path.display().to_string();
-                let bytes = cli.read_bytes(path)?;
-                let text = String::from_utf8(bytes)
-                    .map_err(|_| muralist::Error::invalid("", "not UTF-8 text").in_file(&name))?;
-                erase::parse_segments(&text).map_err(|e| e.in_file(&name))?
+                let text = cli.read_text(path)?;
+                erase::parse_segments(&text).map_err(|e| e.in_file(&muralist::cli::input_name(path)))?
             }
             None => Vec::new(),
         };
@@ -97,7 +74,7 @@ fn main() -> ExitCode {
             return cli.write_document(&args.io, fix);
         }
         let (patch, warnings) =
-            erase::erase(&doc, &segments, &args.boxes, &params).map_err(|e| e.in_file(&seg_name))?;
+            erase::erase(&doc, &segments, &args.boxes, params).map_err(|e| e.in_file(&seg_name))?;
         cli.warn_all(&warnings);
         cli.note(format!("{} eraser paths", patch.paths.len()));
         cli.write_document(&args.io, patch)

@@ -39,7 +39,7 @@ struct Args {
 
 fn main() -> ExitCode {
     cli::main("preview", |cli| {
-        let args = Args::parse();
+        let args: Args = cli.parse()?;
         let opts = Options {
             px_per_m: args.px_per_m,
             labels: !args.no_labels,

@@ -36,7 +36,7 @@ struct Args {
 
 fn main() -> ExitCode {
     muralist::cli::main("score", |cli| {
-        let args = Args::parse();
+        let args: Args = cli.parse()?;
         for (v, flag) in [
             (args.max_offset, "max-offset"),
             (args.max_gap, "max-gap"),
@@ -50,7 +50,7 @@ fn main() -> ExitCode {
         let name = muralist::cli::input_name(&args.paint_log);
         let text = String::from_utf8(cli.read_bytes(&args.paint_log)?)
             .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))?;
-        let log = muralist::sim::paint::read_log(&text).map_err(|e| e.in_file(&name))?;
+        let log = muralist::doc::paint_log::read_log(&text).map_err(|e| e.in_file(&name))?;
         let opts = Options {
             max_offset: args.max_offset,
             max_gap: args.max_gap,

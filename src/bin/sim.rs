@@ -12,8 +12,6 @@ use muralist::sim::run::listen_address;
 use muralist::sim::{Config, Fault, RunOptions, Sim, Stop};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 #[derive(Parser, Debug)]
 #[command(
@@ -239,7 +237,7 @@ fn outputs(cli: &muralist::cli::Cli, args: &Args) -> Result<Outputs> {
 
 fn main() -> ExitCode {
     muralist::cli::main("sim", |cli| {
-        let args = Args::parse();
+        let args: Args = cli.parse()?;
         let cfg = config(&args)?;
         let opts = RunOptions {
             speedup: args.speedup,
@@ -256,12 +254,8 @@ fn main() -> ExitCode {
         let scheme = address.to_string();
         let scheme = scheme.split(':').next().unwrap_or("udpin");
         cli.note(format!("listening on {scheme}:{local}"));
-        let stop = Arc::new(AtomicBool::new(false));
-        {
-            let stop = stop.clone();
-            ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed))
-                .map_err(|e| Error::Runtime(format!("cannot install the signal handler: {e}")))?;
-        }
+        // The first SIGINT/SIGTERM ends the run cleanly (outputs written); a second one exits.
+        let stop = cli.stop_flag();
         let mut sim = Sim::new(cfg);
         let why = muralist::sim::run(&mut sim, &link, &opts, &stop)?;
         link.close();

@@ -23,25 +23,26 @@ struct Args {
     /// Write the document to FILE (atomically) instead of stdout.
     #[arg(short = 'o', long, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Width of the canvas (or content, with --fit content) on the wall, metres.
-    #[arg(long, value_name = "M", group = "size")]
+    /// Width of the canvas (or content, with --fit content) on the wall, metres (or with a unit:
+    /// 12m, 1200cm).
+    #[arg(long, value_name = "M", group = "size", value_parser = muralist::args::positive_metres)]
     width: Option<f64>,
-    /// Height of the canvas (or content, with --fit content) on the wall, metres.
-    #[arg(long, value_name = "M", group = "size")]
+    /// Height of the canvas (or content, with --fit content) on the wall, metres (or with a unit).
+    #[arg(long, value_name = "M", group = "size", value_parser = muralist::args::positive_metres)]
     height: Option<f64>,
     /// Metres on the wall per SVG user unit (e.g. 0.01: 1 unit = 1 cm). Without --width, --height
     /// or --scale, --wall W,H scales the canvas to the wall's width.
-    #[arg(long, value_name = "M_PER_UNIT", group = "size")]
+    #[arg(long, value_name = "M_PER_UNIT", group = "size", value_parser = muralist::args::positive)]
     scale: Option<f64>,
     /// What --width/--height scale: the SVG's `canvas` (viewBox, else width x height) or the drawn `content`.
     #[arg(long, value_name = "WHAT", default_value = "canvas", value_parser = ["canvas", "content"])]
     fit: String,
     /// Wall position of the canvas's (with --fit content: the content's) bottom-left corner, metres
     /// (x to the right, y up).
-    #[arg(long, value_name = "X,Y", value_parser = cli::parse_pair, default_value = "0,0", allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y", value_parser = muralist::args::pair, default_value = "0,0", allow_hyphen_values = true)]
     origin: [f64; 2],
     /// Maximum distance between a curve and its flattened polyline on the wall, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.002)]
+    #[arg(long, value_name = "M", default_value = "0.002", value_parser = muralist::args::positive_metres)]
     tolerance: f64,
     /// Keep only this Inkscape layer (label or id); repeat for more.
     #[arg(long, value_name = "NAME")]
@@ -50,10 +51,10 @@ struct Args {
     #[arg(long, value_name = "ID")]
     id: Vec<String>,
     /// Wall size written to the document's wall block, metres.
-    #[arg(long, value_name = "W,H", value_parser = cli::parse_pair)]
+    #[arg(long, value_name = "W,H", value_parser = muralist::args::pair)]
     wall: Option<[f64; 2]>,
     /// Height of the wall frame's origin above the ground, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.0)]
+    #[arg(long, value_name = "M", default_value = "0", value_parser = muralist::args::metres, allow_negative_numbers = true)]
     origin_height: f64,
     /// Wall background colour (#rrggbb), used by the eraser.
     #[arg(long, value_name = "#RRGGBB")]
@@ -67,8 +68,8 @@ struct Args {
 }
 
 fn main() -> ExitCode {
-    let args = Args::parse();
     cli::main("svg2paths", |cli| {
+        let args: Args = cli.parse()?;
         if let Some([w, h]) = args.wall
             && !(w.is_finite() && w > 0.0 && h.is_finite() && h > 0.0)
         {

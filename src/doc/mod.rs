@@ -5,6 +5,7 @@
 //! added. [`read`](read()) parses and validates; [`write`](write()) serialises.
 
 mod io;
+pub mod paint_log;
 mod validate;
 
 pub use io::{read, read_str, write, write_string};
@@ -208,6 +209,99 @@ pub struct Path {
     /// Valve trigger points.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub spray: Option<Spray>,
+    /// The SVG element id it came from (`svg2paths`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
+    /// Ids of the pieces `split-corners` joined into this path, in drawing order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub joined: Vec<String>,
+    /// On an `erase` path: what the patch covers.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub erases: Option<Covers>,
+    /// On a path written by `erase --repaint`: the segment it paints again.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub repaints: Option<Covers>,
+    /// Unknown fields, kept.
+    #[serde(flatten)]
+    pub extra: Extra,
+}
+
+/// What an eraser patch covers, or what a repaint paints again: a segment of a path of the plan
+/// it was made from, or a box on the wall.
+///
+/// Read as a box when the object has a `box` field, as a segment otherwise.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Covers {
+    /// A segment of a path of the source plan.
+    Segment(SegmentRef),
+    /// A rectangle on the wall.
+    Box(BoxRef),
+}
+
+impl Covers {
+    /// The segment, when it covers one.
+    pub fn segment(&self) -> Option<&SegmentRef> {
+        match self {
+            Covers::Segment(s) => Some(s),
+            Covers::Box(_) => None,
+        }
+    }
+
+    /// The box `[x0, y0, x1, y1]`, when it covers one.
+    pub fn rect(&self) -> Option<[f64; 4]> {
+        match self {
+            Covers::Box(b) => Some(b.rect),
+            Covers::Segment(_) => None,
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for Covers {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error as _;
+        let v = Map::<String, Value>::deserialize(d)?;
+        let what = if v.contains_key("box") {
+            "a box {box}"
+        } else {
+            "a segment {path, index, from, to}"
+        };
+        let value = Value::Object(v);
+        let is_box = value.get("box").is_some();
+        let r = if is_box {
+            serde_json::from_value(value).map(Covers::Box)
+        } else {
+            serde_json::from_value(value).map(Covers::Segment)
+        };
+        r.map_err(|e| D::Error::custom(format!("{e} (expected {what})")))
+    }
+}
+
+/// A segment of a path of the plan an eraser patch was made from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SegmentRef {
+    /// The source path's id.
+    pub path: String,
+    /// The source path's index in its plan.
+    pub index: usize,
+    /// Arc length along the source path's points where the segment starts, metres.
+    pub from: f64,
+    /// Arc length where it ends, metres, `>= from`.
+    pub to: f64,
+    /// The line of the segment list that named it, from 1.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub line: Option<usize>,
+    /// Unknown fields, kept.
+    #[serde(flatten)]
+    pub extra: Extra,
+}
+
+/// A rectangle on the wall an eraser patch covers.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BoxRef {
+    /// `[x0, y0, x1, y1]`, wall metres, `x0 <= x1`, `y0 <= y1`.
+    #[serde(rename = "box")]
+    pub rect: [f64; 4],
     /// Unknown fields, kept.
     #[serde(flatten)]
     pub extra: Extra,
@@ -235,6 +329,10 @@ impl Path {
             lead_out: None,
             speed: None,
             spray: None,
+            source: None,
+            joined: Vec::new(),
+            erases: None,
+            repaints: None,
             extra: Extra::new(),
         }
     }
@@ -278,11 +376,35 @@ pub struct Spray {
     pub on: f64,
     /// Arc length, metres, at which the close command is sent.
     pub off: f64,
-    /// Valve latency assumed, seconds.
+    /// Valve (opening) latency assumed, seconds.
     pub latency: f64,
+    /// Closing latency assumed, seconds; `None` means the same as `latency`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub close_latency: Option<f64>,
     /// Unknown fields, kept.
     #[serde(flatten)]
     pub extra: Extra,
+}
+
+impl Spray {
+    /// The closing latency, seconds: `close_latency`, else `latency`.
+    pub fn close_latency(&self) -> f64 {
+        self.close_latency.unwrap_or(self.latency)
+    }
+}
+
+impl Region {
+    /// A region with no `source` and no unknown fields.
+    pub fn new(id: impl Into<String>, color: Color, fill_rule: FillRule, rings: Vec<Vec<Point>>) -> Self {
+        Region {
+            id: id.into(),
+            color,
+            fill_rule,
+            rings,
+            source: None,
+            extra: Extra::new(),
+        }
+    }
 }
 
 /// A filled area not yet turned into paths.
@@ -296,6 +418,9 @@ pub struct Region {
     pub fill_rule: FillRule,
     /// Closed rings; the last point need not repeat the first.
     pub rings: Vec<Vec<Point>>,
+    /// The SVG element id it came from (`svg2paths`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub source: Option<String>,
     /// Unknown fields, kept.
     #[serde(flatten)]
     pub extra: Extra,
@@ -312,9 +437,66 @@ pub struct Flight {
     pub paint_g: f64,
     /// Flight time, seconds.
     pub time_s: f64,
+    /// Which can of its colour the flight uses, from 1 (`plan-spray`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub can: Option<u32>,
+    /// Whether the flight starts a fresh can (`plan-spray`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fresh_can: Option<bool>,
+    /// Which budget ended the flight (`plan-spray`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub limit: Option<Limit>,
     /// Unknown fields, kept.
     #[serde(flatten)]
     pub extra: Extra,
+}
+
+impl Flight {
+    /// A flight over paths `[first, end)` with no `can`, `fresh_can` or `limit`.
+    pub fn new(paths: [usize; 2], color: Color, paint_g: f64, time_s: f64) -> Self {
+        Flight {
+            paths,
+            color,
+            paint_g,
+            time_s,
+            can: None,
+            fresh_can: None,
+            limit: None,
+            extra: Extra::new(),
+        }
+    }
+}
+
+/// What ended a flight.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Limit {
+    /// The battery budget.
+    Battery,
+    /// The paint left in the can.
+    Can,
+    /// The next path has another colour.
+    Colour,
+    /// The last path of the document.
+    Last,
+}
+
+impl Limit {
+    /// The name written in the document.
+    pub fn name(self) -> &'static str {
+        match self {
+            Limit::Battery => "battery",
+            Limit::Can => "can",
+            Limit::Colour => "colour",
+            Limit::Last => "last",
+        }
+    }
+}
+
+impl fmt::Display for Limit {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
 }
 
 /// An sRGB colour, written `#rrggbb`.
@@ -412,6 +594,7 @@ mod tests {
             color: Color::BLACK,
             fill_rule: FillRule::Nonzero,
             rings: vec![vec![[-1.0, 0.0], [0.0, 5.0], [1.0, 0.0]]],
+            source: None,
             extra: Extra::new(),
         });
         assert_eq!(d.bounds(), Some([-1.0, 0.0, 2.0, 5.0]));

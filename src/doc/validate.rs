@@ -1,7 +1,7 @@
 //! Checks that a document means something: the rules of `docs/format.md` that types alone
 //! cannot express. Every error names the JSON location of the first problem found.
 
-use super::{Document, Point};
+use super::{Covers, Document, Point};
 use crate::error::{Error, Result};
 use std::collections::HashMap;
 
@@ -54,21 +54,34 @@ pub fn validate(doc: &Document) -> Result<()> {
         }
         if let Some(s) = &p.spray {
             for (v, name) in [(s.on, "on"), (s.off, "off")] {
-                if !v.is_finite() || v < 0.0 {
-                    return Err(Error::invalid(
-                        format!("{at}.spray.{name}"),
-                        "must be a finite arc length >= 0",
-                    ));
-                }
+                non_negative(v, &format!("{at}.spray.{name}"), name, "metres")?;
             }
             if s.off < s.on {
                 return Err(Error::invalid(format!("{at}.spray"), "off comes before on"));
             }
-            if !s.latency.is_finite() || s.latency < 0.0 {
-                return Err(Error::invalid(
-                    format!("{at}.spray.latency"),
-                    "must be finite and >= 0 seconds",
-                ));
+            non_negative(s.latency, &format!("{at}.spray.latency"), "latency", "seconds")?;
+            if let Some(c) = s.close_latency {
+                non_negative(
+                    c,
+                    &format!("{at}.spray.close_latency"),
+                    "close_latency",
+                    "seconds",
+                )?;
+            }
+        }
+        if let Some(src) = &p.source
+            && src.is_empty()
+        {
+            return Err(Error::invalid(format!("{at}.source"), "source is empty"));
+        }
+        for (k, id) in p.joined.iter().enumerate() {
+            if id.is_empty() {
+                return Err(Error::invalid(format!("{at}.joined[{k}]"), "id is empty"));
+            }
+        }
+        for (c, name) in [(&p.erases, "erases"), (&p.repaints, "repaints")] {
+            if let Some(c) = c {
+                covers(c, &format!("{at}.{name}"))?;
             }
         }
     }
@@ -108,6 +121,15 @@ pub fn validate(doc: &Document) -> Result<()> {
             return Err(Error::invalid(at, "overlaps the previous flight"));
         }
         last_end = b;
+        let at = format!("flights[{i}]");
+        non_negative(f.paint_g, &format!("{at}.paint_g"), "paint_g", "grams")?;
+        non_negative(f.time_s, &format!("{at}.time_s"), "time_s", "seconds")?;
+        if f.can == Some(0) {
+            return Err(Error::invalid(
+                format!("{at}.can"),
+                "cans are counted from 1, found 0",
+            ));
+        }
     }
     if let Some(w) = &doc.wall {
         for (v, name) in [(w.width, "width"), (w.height, "height")] {
@@ -120,6 +142,59 @@ pub fn validate(doc: &Document) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// What an eraser patch covers: a segment `0 <= from <= to`, or a box with `x0 <= x1`, `y0 <= y1`.
+fn covers(c: &Covers, at: &str) -> Result<()> {
+    match c {
+        Covers::Segment(s) => {
+            if s.path.is_empty() {
+                return Err(Error::invalid(format!("{at}.path"), "id is empty"));
+            }
+            non_negative(s.from, &format!("{at}.from"), "from", "metres")?;
+            non_negative(s.to, &format!("{at}.to"), "to", "metres")?;
+            if s.to < s.from {
+                return Err(Error::invalid(
+                    at,
+                    format!("the segment ends ({} m) before it starts ({} m)", s.to, s.from),
+                ));
+            }
+            if s.line == Some(0) {
+                return Err(Error::invalid(
+                    format!("{at}.line"),
+                    "lines are counted from 1, found 0",
+                ));
+            }
+        }
+        Covers::Box(b) => {
+            let r = b.rect;
+            if !r.iter().all(|v| v.is_finite() && v.abs() <= MAX_COORD) {
+                return Err(Error::invalid(
+                    format!("{at}.box"),
+                    format!("corners must be finite wall coordinates, found {r:?}"),
+                ));
+            }
+            if r[0] > r[2] || r[1] > r[3] {
+                return Err(Error::invalid(
+                    format!("{at}.box"),
+                    format!("expected [x0, y0, x1, y1] with x0 <= x1 and y0 <= y1, found {r:?}"),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A finite number >= 0 (and at most [`MAX_COORD`]: more is a unit mistake), in `unit`.
+fn non_negative(v: f64, at: &str, name: &str, unit: &str) -> Result<()> {
+    if v.is_finite() && (0.0..=MAX_COORD).contains(&v) {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            at,
+            format!("{name} must be a finite number of {unit} >= 0, found {v}"),
+        ))
+    }
 }
 
 fn unique_id<'a>(ids: &mut HashMap<&'a str, String>, id: &'a str, at: &str) -> Result<()> {
@@ -136,7 +211,7 @@ fn unique_id<'a>(ids: &mut HashMap<&'a str, String>, id: &'a str, at: &str) -> R
 }
 
 fn positive(v: f64, at: &str, name: &str) -> Result<()> {
-    if v.is_finite() && v > 0.0 && v < MAX_COORD {
+    if v.is_finite() && v > 0.0 && v <= MAX_COORD {
         Ok(())
     } else {
         Err(Error::invalid(
@@ -247,6 +322,7 @@ mod tests {
             color: Color::BLACK,
             fill_rule: FillRule::Evenodd,
             rings: vec![vec![[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]],
+            source: None,
             extra: Extra::new(),
         });
         assert_eq!(
@@ -272,6 +348,9 @@ mod tests {
             color: Color::BLACK,
             paint_g: 1.0,
             time_s: 1.0,
+            can: None,
+            fresh_can: None,
+            limit: None,
             extra: Extra::new(),
         });
         assert!(msg(&d).starts_with("flights[0].paths"));

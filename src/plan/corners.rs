@@ -63,13 +63,16 @@
 //! assert_eq!(ids, ["p0.1", "p0.2", "p0.3", "p0.4"]);
 //! ```
 
+use crate::args;
 use crate::doc::{Document, Path, Point, Role};
 use crate::error::{Error, Result, Warning};
 use crate::geom::{direction, dist, polyline_length, sub_polyline, turn_angle};
+use crate::plan::Stage;
+use crate::report::Report;
 use rstar::RTree;
 use rstar::primitives::GeomWithData;
-use serde_json::Value;
 use std::collections::{BTreeSet, HashSet};
+use std::fmt;
 
 /// Painting speed the defaults assume, m/s (the drone's usual constant speed while spraying).
 pub const PAINT_SPEED: f64 = 0.5;
@@ -97,35 +100,43 @@ const MAX_NEIGHBOURS: usize = 16;
 /// Points closer than this are the same point, metres.
 const SAME: f64 = 1e-9;
 
-/// The tuning of [`split_corners`]. Lengths in metres, angles in radians.
-#[derive(Debug, Clone, PartialEq)]
+/// The tuning of [`split_corners`]: the `split-corners` options, their flags and their defaults
+/// (the one place they are written). Lengths in metres, angles in radians (degrees on the
+/// command line).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct Options {
-    /// Largest windowed turn that is still smooth, radians.
-    pub max_turn: f64,
-    /// Arc length over which turns are summed, metres.
+    /// Largest heading change within --turn-window that is still smooth, degrees [default: 22.9,
+    /// what a 0.125 m radius turns over 0.05 m].
+    #[arg(long, value_name = "DEG", value_parser = args::degrees)]
+    pub max_turn: Option<f64>,
+    /// Arc length over which vertex turns are summed, metres.
+    #[arg(long, value_name = "M", default_value = "0.05", value_parser = args::positive_metres)]
     pub turn_window: f64,
-    /// Ends closer than this may be joined, metres.
+    /// Path ends closer than this are joined when the line continues smoothly, metres.
+    #[arg(long, value_name = "M", default_value = "0.005", value_parser = args::non_negative_metres)]
     pub join_tolerance: f64,
-    /// Paths shorter than this are dropped, metres.
+    /// Drop stroke paths shorter than this (after joining), metres.
+    #[arg(long, value_name = "M", default_value = "0.04", value_parser = args::non_negative_metres)]
     pub min_length: f64,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options {
-            max_turn: MAX_TURN,
-            turn_window: TURN_WINDOW,
-            join_tolerance: JOIN_TOLERANCE,
-            min_length: MIN_LENGTH,
-        }
+        args::defaults()
     }
 }
 
 impl Options {
+    /// The largest windowed turn that is still smooth, radians: `max_turn`, else [`MAX_TURN`].
+    pub fn max_turn(&self) -> f64 {
+        self.max_turn.unwrap_or(MAX_TURN)
+    }
+
     /// Checks that every option is finite and in range.
     pub fn check(&self) -> Result<()> {
         let bad = |name: &str, what: &str| Err(Error::Usage(format!("{name}: {what}")));
-        if !(self.max_turn.is_finite() && self.max_turn > 0.0 && self.max_turn < std::f64::consts::PI) {
+        let t = self.max_turn();
+        if !(t.is_finite() && t > 0.0 && t < std::f64::consts::PI) {
             return bad("--max-turn", "must be between 0 and 180 degrees (exclusive)");
         }
         if !(self.turn_window.is_finite() && self.turn_window > 0.0) {
@@ -142,6 +153,48 @@ impl Options {
 
     fn spacing(&self) -> f64 {
         (self.turn_window / 2.0).max(self.min_length)
+    }
+}
+
+/// The `split-corners` stage (see [`crate::plan::Stage`]).
+pub struct SplitCorners;
+
+impl Stage for SplitCorners {
+    const NAME: &'static str = "split-corners";
+    type Options = Options;
+    type Stats = Stats;
+
+    fn check(opts: &Options) -> Result<()> {
+        opts.check()
+    }
+
+    fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
+        run(doc, opts, report)
+    }
+}
+
+/// The stage: [`split_corners`], its warnings sent to `report`.
+pub fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
+    let out = split_corners(doc, opts)?;
+    for w in out.warnings {
+        report.warn(w);
+    }
+    Ok((out.doc, out.stats))
+}
+
+impl fmt::Display for Stats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} stroke path(s) in, {} out: {} cut(s) in {} path(s), {} join(s) making {} path(s), {} dropped",
+            self.strokes_in,
+            self.strokes_out,
+            self.cuts,
+            self.paths_cut,
+            self.joins,
+            self.joined_paths,
+            self.dropped
+        )
     }
 }
 
@@ -301,12 +354,10 @@ pub fn split_corners(mut doc: Document, opts: &Options) -> Result<Outcome> {
             path.spray = None;
         }
         if chain.len() > 1 {
-            let ids: Vec<Value> = chain
+            path.joined = chain
                 .iter()
                 .flat_map(|&(p, _)| piece_ids(&pieces[p], &input[pieces[p].src]))
-                .map(Value::String)
                 .collect();
-            path.extra.insert("joined".to_string(), Value::Array(ids));
         }
         let len = polyline_length(&path.points);
         if len < opts.min_length {
@@ -353,9 +404,9 @@ pub fn split_corners(mut doc: Document, opts: &Options) -> Result<Outcome> {
                  (too close to an end or another corner, or a curve tighter than {:.3} m radius); the \
                  drone will round it off: {}{more}",
                 stats.sharp_kept,
-                opts.max_turn.to_degrees(),
+                opts.max_turn().to_degrees(),
                 opts.turn_window,
-                opts.turn_window / opts.max_turn,
+                opts.turn_window / opts.max_turn(),
                 sharp_ids.join(", ")
             ),
         ));
@@ -395,16 +446,8 @@ fn fresh_id(base: &str, k: usize, taken: &mut HashSet<String>) -> String {
 /// The ids a piece stands for in a `joined` list: an unchanged input path that was itself a
 /// join contributes its own `joined` list.
 fn piece_ids(piece: &Piece, src: &Path) -> Vec<String> {
-    if piece.whole
-        && let Some(Value::Array(ids)) = src.extra.get("joined")
-    {
-        let ids: Vec<String> = ids
-            .iter()
-            .filter_map(|v| v.as_str().map(str::to_string))
-            .collect();
-        if !ids.is_empty() {
-            return ids;
-        }
+    if piece.whole && !src.joined.is_empty() {
+        return src.joined.clone();
     }
     vec![piece.id.clone()]
 }
@@ -474,7 +517,7 @@ pub fn cut_path(points: &[Point], closed: bool, opts: &Options) -> Cut {
     };
     let window = windowed(&s, &turn, half, if cyclic { Some(total) } else { None });
 
-    let mut candidates: Vec<usize> = (0..m).filter(|&i| window[i].abs() > opts.max_turn).collect();
+    let mut candidates: Vec<usize> = (0..m).filter(|&i| window[i].abs() > opts.max_turn()).collect();
     if candidates.is_empty() {
         return Cut {
             parts: vec![(points.to_vec(), cyclic)],
@@ -740,7 +783,7 @@ fn match_ends(
             let into = oriented(pa, ea % 2 == 1, true);
             let out = oriented(pb, eb % 2 == 1, false);
             let turn = junction_turn(&into, &out, half).abs();
-            if turn <= opts.max_turn {
+            if turn <= opts.max_turn() {
                 pairs.push((turn, dist(*e.geom(), *f.geom()), ea, eb));
             }
         }
@@ -834,6 +877,7 @@ mod tests {
     use super::*;
     use crate::doc::{Cap, Color};
     use kurbo::BezPath;
+    use serde_json::Value;
     use std::f64::consts::PI;
 
     const RED: Color = Color([0xd0, 0x30, 0x20]);
@@ -1055,12 +1099,7 @@ mod tests {
         assert!(p.closed);
         assert_eq!(p.start(), p.end());
         assert!((p.length() - 2.0 * PI * r).abs() < 0.01);
-        let joined: Vec<&str> = p.extra["joined"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|v| v.as_str().unwrap())
-            .collect();
+        let joined: Vec<&str> = p.joined.iter().map(String::as_str).collect();
         assert_eq!(joined.len(), 4);
         assert_eq!(joined[0], "a0");
         assert_eq!(o.stats.joins, 4);
@@ -1098,7 +1137,7 @@ mod tests {
         assert_eq!(ids(&o), ["early", "other"]);
         let p = &o.doc.paths[0];
         assert_eq!(p.points, vec![[0.0, 0.0], [1.0, 0.0], [2.0, 0.0]]);
-        assert_eq!(p.extra["joined"], serde_json::json!(["late", "early"]));
+        assert_eq!(p.joined, ["late", "early"]);
     }
 
     #[test]
@@ -1206,6 +1245,9 @@ mod tests {
             color: RED,
             paint_g: 1.0,
             time_s: 1.0,
+            can: None,
+            fresh_can: None,
+            limit: None,
             extra: crate::doc::Extra::new(),
         });
         let o = split_corners(d, &Options::default()).unwrap();
@@ -1272,7 +1314,7 @@ mod tests {
     #[test]
     fn bad_options_are_usage_errors() {
         let o = Options {
-            max_turn: f64::NAN,
+            max_turn: Some(f64::NAN),
             ..Options::default()
         };
         assert_eq!(split_corners(Document::default(), &o).unwrap_err().exit_code(), 2);

@@ -51,38 +51,37 @@
 //! assert!((e.points[0][0] - 0.97).abs() < 1e-12 && (e.points[1][0] - 2.03).abs() < 1e-12);
 //! ```
 
-use crate::doc::{Cap, Color, Document, Path, Point, Role};
+use crate::args;
+use crate::doc::{BoxRef, Cap, Color, Covers, Document, Extra, Path, Point, Role, SegmentRef};
 use crate::error::{Error, Result, Warning};
 use crate::geom::{dedup, direction, polyline_length, sub_polyline};
-use serde_json::json;
 
 /// Slack past a path's end accepted (and clamped) in a segment list, metres.
 const END_SLACK: f64 = 1e-3;
 
-/// Parameters of the eraser.
-#[derive(Debug, Clone, PartialEq)]
+/// Parameters of the eraser: the `erase` options, their flags and defaults (written once, here).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct Params {
-    /// Extra cover on every side of a wrong segment, metres.
+    /// Extra cover on every side of a segment (and box), metres.
+    #[arg(long, default_value = "0.03", value_name = "M", value_parser = args::non_negative_metres)]
     pub margin: f64,
-    /// Patch colour; `None`: the wall's background.
+    /// Patch colour, #rrggbb. Default: the wall's background colour.
+    #[arg(long, value_name = "#RRGGBB")]
     pub color: Option<Color>,
     /// Patches wider than this get the wide cap, metres.
+    #[arg(long, default_value = "0.08", value_name = "M", value_parser = args::positive_metres)]
     pub wide_above: f64,
-    /// Width of the strokes that cover a box, metres.
+    /// Width of the strokes covering a box, metres.
+    #[arg(long, default_value = "0.15", value_name = "M", value_parser = args::positive_metres)]
     pub box_width: f64,
-    /// Overlap between neighbouring box strokes, a fraction of their width in `[0, 0.9]`.
+    /// Overlap of neighbouring box strokes, fraction of their width (0 to 0.9).
+    #[arg(long, default_value = "0.2", value_name = "FRACTION", value_parser = args::non_negative)]
     pub box_overlap: f64,
 }
 
 impl Default for Params {
     fn default() -> Self {
-        Params {
-            margin: 0.03,
-            color: None,
-            wide_above: 0.08,
-            box_width: 0.15,
-            box_overlap: 0.2,
-        }
+        args::defaults()
     }
 }
 
@@ -231,10 +230,10 @@ pub fn erase(
         let (index, from, to) = resolve_in(doc, &ids, seg)?;
         let src = &doc.paths[index];
         if src.role == Role::Erase {
-            warnings.push(Warning::new(
-                &at,
-                format!("path {} is itself an eraser patch", src.id),
-            ));
+            warnings.push(
+                Warning::new(&at, format!("path {} is itself an eraser patch", src.id))
+                    .of_kind("the segment is on an eraser patch itself"),
+            );
         }
         let (points, closed) = cover_points(src, from, to, p.margin);
         let width = src.width + 2.0 * p.margin;
@@ -248,10 +247,7 @@ pub fn erase(
             points,
         );
         patch.closed = closed;
-        patch.extra.insert(
-            "erases".into(),
-            json!({ "path": src.id, "index": index, "from": from, "to": to, "line": seg.line }),
-        );
+        patch.erases = Some(segment_ref(src, index, from, to, seg.line));
         paths.push(patch);
     }
     for b in boxes {
@@ -264,7 +260,10 @@ pub fn erase(
                 p.box_width,
                 pts,
             );
-            patch.extra.insert("erases".into(), json!({ "box": b }));
+            patch.erases = Some(Covers::Box(BoxRef {
+                rect: *b,
+                extra: Extra::new(),
+            }));
             paths.push(patch);
         }
     }
@@ -361,10 +360,7 @@ pub fn repaint(doc: &Document, segments: &[Segment]) -> Result<Document> {
             points,
         );
         fix.closed = whole && src.closed;
-        fix.extra.insert(
-            "repaints".into(),
-            json!({ "path": src.id, "index": index, "from": from, "to": to, "line": seg.line }),
-        );
+        fix.repaints = Some(segment_ref(src, index, from, to, seg.line));
         paths.push(fix);
     }
     let mut out = doc.clone();
@@ -372,6 +368,18 @@ pub fn repaint(doc: &Document, segments: &[Segment]) -> Result<Document> {
     out.regions.clear();
     out.flights.clear();
     Ok(out)
+}
+
+/// What a patch or repaint of `from..to` along path `index` covers.
+fn segment_ref(src: &Path, index: usize, from: f64, to: f64, line: usize) -> Covers {
+    Covers::Segment(SegmentRef {
+        path: src.id.clone(),
+        index,
+        from,
+        to,
+        line: Some(line),
+        extra: Extra::new(),
+    })
 }
 
 /// The centre line of a patch over `from..to` of `src`, and whether it is a closed loop.
@@ -534,7 +542,7 @@ mod tests {
             "{:?}",
             e.points
         );
-        assert_eq!(e.extra["erases"]["path"], "p0");
+        assert!(matches!(&e.erases, Some(Covers::Segment(s)) if s.path == "p0" && s.index == 0));
     }
 
     #[test]
@@ -589,7 +597,7 @@ mod tests {
         assert!((f.length() - 1.5).abs() < 1e-12);
         assert_eq!(f.points[0], [1.0, 0.0]);
         assert_eq!(out.paths[1].points, d.paths[0].points);
-        assert_eq!(out.paths[1].extra["repaints"]["line"], 2);
+        assert!(matches!(&out.paths[1].repaints, Some(Covers::Segment(s)) if s.line == Some(2)));
     }
 
     #[test]

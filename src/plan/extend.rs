@@ -31,16 +31,21 @@
 //! doc.wall = Some(Wall { width: Some(10.0), height: Some(5.0), ..Wall::default() });
 //! doc.paths.push(Path::new("p0", Role::Stroke, Color::BLACK, Cap::Thin, 0.02,
 //!     vec![[1.0, 2.0], [2.0, 2.0]]));
-//! let (out, warnings) = run(doc, &Options::default(), &indicatif::ProgressBar::hidden()).unwrap();
-//! assert!(warnings.is_empty());
+//! let mut report = muralist::report::Collect::new();
+//! let (out, stats) = run(doc, &Options::default(), &mut report).unwrap();
+//! assert!(report.warnings.is_empty());
+//! assert_eq!((stats.paths, stats.adjusted), (1, 0));
 //! assert_eq!(out.paths[0].lead_in, Some(vec![[0.7, 2.0], [1.0, 2.0]]));
 //! assert_eq!(out.paths[0].lead_out, Some(vec![[2.0, 2.0], [2.3, 2.0]]));
 //! ```
 
+use crate::args;
 use crate::doc::{Document, Path, Point};
 use crate::error::{Error, Result, Warning};
 use crate::geom::{direction, point_at, polyline_length};
-use indicatif::ProgressBar;
+use crate::plan::Stage;
+use crate::report::Report;
+use std::fmt;
 
 /// Default lead length, metres.
 pub const DEFAULT_LENGTH: f64 = 0.3;
@@ -52,34 +57,67 @@ pub const DEFAULT_WINDOW: f64 = 0.03;
 /// Leads shorter than this are left out, metres.
 const TINY: f64 = 1e-6;
 
-/// How to extend.
-#[derive(Debug, Clone, PartialEq)]
+/// How to extend: the `extend-paths` options, their flags and defaults (written once, here).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct Options {
-    /// Lead length at each end, metres; 0 removes leads.
-    pub length: f64,
+    /// Lead length at each end, metres; 0 removes leads [default: 0.3, or v^2/(2a) with --speed and
+    /// --accel].
+    #[arg(long, value_name = "M", conflicts_with_all = ["speed", "accel"], value_parser = args::non_negative_metres)]
+    pub length: Option<f64>,
+    /// Painting speed to reach along the lead-in, m/s (needs --accel).
+    #[arg(long, value_name = "M/S", requires = "accel", value_parser = args::positive)]
+    pub speed: Option<f64>,
+    /// Acceleration available along the lead, m/s^2 (needs --speed).
+    #[arg(long, value_name = "M/S2", requires = "speed", value_parser = args::positive)]
+    pub accel: Option<f64>,
     /// Lowest height above ground a lead may reach, metres.
+    #[arg(long, value_name = "M", default_value_t = DEFAULT_MIN_HEIGHT, value_parser = args::metres,
+          allow_negative_numbers = true)]
     pub min_height: f64,
-    /// Arc length over which end tangents are estimated, metres.
+    /// Arc length over which the end tangents are estimated, metres.
+    #[arg(long, value_name = "M", default_value_t = DEFAULT_WINDOW, value_parser = args::positive_metres)]
     pub window: f64,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options {
-            length: DEFAULT_LENGTH,
-            min_height: DEFAULT_MIN_HEIGHT,
-            window: DEFAULT_WINDOW,
-        }
+        args::defaults()
     }
 }
 
 impl Options {
+    /// Options with leads of `length` metres and the other defaults.
+    pub fn with_length(length: f64) -> Self {
+        Options {
+            length: Some(length),
+            ..Options::default()
+        }
+    }
+
+    /// The lead length, metres: `length`, else `speed^2 / (2 accel)`, else [`DEFAULT_LENGTH`].
+    pub fn length(&self) -> f64 {
+        match (self.length, self.speed, self.accel) {
+            (Some(l), _, _) => l,
+            (None, Some(v), Some(a)) => v * v / (2.0 * a),
+            _ => DEFAULT_LENGTH,
+        }
+    }
+
     /// Checks that the options make sense; errors are usage errors.
     pub fn check(&self) -> Result<()> {
-        if !(self.length.is_finite() && (0.0..1e3).contains(&self.length)) {
+        match (self.length, self.speed, self.accel) {
+            (None, Some(v), Some(a)) => {
+                length_for(v, a)?;
+            }
+            (None, Some(_), None) | (None, None, Some(_)) => {
+                return Err(Error::Usage("--speed and --accel go together".into()));
+            }
+            _ => {}
+        }
+        let length = self.length();
+        if !(length.is_finite() && (0.0..1e3).contains(&length)) {
             return Err(Error::Usage(format!(
-                "--length must be a number of metres >= 0, found {}",
-                self.length
+                "--length must be a number of metres >= 0 and under 1 km, found {length}"
             )));
         }
         if !(self.min_height.is_finite() && self.min_height.abs() < 1e4) {
@@ -95,6 +133,46 @@ impl Options {
             )));
         }
         Ok(())
+    }
+}
+
+/// The `extend-paths` stage (see [`crate::plan::Stage`]).
+pub struct ExtendPaths;
+
+impl Stage for ExtendPaths {
+    const NAME: &'static str = "extend-paths";
+    type Options = Options;
+    type Stats = Stats;
+
+    fn check(opts: &Options) -> Result<()> {
+        opts.check()
+    }
+
+    fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
+        run(doc, opts, report)
+    }
+}
+
+/// What [`run`] did, for the summary line.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Stats {
+    /// Paths given leads.
+    pub paths: usize,
+    /// Lead length asked for, metres.
+    pub length: f64,
+    /// Paths with a lead bent, shortened or left out to stay in the flyable area.
+    pub adjusted: usize,
+    /// Paths whose spray trigger points were dropped because their leads changed.
+    pub sprays_dropped: usize,
+}
+
+impl fmt::Display for Stats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} path(s) given {:.3} m leads ({} path(s) adjusted)",
+            self.paths, self.length, self.adjusted
+        )
     }
 }
 
@@ -268,15 +346,21 @@ fn start_tangent(points: &[Point], window: f64) -> Option<[f64; 2]> {
         .or_else(|| points.windows(2).find_map(|w| direction(w[0], w[1])))
 }
 
-/// Adds leads to every path of `doc` (see the module docs). `progress` advances per path.
-pub fn run(mut doc: Document, opts: &Options, progress: &ProgressBar) -> Result<(Document, Vec<Warning>)> {
+/// Adds leads to every path of `doc` (see the module docs); warnings go to `report`, whose
+/// progress advances per path.
+pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
     opts.check()?;
-    let mut warnings = Vec::new();
+    let length = opts.length();
+    let mut stats = Stats {
+        paths: doc.paths.len(),
+        length,
+        ..Stats::default()
+    };
     let area = match Area::of(&doc, opts.min_height) {
         Some(a) => a,
         None => {
-            if !doc.paths.is_empty() && opts.length > 0.0 {
-                warnings.push(Warning::new(
+            if !doc.paths.is_empty() && length > 0.0 {
+                report.warn(Warning::new(
                     "wall",
                     "no wall block: leads are not checked against the ground or the wall's edges",
                 ));
@@ -284,46 +368,57 @@ pub fn run(mut doc: Document, opts: &Options, progress: &ProgressBar) -> Result<
             Area::UNLIMITED
         }
     };
-    let mut sprays_dropped = 0;
+    report.start("extending paths", doc.paths.len() as u64);
     for (i, p) in doc.paths.iter_mut().enumerate() {
         let before = (p.lead_in.clone(), p.lead_out.clone());
-        extend_path(p, opts, &area, &mut warnings)
-            .map_err(|what| Error::invalid(format!("paths[{i}]"), format!("path {}: {what}", p.id)))?;
+        let mut adjusted = false;
+        extend_path(p, length, opts.window, &area, &mut |w: Warning| {
+            adjusted = true;
+            report.warn(w);
+        })
+        .map_err(|what| Error::invalid(format!("paths[{i}]"), format!("path {}: {what}", p.id)))?;
+        stats.adjusted += usize::from(adjusted);
         if p.spray.is_some() && (p.lead_in.clone(), p.lead_out.clone()) != before {
             p.spray = None;
-            sprays_dropped += 1;
+            stats.sprays_dropped += 1;
         }
-        progress.inc(1);
+        report.advance(1);
     }
-    progress.finish_and_clear();
-    if sprays_dropped > 0 {
-        warnings.push(Warning::new(
+    report.finish();
+    if stats.sprays_dropped > 0 {
+        report.warn(Warning::new(
             "",
-            format!("dropped the spray trigger points of {sprays_dropped} paths whose leads changed; run plan-spray again"),
+            format!(
+                "dropped the spray trigger points of {} paths whose leads changed; run plan-spray again",
+                stats.sprays_dropped
+            ),
         ));
     }
-    Ok((doc, warnings))
+    Ok((doc, stats))
 }
 
 /// Replaces one path's leads; the error says what is wrong with the path.
-fn extend_path(p: &mut Path, opts: &Options, area: &Area, warnings: &mut Vec<Warning>) -> Result<(), String> {
+fn extend_path(
+    p: &mut Path,
+    length: f64,
+    window: f64,
+    area: &Area,
+    warn: &mut dyn FnMut(Warning),
+) -> Result<(), String> {
     let mut back: Vec<Point> = p.points.clone();
     back.reverse();
-    let (Some(t0), Some(t1)) = (
-        start_tangent(&p.points, opts.window),
-        start_tangent(&back, opts.window),
-    ) else {
+    let (Some(t0), Some(t1)) = (start_tangent(&p.points, window), start_tangent(&back, window)) else {
         return Err("has zero length: it paints nothing and has no direction for a lead".into());
     };
-    if opts.length == 0.0 {
+    if length == 0.0 {
         p.lead_in = None;
         p.lead_out = None;
         return Ok(());
     }
-    let outcome = lead(p.start(), [-t0[0], -t0[1]], opts.length, area);
-    let out_outcome = lead(p.end(), [-t1[0], -t1[1]], opts.length, area);
+    let outcome = lead(p.start(), [-t0[0], -t0[1]], length, area);
+    let out_outcome = lead(p.end(), [-t1[0], -t1[1]], length, area);
     if outcome == Lead::Outside && out_outcome == Lead::Outside {
-        warnings.push(Warning::new(
+        warn(Warning::new(
             &p.id,
             "both ends are outside the flyable area: no leads",
         ));
@@ -331,45 +426,58 @@ fn extend_path(p: &mut Path, opts: &Options, area: &Area, warnings: &mut Vec<War
         p.lead_out = None;
         return Ok(());
     }
-    let lead_in = settle(outcome, &p.id, "lead_in", opts.length, warnings).map(|mut pts| {
+    let lead_in = settle(outcome, &p.id, "lead_in", length, warn).map(|mut pts| {
         pts.reverse();
         pts
     });
     // t1 points backward along the path from its end; the lead-out goes the other way.
-    let lead_out = settle(out_outcome, &p.id, "lead_out", opts.length, warnings);
+    let lead_out = settle(out_outcome, &p.id, "lead_out", length, warn);
     p.lead_in = lead_in;
     p.lead_out = lead_out;
     Ok(())
 }
 
 /// The points of a lead, pushing a warning when it was not the full straight one.
-fn settle(outcome: Lead, id: &str, which: &str, len: f64, warnings: &mut Vec<Warning>) -> Option<Vec<Point>> {
-    let w = |what: String| Warning::new(id, format!("{which} {what}"));
+fn settle(
+    outcome: Lead,
+    id: &str,
+    which: &str,
+    len: f64,
+    warn: &mut dyn FnMut(Warning),
+) -> Option<Vec<Point>> {
+    let mut w = |what: String, kind: &str| warn(Warning::new(id, format!("{which} {what}")).of_kind(kind));
     match outcome {
         Lead::Full(pts) => Some(pts),
         Lead::Bent(pts, limit) => {
-            warnings.push(w(format!(
-                "bent along {} to stay in the flyable area",
-                limit.describe()
-            )));
+            w(
+                format!("bent along {} to stay in the flyable area", limit.describe()),
+                "lead bent along the edge of the flyable area",
+            );
             Some(pts)
         }
         Lead::Short(pts, limit) => {
             let l = polyline_length(&pts);
-            warnings.push(w(format!(
-                "shortened from {len:.3} m to {l:.3} m: it would cross {}",
-                limit.describe()
-            )));
+            w(
+                format!(
+                    "shortened from {len:.3} m to {l:.3} m: it would cross {}",
+                    limit.describe()
+                ),
+                "lead shortened at the edge of the flyable area",
+            );
             Some(pts)
         }
         Lead::None(limit) => {
-            warnings.push(w(format!("left out: the path ends on {}", limit.describe())));
+            w(
+                format!("left out: the path ends on {}", limit.describe()),
+                "lead left out: the path ends on the edge of the flyable area",
+            );
             None
         }
         Lead::Outside => {
-            warnings.push(w(
-                "left out: the path's end is outside the flyable area".to_string()
-            ));
+            w(
+                "left out: the path's end is outside the flyable area".to_string(),
+                "lead left out: the path's end is outside the flyable area",
+            );
             None
         }
     }
@@ -398,7 +506,9 @@ mod tests {
     }
 
     fn go(doc: Document, opts: &Options) -> (Document, Vec<Warning>) {
-        run(doc, opts, &ProgressBar::hidden()).unwrap()
+        let mut c = crate::report::Collect::new();
+        let (doc, _) = run(doc, opts, &mut c).unwrap();
+        (doc, c.warnings)
     }
 
     fn close(a: Point, b: Point) -> bool {
@@ -427,7 +537,7 @@ mod tests {
         let (none, _) = go(
             twice,
             &Options {
-                length: 0.0,
+                length: Some(0.0),
                 ..Options::default()
             },
         );
@@ -504,7 +614,7 @@ mod tests {
     #[test]
     fn zero_length_paths_are_bad_input() {
         let d = doc_with(vec![path(vec![[1.0, 1.0], [1.0, 1.0]])], None);
-        let e = run(d, &Options::default(), &ProgressBar::hidden()).unwrap_err();
+        let e = run(d, &Options::default(), &mut crate::report::Quiet).unwrap_err();
         assert_eq!(e.exit_code(), 2);
         assert!(
             e.to_string().starts_with("paths[0]: path p7: has zero length"),

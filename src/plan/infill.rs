@@ -58,17 +58,14 @@
 //! are dropped with a warning.
 //!
 //! ```
-//! use muralist::doc::{Color, Document, Extra, FillRule, Region};
+//! use muralist::doc::{Color, Document, FillRule, Region};
 //! use muralist::plan::infill::{Options, run};
+//! use muralist::report::Collect;
 //! let mut doc = Document::default();
-//! doc.regions.push(Region {
-//!     id: "r0".into(),
-//!     color: Color::BLACK,
-//!     fill_rule: FillRule::Nonzero,
-//!     rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]],
-//!     extra: Extra::new(),
-//! });
-//! let (out, _warnings) = run(doc, &Options::default(), &indicatif::ProgressBar::hidden()).unwrap();
+//! doc.regions.push(Region::new("r0", Color::BLACK, FillRule::Nonzero,
+//!     vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]));
+//! let (out, stats) = run(doc, &Options::default(), &mut Collect::new()).unwrap();
+//! assert_eq!(stats.paths, 19);
 //! assert!(out.regions.is_empty());
 //! // 1 m tall, 0.1 m cap, 0.05 m spacing: 19 lines from y = 0.05 to 0.95, ends 0.05 m inside.
 //! assert_eq!(out.paths.len(), 19);
@@ -77,12 +74,15 @@
 //! assert_eq!(out.paths[1].points, vec![[0.95, 0.1], [0.05, 0.1]]);
 //! ```
 
+use crate::args;
 use crate::doc::{Cap, Document, FillRule, Path, Point, Region, Role};
 use crate::error::{Error, Result, Warning};
-use indicatif::ProgressBar;
+use crate::plan::Stage;
+use crate::report::Report;
 use rstar::RTree;
 use rstar::primitives::GeomWithData;
 use std::collections::HashSet;
+use std::fmt;
 
 /// Default wide-cap spray width, metres: a typical flat fan cap at the drone's standoff.
 pub const DEFAULT_CAP_WIDTH: f64 = 0.10;
@@ -106,50 +106,87 @@ pub const DEFAULT_OUTLINE_WIDTH: f64 = 0.02;
 /// Most scanlines over one region: beyond this the spacing is surely a unit mistake.
 const MAX_LINES: f64 = 5.0e6;
 
-/// How to fill.
-#[derive(Debug, Clone, PartialEq)]
+/// How to fill: the `infill` options, their flags and defaults (written once, here).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct Options {
-    /// Painted width of the wide cap, metres; the `width` of every fill path.
+    /// Painted width of the wide (flat fan) cap, metres; the width of every fill line.
+    #[arg(long, value_name = "M", default_value_t = DEFAULT_CAP_WIDTH, value_parser = args::positive_metres)]
     pub cap_width: f64,
-    /// Overlap of neighbouring lines as a fraction of `cap_width`, in `[0, 1)`.
+    /// Overlap of neighbouring lines, fraction of the cap width in [0, 1).
+    #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_OVERLAP, value_parser = args::non_negative)]
     pub overlap: f64,
-    /// Distance between lines, metres; `None` derives it from `cap_width` and `overlap`.
+    /// Distance between lines, metres [default: cap width x (1 - overlap), 0.05].
+    #[arg(long, value_name = "M", value_parser = args::positive_metres)]
     pub spacing: Option<f64>,
-    /// Hatch direction, radians counter-clockwise from the wall's x axis.
+    /// Hatch direction, degrees counter-clockwise from horizontal (radians inside the code).
+    #[arg(long, value_name = "DEG", default_value = "0", value_parser = args::degrees, allow_negative_numbers = true)]
     pub angle: f64,
-    /// Crossings closer than this are merged, metres.
+    /// Crossings closer than this are merged (no stray dots from slivers), metres.
+    #[arg(long, value_name = "M", default_value_t = DEFAULT_MIN_GAP, value_parser = args::non_negative_metres)]
     pub min_gap: f64,
     /// Shortest fill line kept, metres.
+    #[arg(long, value_name = "M", default_value_t = DEFAULT_MIN_LENGTH, value_parser = args::positive_metres)]
     pub min_length: f64,
-    /// How far line ends stay inside the boundary, metres; `None` is [`DEFAULT_INSET`] times the
-    /// cap width.
+    /// How far line ends stay inside the boundary, metres [default: half the cap width, 0.05].
+    #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub inset: Option<f64>,
-    /// Narrowest span painted, metres; `None` is [`DEFAULT_THIN`] times the cap width.
+    /// Narrowest part of a region still painted (with a short centred line), metres [default: 0.8 x
+    /// cap width, 0.08].
+    #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub thin: Option<f64>,
     /// Half-height of the band of sub-scanlines whose spans are intersected, metres; `None` is
-    /// `(cap_width - spacing) / 4` (see the module docs).
+    /// `(cap_width - spacing) / 4` (see the module docs). Not a flag.
+    #[arg(skip)]
     pub band: Option<f64>,
-    /// Also stroke each region's boundary with the thin cap.
+    /// Also stroke each region's boundary with the thin cap, just inside it.
+    #[arg(long)]
     pub outline: bool,
     /// Width of the outline stroke, metres.
+    #[arg(long, value_name = "M", default_value_t = DEFAULT_OUTLINE_WIDTH, value_parser = args::positive_metres)]
     pub outline_width: f64,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options {
-            cap_width: DEFAULT_CAP_WIDTH,
-            overlap: DEFAULT_OVERLAP,
-            spacing: None,
-            angle: 0.0,
-            min_gap: DEFAULT_MIN_GAP,
-            min_length: DEFAULT_MIN_LENGTH,
-            inset: None,
-            band: None,
-            thin: None,
-            outline: false,
-            outline_width: DEFAULT_OUTLINE_WIDTH,
-        }
+        args::defaults()
+    }
+}
+
+/// The `infill` stage (see [`crate::plan::Stage`]).
+pub struct Infill;
+
+impl Stage for Infill {
+    const NAME: &'static str = "infill";
+    type Options = Options;
+    type Stats = Stats;
+
+    fn check(opts: &Options) -> Result<()> {
+        opts.check()
+    }
+
+    fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
+        run(doc, opts, report)
+    }
+}
+
+/// What [`run`] did, for the summary line.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Stats {
+    /// Regions filled.
+    pub regions: usize,
+    /// Fill and outline paths made.
+    pub paths: usize,
+    /// Distance between lines, metres.
+    pub spacing: f64,
+}
+
+impl fmt::Display for Stats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} region(s) filled with {} path(s), {:.3} m apart",
+            self.regions, self.paths, self.spacing
+        )
     }
 }
 
@@ -217,17 +254,20 @@ impl Options {
     }
 }
 
-/// Fills every region of `doc`, removing them, and returns the new document and its warnings.
-///
-/// `progress` advances by one per region.
-pub fn run(mut doc: Document, opts: &Options, progress: &ProgressBar) -> Result<(Document, Vec<Warning>)> {
+/// Fills every region of `doc`, removing them; warnings go to `report`, whose progress advances
+/// by one per region.
+pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
     opts.check()?;
-    let mut warnings = Vec::new();
+    let mut stats = Stats {
+        regions: doc.regions.len(),
+        spacing: opts.spacing(),
+        ..Stats::default()
+    };
     if doc.regions.is_empty() {
-        return Ok((doc, warnings));
+        return Ok((doc, stats));
     }
     if opts.spacing() > opts.cap_width {
-        warnings.push(Warning::new(
+        report.warn(Warning::new(
             "--spacing",
             format!(
                 "lines {} m apart with a {} m cap leave unpainted stripes between them",
@@ -238,6 +278,7 @@ pub fn run(mut doc: Document, opts: &Options, progress: &ProgressBar) -> Result<
     }
     let mut ids: HashSet<String> = doc.paths.iter().map(|p| p.id.clone()).collect();
     let mut new_paths = Vec::new();
+    report.start("filling regions", doc.regions.len() as u64);
     for (i, region) in doc.regions.iter().enumerate() {
         let at = format!("regions[{i}]");
         let (paths, w) = fill_region(region, opts, &at)?;
@@ -253,27 +294,30 @@ pub fn run(mut doc: Document, opts: &Options, progress: &ProgressBar) -> Result<
             }
         }
         if paths.is_empty() {
-            warnings.push(Warning::new(
+            report.warn(Warning::new(
                 &region.id,
                 "region is too small or thin for the cap: no fill lines",
             ));
         }
-        warnings.extend(w);
+        for w in w {
+            report.warn(w);
+        }
         new_paths.extend(paths);
-        progress.inc(1);
+        report.advance(1);
     }
-    progress.finish_and_clear();
+    report.finish();
     if !doc.flights.is_empty() {
-        warnings.push(Warning::new(
+        report.warn(Warning::new(
             "flights",
             "dropped: infill changes path indices; run plan-spray again",
         ));
         doc.flights.clear();
     }
+    stats.paths = new_paths.len();
     doc.regions.clear();
     new_paths.append(&mut doc.paths);
     doc.paths = new_paths;
-    Ok((doc, warnings))
+    Ok((doc, stats))
 }
 
 /// Fill (and outline) paths for one region, in drawing order. `at` names it in errors.
@@ -343,7 +387,8 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
             vec![unrotate([a, y]), unrotate([b, y])],
         );
         p.points = p.points.iter().map(|q| [clean(q[0]), clean(q[1])]).collect();
-        // The region's unknown fields (its SVG `source`, a crew's notes) live on in its lines.
+        // The region's SVG `source` and unknown fields (a crew's notes) live on in its lines.
+        p.source = region.source.clone();
         p.extra = region.extra.clone();
         out.push(p);
     }
@@ -361,6 +406,7 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
                 ring,
             );
             p.closed = true;
+            p.source = region.source.clone();
             p.extra = region.extra.clone();
             out.push(p);
         }
@@ -701,26 +747,22 @@ fn outline_rings(region: &Region, d: f64) -> Vec<Vec<Point>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::doc::{Color, Extra};
+    use crate::doc::Color;
+    use crate::report::Collect;
 
     fn square(x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<Point> {
         vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]
     }
 
     fn region(rule: FillRule, rings: Vec<Vec<Point>>) -> Region {
-        Region {
-            id: "r3".into(),
-            color: Color::BLACK,
-            fill_rule: rule,
-            rings,
-            extra: Extra::new(),
-        }
+        Region::new("r3", Color::BLACK, rule, rings)
     }
 
     #[test]
     fn lines_and_outlines_carry_the_regions_unknown_fields() {
         let mut r = region(FillRule::Nonzero, vec![square(0.0, 0.0, 1.0, 1.0)]);
-        r.extra.insert("source".into(), "hull".into());
+        r.source = Some("hull".into());
+        r.extra.insert("crew".into(), "north".into());
         let opts = Options {
             outline: true,
             ..Options::default()
@@ -731,7 +773,7 @@ mod tests {
         assert!(
             paths
                 .iter()
-                .all(|p| p.extra.get("source").and_then(|v| v.as_str()) == Some("hull"))
+                .all(|p| p.source.as_deref() == Some("hull") && p.extra["crew"] == "north")
         );
     }
 
@@ -867,14 +909,16 @@ mod tests {
             ..Document::default()
         };
         let r = region(FillRule::Nonzero, vec![square(0.0, 0.0, 1.0, 1.0)]);
-        let hidden = ProgressBar::hidden();
-        let (_, w) = run(doc(r.clone()), &Options::default(), &hidden).unwrap();
-        assert!(w.is_empty(), "{w:?}");
+        let mut c = Collect::new();
+        run(doc(r.clone()), &Options::default(), &mut c).unwrap();
+        assert!(c.warnings.is_empty(), "{:?}", c.warnings);
         let wide = Options {
             spacing: Some(0.15),
             ..Options::default()
         };
-        let (_, w) = run(doc(r), &wide, &hidden).unwrap();
+        let mut c = Collect::new();
+        run(doc(r), &wide, &mut c).unwrap();
+        let w = c.warnings;
         assert_eq!(w.len(), 1);
         assert!(w[0].what.contains("unpainted stripes"), "{}", w[0].what);
     }

@@ -49,14 +49,17 @@
 //! name path indices that sorting changes. Reversing a path swaps its lead-in and lead-out and
 //! drops its `spray` (which depends on the direction); rotating a loop drops its leads and spray.
 
+use crate::args;
 use crate::doc::{Color, Document, Path, Point, bounds_of};
 use crate::error::{Error, Result, Warning};
 use crate::geom::dist;
-use indicatif::ProgressBar;
+use crate::plan::Stage;
+use crate::report::Report;
 use rstar::primitives::GeomWithData;
 use rstar::{AABB, RTree, RTreeNode};
 use std::cmp::Ordering;
 use std::collections::{BinaryHeap, VecDeque};
+use std::fmt;
 use std::time::{Duration, Instant};
 
 /// What the order optimises.
@@ -93,43 +96,97 @@ pub enum Side {
     TopRight,
 }
 
-/// How to sort.
-#[derive(Debug, Clone)]
+/// How to sort: the `sort-paths` options, their flags and defaults (written once, here).
+#[derive(Debug, Clone, clap::Args)]
 pub struct Options {
-    /// What to optimise.
+    /// What to optimise: `height` (short travel while painting from the --from side onwards) or
+    /// `travel` (least pen-up travel: greedy matching, then 2-opt, or-opt and perturbations).
+    #[arg(long, value_enum, default_value = "height")]
     pub objective: Objective,
-    /// `W`, the weight of the height terms in the rank (dimensionless, >= 0). Default 1.
+    /// Weight W of the height terms in the rank, dimensionless, >= 0; 0 is plain nearest neighbour.
+    #[arg(long, value_name = "W", default_value = "1", value_parser = args::non_negative)]
     pub height_weight: f64,
-    /// Where painting starts and which way heights grow. Default [`Side::Bottom`].
+    /// Where painting starts: bottom, top, left, right (an edge: heights are distances from it), or
+    /// bottom-left, bottom-right, top-left, top-right (a corner: heights are measured from it along
+    /// the bounding box's diagonal, towards the opposite corner).
+    #[arg(long = "from", value_enum, value_name = "SIDE", default_value = "bottom")]
     pub from: Side,
-    /// The first point, metres; default the middle of the start side (or the start corner) of
-    /// the drawing's bounding box.
+    /// The first point X,Y, metres, wall frame [default: the middle of the --from side of the
+    /// drawing's bounding box, or its --from corner].
+    #[arg(long, value_name = "X,Y", value_parser = args::pair, allow_hyphen_values = true)]
     pub start: Option<Point>,
-    /// Colours painted first, in this order; other colours follow in order of first appearance.
+    /// Colours in painting order, comma-separated `#rrggbb`; unlisted colours follow in order of
+    /// first appearance [default: order of first appearance].
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
     pub color_order: Vec<Color>,
-    /// Keep regions instead of refusing a document that still has some.
+    /// Keep regions that were not infilled instead of refusing the document (they stay unsorted).
+    #[arg(long)]
     pub allow_regions: bool,
-    /// Time box of the improvement phase of [`Objective::Travel`]. Default 2 s.
+    /// Time box of the improvement phase of `--objective travel`, seconds.
+    #[arg(long = "improve-seconds", value_name = "S", default_value = "2", value_parser = improve_time)]
     pub improve: Duration,
+}
+
+/// Parses `--improve-seconds` (see [`args::seconds`]).
+fn improve_time(s: &str) -> std::result::Result<Duration, String> {
+    args::seconds(s).map(Duration::from_secs_f64)
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options {
-            objective: Objective::Height,
-            height_weight: 1.0,
-            from: Side::Bottom,
-            start: None,
-            color_order: Vec::new(),
-            allow_regions: false,
-            improve: Duration::from_secs(2),
+        args::defaults()
+    }
+}
+
+/// The `sort-paths` stage (see [`crate::plan::Stage`]).
+pub struct SortPaths;
+
+impl Stage for SortPaths {
+    const NAME: &'static str = "sort-paths";
+    type Options = Options;
+    type Stats = Summary;
+
+    fn check(opts: &Options) -> Result<()> {
+        check_options(opts)
+    }
+
+    fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Summary)> {
+        run(doc, opts, report)
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "{} path(s): travel {:.2} m -> {:.2} m, {} reversed, {} loop(s) rotated",
+            self.paths, self.travel_before, self.travel_after, self.reversed, self.rotated
+        )?;
+        if self.objective == Objective::Travel {
+            write!(
+                f,
+                ", {} 2-opt + {} or-opt move(s), {} kick(s) kept{}",
+                self.two_opt_moves,
+                self.or_opt_moves,
+                self.kicks_kept,
+                if self.converged {
+                    ""
+                } else {
+                    " (stopped by --improve-seconds)"
+                }
+            )?;
         }
+        Ok(())
     }
 }
 
 /// What sorting did, for the summary line.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
+    /// Paths sorted.
+    pub paths: usize,
+    /// The objective used.
+    pub objective: Objective,
     /// Pen-up travel of the input order, metres (sum of gaps between consecutive paths).
     pub travel_before: f64,
     /// Pen-up travel of the output order, metres.
@@ -155,11 +212,20 @@ pub fn travel(paths: &[Path]) -> f64 {
     paths.windows(2).map(|w| dist(w[0].end(), w[1].start())).sum()
 }
 
-/// Sorts the document's paths (see the module docs). `progress` counts placed paths.
-pub fn sort(
+/// Sorts the document's paths (see the module docs); warnings go to `report`, whose progress
+/// counts placed paths.
+pub fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Summary)> {
+    let (doc, warnings, summary) = sort(doc, opts, report)?;
+    for w in warnings {
+        report.warn(w);
+    }
+    Ok((doc, summary))
+}
+
+fn sort(
     mut doc: Document,
     opts: &Options,
-    progress: &ProgressBar,
+    progress: &mut dyn Report,
 ) -> Result<(Document, Vec<Warning>, Summary)> {
     check_options(opts)?;
     let mut warnings = Vec::new();
@@ -183,9 +249,16 @@ pub fn sort(
         doc.flights.clear();
     }
     let mut summary = Summary {
+        paths: doc.paths.len(),
+        objective: opts.objective,
         travel_before: travel(&doc.paths),
+        travel_after: 0.0,
+        reversed: 0,
+        rotated: 0,
+        two_opt_moves: 0,
+        or_opt_moves: 0,
+        kicks_kept: 0,
         converged: true,
-        ..Summary::default()
     };
     let Some(bbox) = bounds_of(doc.paths.iter().flat_map(|p| p.points.iter())) else {
         return Ok((doc, warnings, summary));
@@ -194,7 +267,7 @@ pub fn sort(
     let anchor = opts.start.unwrap_or_else(|| frame.anchor());
     let groups = colour_groups(&doc.paths, &opts.color_order, &mut warnings);
 
-    progress.set_length(doc.paths.len() as u64);
+    progress.start("sorting", doc.paths.len() as u64);
     // The improvement budget, shared by the groups in proportion to their sizes.
     let mut budget = opts.improve;
     let mut remaining = doc.paths.len();
@@ -209,14 +282,14 @@ pub fn sort(
                 opts.height_weight,
                 prev,
                 gi == 0,
-                progress,
+                &mut *progress,
             ),
             Objective::Travel => {
                 // The first group's start is free unless --start fixes it.
                 let fixed_start = (gi > 0 || opts.start.is_some()).then_some(prev);
                 let mut chosen = greedy_matching(&doc.paths, group, prev);
                 rotate_loops(&doc.paths, &mut chosen, fixed_start);
-                progress.inc(group.len() as u64);
+                progress.advance(group.len() as u64);
                 let now = Instant::now();
                 if chosen.len() > 1 {
                     let share = budget.mul_f64(group.len() as f64 / remaining.max(1) as f64);
@@ -265,7 +338,7 @@ pub fn sort(
         ));
     }
     summary.travel_after = travel(&doc.paths);
-    progress.finish_and_clear();
+    progress.finish();
     Ok((doc, warnings, summary))
 }
 
@@ -282,6 +355,12 @@ fn check_options(opts: &Options) -> Result<()> {
         return Err(Error::Usage(
             "--start must be two finite numbers X,Y (metres)".into(),
         ));
+    }
+    if opts.improve > Duration::from_secs(10_000_000) {
+        return Err(Error::Usage(format!(
+            "--improve-seconds must be at most 10^7 seconds, found {}",
+            opts.improve.as_secs_f64()
+        )));
     }
     Ok(())
 }
@@ -502,7 +581,7 @@ fn greedy(
     w: f64,
     mut prev: Point,
     by_distance_first: bool,
-    progress: &ProgressBar,
+    progress: &mut dyn Report,
 ) -> Vec<Choice> {
     let (cands, ranges) = candidates(paths, group, frame, w);
     let items: Vec<Item> = cands
@@ -532,10 +611,10 @@ fn greedy(
         }
         use_z = true;
         if out.len().is_multiple_of(1024) {
-            progress.inc(1024);
+            progress.advance(1024);
         }
     }
-    progress.inc((out.len() % 1024) as u64);
+    progress.advance((out.len() % 1024) as u64);
     out
 }
 
@@ -1217,7 +1296,7 @@ mod tests {
             paths,
             ..Document::default()
         };
-        sort(doc, opts, &ProgressBar::hidden()).expect("sorts")
+        sort(doc, opts, &mut crate::report::Quiet).expect("sorts")
     }
 
     #[test]
@@ -1304,9 +1383,10 @@ mod tests {
             color: Color::BLACK,
             fill_rule: crate::doc::FillRule::Nonzero,
             rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]],
+            source: None,
             extra: Default::default(),
         });
-        let e = sort(doc.clone(), &Options::default(), &ProgressBar::hidden()).unwrap_err();
+        let e = sort(doc.clone(), &Options::default(), &mut crate::report::Quiet).unwrap_err();
         assert_eq!(e.exit_code(), 2);
         assert!(e.to_string().contains("run infill first"), "{e}");
         doc.flights.push(crate::doc::Flight {
@@ -1314,13 +1394,16 @@ mod tests {
             color: Color::BLACK,
             paint_g: 1.0,
             time_s: 1.0,
+            can: None,
+            fresh_can: None,
+            limit: None,
             extra: Default::default(),
         });
         let opts = Options {
             allow_regions: true,
             ..Options::default()
         };
-        let (d, w, _) = sort(doc, &opts, &ProgressBar::hidden()).unwrap();
+        let (d, w, _) = sort(doc, &opts, &mut crate::report::Quiet).unwrap();
         assert_eq!(d.regions.len(), 1);
         assert!(d.flights.is_empty());
         assert!(w.iter().any(|w| w.at == "flights"));
@@ -1404,7 +1487,7 @@ mod tests {
             0.0,
             [0.0, 0.0],
             true,
-            &ProgressBar::hidden(),
+            &mut crate::report::Quiet,
         );
         let cost = |ch: &[Choice]| -> f64 {
             dist([0.0, 0.0], ch[0].start(&paths))

@@ -66,12 +66,17 @@
 //! assert!(warnings.is_empty());
 //! ```
 
-use crate::doc::{Cap, Color, Document, Extra, Flight, Path, Point, Spray};
+use crate::args;
+use crate::doc::{Cap, Color, Document, Extra, Flight, Limit, Path, Point, Spray};
 use crate::error::{Error, Result, Warning};
 use crate::geom::{direction, dist, polyline_length};
+use crate::plan::Stage;
 use crate::plan::extend::{Area, DEFAULT_MIN_HEIGHT};
+use crate::report::Report;
 use serde::Serialize;
 use std::collections::BTreeMap;
+use std::fmt;
+use std::path::PathBuf;
 
 /// What to do when a lead-in or lead-out is too short for the valve latency and braking.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -82,76 +87,122 @@ pub enum ShortLead {
     Slow,
 }
 
-/// The planning parameters; [`Params::default`] holds the documented defaults.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Params {
-    /// Painting speed for thin-cap paths, m/s.
+/// The planning options of `plan-spray`, their flags and their defaults (written once, here).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
+pub struct Options {
+    /// Painting speed for thin-cap paths (lines), m/s.
+    #[arg(long, default_value = "0.6", value_name = "M/S", value_parser = args::positive)]
     pub speed: f64,
     /// Painting speed for wide-cap paths (fills), m/s.
+    #[arg(long, default_value = "0.4", value_name = "M/S", value_parser = args::positive)]
     pub fill_speed: f64,
-    /// Target paint density, g/m²; when set, speed = flow / (density * width) for every path.
+    /// Target paint density, g/m²: sets every path's speed to flow / (density * width),
+    /// overriding --speed and --fill-speed. Default: unset.
+    #[arg(long, value_name = "G/M2", value_parser = args::positive)]
     pub density: Option<f64>,
     /// Paint flow through a thin cap, g/s.
+    #[arg(long, default_value = "1.0", value_name = "G/S", value_parser = args::positive)]
     pub flow: f64,
-    /// Paint flow through a wide (fat, fan) cap, g/s.
+    /// Paint flow through a wide (fat/fan) cap, g/s.
+    #[arg(long, default_value = "2.0", value_name = "G/S", value_parser = args::positive)]
     pub fill_flow: f64,
-    /// Delay from the open command to paint on the wall, s.
+    /// Valve opening latency: command to paint on the wall, seconds.
+    #[arg(long, default_value = "0.15", value_name = "S", value_parser = args::seconds)]
     pub latency: f64,
-    /// Delay from the close command to paint stopping, s.
-    pub close_latency: f64,
-    /// What to do with too-short leads.
+    /// Valve closing latency: command to paint stopping, seconds. Default: --latency.
+    #[arg(long, value_name = "S", value_parser = args::seconds)]
+    pub close_latency: Option<f64>,
+    /// Too-short lead-in/out: `lengthen` it along its tangent (keeps the speed) or `slow` the
+    /// path to what the leads allow (more paint per metre).
+    #[arg(long, value_enum, value_name = "POLICY", default_value_t = ShortLead::Lengthen)]
     pub short_lead: ShortLead,
-    /// Slowest acceptable painting speed for [`ShortLead::Slow`], m/s.
+    /// Slowest painting speed `--short-lead slow` may choose before lengthening instead, m/s.
+    #[arg(long, default_value = "0.1", value_name = "M/S", value_parser = args::positive)]
     pub min_speed: f64,
     /// Acceleration and braking limit, m/s².
+    #[arg(long, default_value = "1.0", value_name = "M/S2", value_parser = args::positive)]
     pub accel: f64,
-    /// Lowest height above ground a lengthened lead may reach, metres (as `extend-paths`).
+    /// Lowest height above ground a lengthened lead may reach (else the path is slowed), metres.
+    #[arg(long, default_value_t = DEFAULT_MIN_HEIGHT, value_name = "M", value_parser = args::metres,
+          allow_negative_numbers = true)]
     pub min_height: f64,
     /// Cruise speed between paths, m/s.
+    #[arg(long, default_value = "1.5", value_name = "M/S", value_parser = args::positive)]
     pub travel_speed: f64,
-    /// Fixed time to arm, spin up and lift off to a hover, s.
+    /// Fixed time to arm and take off to a hover, seconds.
+    #[arg(long = "takeoff-s", default_value = "20", value_name = "S", value_parser = args::seconds)]
     pub takeoff_s: f64,
-    /// Fixed time for the final descent, touch-down and disarm, s.
+    /// Fixed time for touch-down and disarm, seconds.
+    #[arg(long = "landing-s", default_value = "20", value_name = "S", value_parser = args::seconds)]
     pub landing_s: f64,
-    /// Wall x of the take-off and landing spot (on the ground); `None`: the middle of the paths.
+    /// Wall x of the take-off/landing spot on the ground, metres. Default: the middle of the paths.
+    #[arg(long = "home", value_name = "M", value_parser = args::metres, allow_negative_numbers = true)]
     pub home_x: Option<f64>,
     /// Usable battery time per flight, minutes.
+    #[arg(long, default_value = "10", value_name = "MIN", value_parser = args::positive)]
     pub flight_minutes: f64,
     /// Battery time held back for a safe landing, minutes.
+    #[arg(long, default_value = "1.5", value_name = "MIN", value_parser = args::non_negative)]
     pub reserve_minutes: f64,
-    /// Usable paint in one can, grams.
+    /// Usable paint per can, grams.
+    #[arg(long, default_value = "300", value_name = "G", value_parser = args::positive)]
     pub can_grams: f64,
-    /// Ground time between flights (battery and can change), minutes: only for the day total.
+    /// Ground time per battery/can change, minutes (only for the day's total).
+    #[arg(long, default_value = "5", value_name = "MIN", value_parser = args::non_negative)]
     pub swap_minutes: f64,
+    /// Also write the summary as JSON to FILE (with the document: both or neither).
+    #[arg(long, value_name = "FILE")]
+    pub json_summary: Option<PathBuf>,
 }
 
-impl Default for Params {
+/// The older name of [`Options`].
+pub type Params = Options;
+
+impl Default for Options {
     fn default() -> Self {
-        Params {
-            speed: 0.6,
-            fill_speed: 0.4,
-            density: None,
-            flow: 1.0,
-            fill_flow: 2.0,
-            latency: 0.15,
-            close_latency: 0.15,
-            short_lead: ShortLead::Lengthen,
-            min_speed: 0.1,
-            accel: 1.0,
-            min_height: DEFAULT_MIN_HEIGHT,
-            travel_speed: 1.5,
-            takeoff_s: 20.0,
-            landing_s: 20.0,
-            home_x: None,
-            flight_minutes: 10.0,
-            reserve_minutes: 1.5,
-            can_grams: 300.0,
-            swap_minutes: 5.0,
-        }
+        args::defaults()
     }
 }
 
-impl Params {
+/// The `plan-spray` stage (see [`crate::plan::Stage`]).
+pub struct PlanSpray;
+
+impl Stage for PlanSpray {
+    const NAME: &'static str = "plan-spray";
+    type Options = Options;
+    type Stats = Summary;
+
+    fn check(opts: &Options) -> Result<()> {
+        opts.check()
+    }
+
+    fn run(doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Summary)> {
+        run(doc, opts, report)
+    }
+
+    fn outputs(opts: &Options, summary: &Summary) -> Result<Vec<(PathBuf, Vec<u8>)>> {
+        let Some(path) = &opts.json_summary else {
+            return Ok(Vec::new());
+        };
+        let mut json = serde_json::to_string_pretty(summary)
+            .map_err(|e| Error::Runtime(format!("cannot serialise the summary: {e}")))?;
+        json.push('\n');
+        Ok(vec![(path.clone(), json.into_bytes())])
+    }
+}
+
+impl fmt::Display for Summary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.lines().join("\n"))
+    }
+}
+
+impl Options {
+    /// The closing latency, seconds: `close_latency`, else `latency`.
+    pub fn close_latency(&self) -> f64 {
+        self.close_latency.unwrap_or(self.latency)
+    }
+
     /// Checks that every parameter is finite and in range (a usage error otherwise).
     pub fn check(&self) -> Result<()> {
         let positive = [
@@ -174,7 +225,7 @@ impl Params {
         }
         let non_negative = [
             (self.latency, "--latency"),
-            (self.close_latency, "--close-latency"),
+            (self.close_latency(), "--close-latency"),
             (self.takeoff_s, "--takeoff-s"),
             (self.landing_s, "--landing-s"),
             (self.reserve_minutes, "--reserve-minutes"),
@@ -425,7 +476,7 @@ pub struct FlightSummary {
     /// Flight time, minutes.
     pub minutes: f64,
     /// What ended the flight: `battery`, `can`, `colour` or `last`.
-    pub limit: &'static str,
+    pub limit: Limit,
 }
 
 /// Totals for one colour in the [`Summary`].
@@ -678,37 +729,65 @@ fn plan_path(path: &mut Path, at: &str, p: &Params, area: Option<&Area>, adj: &m
     }
     let lin = lead_len(&path.lead_in);
     let on = (lin - v * p.latency).max(0.0);
-    let mut off = lin + path.length() - v * p.close_latency;
+    let mut off = lin + path.length() - v * p.close_latency();
     if off < on {
         adj.close_early.push(path.id.clone());
         off = on;
     }
     path.speed = Some(v);
-    let mut extra = Extra::new();
-    extra.insert("close_latency".into(), p.close_latency.into());
+    // A re-plan keeps what others wrote in the spray block (the unknown-field rule).
+    let extra = path.spray.take().map(|s| s.extra).unwrap_or_default();
     path.spray = Some(Spray {
         on,
         off,
         latency: p.latency,
+        close_latency: Some(p.close_latency()),
         extra,
     });
     Ok(())
 }
 
-/// Plans a document: speeds, valve timing, flights; returns the document, its summary and warnings.
-pub fn plan(mut doc: Document, p: &Params) -> Result<(Document, Summary, Vec<Warning>)> {
+/// The stage: plans a document (speeds, valve timing, flights); warnings go to `report`, and the
+/// summary comes back as the stats.
+///
+/// Flights are rebuilt; a new flight over the same path range as an old one keeps the old one's
+/// unknown fields (a crew's notes on a flight survive a re-plan that does not move it).
+pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(Document, Summary)> {
     p.check()?;
     let mut adj = Adjusted::default();
     let area = Area::of(&doc, p.min_height);
+    report.start("planning paths", doc.paths.len() as u64);
     for (i, path) in doc.paths.iter_mut().enumerate() {
         plan_path(path, &format!("paths[{i}]"), p, area.as_ref(), &mut adj)?;
+        report.advance(1);
     }
-    let mut warnings = adjustment_warnings(&adj, p);
-    let (flights, fsum) = split_flights(&doc, p)?;
+    report.finish();
+    for w in adjustment_warnings(&adj, p) {
+        report.warn(w);
+    }
+    let (mut flights, fsum) = split_flights(&doc, p)?;
+    let old: std::collections::HashMap<[usize; 2], Extra> = std::mem::take(&mut doc.flights)
+        .into_iter()
+        .map(|f| (f.paths, f.extra))
+        .collect();
+    for f in &mut flights {
+        if let Some(extra) = old.get(&f.paths) {
+            f.extra = extra.clone();
+        }
+    }
     doc.flights = flights;
-    warnings.extend(colour_run_warning(&doc));
+    if let Some(w) = colour_run_warning(&doc) {
+        report.warn(w);
+    }
     let summary = summarise(&doc, p, fsum, &adj);
-    Ok((doc, summary, warnings))
+    Ok((doc, summary))
+}
+
+/// [`run`] with the warnings returned in a list: for callers without a reporter.
+pub fn plan(doc: Document, p: &Options) -> Result<(Document, Summary, Vec<Warning>)> {
+    let mut c = crate::report::Collect::new();
+    let (doc, summary) = run(doc, p, &mut c)?;
+    Ok((doc, summary, c.warnings))
 }
 
 fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
@@ -825,7 +904,7 @@ fn colour_run_warning(doc: &Document) -> Option<Warning> {
 struct FlightInfo {
     can: usize,
     fresh: bool,
-    limit: &'static str,
+    limit: Limit,
 }
 
 /// Cuts the planned paths into flights (greedy, in drawing order).
@@ -879,18 +958,18 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
         let mut j = i + 1;
         let limit = loop {
             if j == n {
-                break "last";
+                break Limit::Last;
             }
             let next = &doc.paths[j];
             if next.color != color {
-                break "colour";
+                break Limit::Colour;
             }
             let t_next = t + transit_time(pos, flown_start(next), p) + times[j];
             if t_next + back(flown_end(next)) > budget {
-                break "battery";
+                break Limit::Battery;
             }
             if paints[j] > left {
-                break "can";
+                break Limit::Can;
             }
             t = t_next;
             paint += paints[j];
@@ -899,13 +978,7 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             j += 1;
         };
         open.insert(color, left);
-        flights.push(Flight {
-            paths: [i, j],
-            color,
-            paint_g: paint,
-            time_s: t + back(pos),
-            extra: Extra::new(),
-        });
+        flights.push(Flight::new([i, j], color, paint, t + back(pos)));
         info.push(FlightInfo {
             can: cans[&color],
             fresh,
@@ -914,9 +987,9 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
         i = j;
     }
     for (f, inf) in flights.iter_mut().zip(&info) {
-        f.extra.insert("can".into(), inf.can.into());
-        f.extra.insert("fresh_can".into(), inf.fresh.into());
-        f.extra.insert("limit".into(), inf.limit.into());
+        f.can = Some(inf.can as u32);
+        f.fresh_can = Some(inf.fresh);
+        f.limit = Some(inf.limit);
     }
     Ok((flights, info))
 }

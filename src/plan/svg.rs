@@ -22,10 +22,9 @@
 //! [`Options::fit_content`], the drawn content's bounding box, is scaled by [`Sizing`] and its
 //! bottom-left corner placed at [`Options::origin`]; y is flipped to point up.
 
-use crate::doc::{self, Cap, Color, Document, Extra, FillRule, Path, Point, Region, Role, Wall};
+use crate::doc::{self, Cap, Color, Document, FillRule, Path, Point, Region, Role, Wall};
 use crate::error::{Error, Result, Warning};
 use kurbo::{Affine, BezPath, PathEl, Shape};
-use serde_json::Value;
 use std::path::PathBuf;
 use usvg::tiny_skia_path::PathSegment;
 
@@ -797,11 +796,7 @@ fn emit(
             }
         }
     }
-    let source = |extra: &mut Extra| {
-        if !item.source.is_empty() {
-            extra.insert("source".into(), Value::String(item.source.clone()));
-        }
-    };
+    let source = (!item.source.is_empty()).then(|| item.source.clone());
     if let Some((color, rule)) = item.fill {
         let rings: Vec<Vec<Point>> = subpaths
             .iter()
@@ -816,14 +811,8 @@ fn emit(
             })
             .collect();
         if !rings.is_empty() {
-            let mut region = Region {
-                id: format!("r{}", doc.regions.len()),
-                color,
-                fill_rule: rule,
-                rings,
-                extra: Extra::new(),
-            };
-            source(&mut region.extra);
+            let mut region = Region::new(format!("r{}", doc.regions.len()), color, rule, rings);
+            region.source = source.clone();
             doc.regions.push(region);
         }
     }
@@ -853,7 +842,7 @@ fn emit(
                 path.points[n - 1] = first;
                 path.closed = path.points.len() >= 3;
             }
-            source(&mut path.extra);
+            path.source = source.clone();
             doc.paths.push(path);
         }
     }
@@ -1009,8 +998,8 @@ mod tests {
             Sizing::Scale(1.0),
         );
         assert_eq!((d.regions.len(), d.paths.len()), (1, 1));
-        assert_eq!(d.paths[0].extra["source"], "r");
-        assert_eq!(d.regions[0].extra["source"], "r");
+        assert_eq!(d.paths[0].source.as_deref(), Some("r"));
+        assert_eq!(d.regions[0].source.as_deref(), Some("r"));
     }
 
     #[test]

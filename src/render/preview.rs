@@ -616,6 +616,9 @@ mod tests {
                 color: red,
                 paint_g: 1.0,
                 time_s: 1.0,
+                can: None,
+                fresh_can: None,
+                limit: None,
                 extra: Extra::new(),
             },
             Flight {
@@ -623,6 +626,9 @@ mod tests {
                 color: red,
                 paint_g: 1.0,
                 time_s: 1.0,
+                can: None,
+                fresh_can: None,
+                limit: None,
                 extra: Extra::new(),
             },
         ];
@@ -653,6 +659,7 @@ mod tests {
             color: Color([0, 0, 255]),
             fill_rule: FillRule::Evenodd,
             rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]],
+            source: None,
             extra: Extra::new(),
         });
         let p = svg(&doc, &Options::default()).unwrap();

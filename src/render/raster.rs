@@ -218,6 +218,7 @@ mod tests {
             color: Color::BLACK,
             fill_rule: rule,
             rings,
+            source: None,
             extra: Extra::new(),
         }
     }

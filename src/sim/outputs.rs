@@ -40,6 +40,9 @@ impl Outputs {
             ("summary-json", &self.summary_json),
         ] {
             if let Some(p) = p {
+                if p.is_dir() {
+                    return Err(Error::Usage(format!("--{flag} {}: is a directory", p.display())));
+                }
                 let dir = p.parent().filter(|d| !d.as_os_str().is_empty());
                 if dir.is_some_and(|d| !d.is_dir()) {
                     return Err(Error::Usage(format!(

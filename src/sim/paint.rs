@@ -6,13 +6,13 @@
 //! diameter there: `min_width + 2 s tan(angle / 2)` at slant distance `s`. A yaw error therefore
 //! both shifts the line along the wall and widens it.
 //!
-//! The paint log ([`PaintSample`], one JSON object a line) is the record `score` reads.
+//! The paint log ([`PaintSample`], one JSON object a line, owned by [`crate::doc::paint_log`]) is
+//! the record `score` reads.
 
 use crate::doc::{Cap, Color, Path, Role};
 use crate::error::{Error, Result};
 use crate::render::raster::{Frame, stroke_path};
 use resvg::tiny_skia::Paint;
-use serde::{Deserialize, Serialize};
 
 /// The spray nozzle.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,57 +86,9 @@ impl Nozzle {
     }
 }
 
-/// One line of the paint log: paint landing at a point.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct PaintSample {
-    /// Simulated time, s.
-    pub t: f64,
-    /// Wall x, m.
-    pub x: f64,
-    /// Wall y, m.
-    pub y: f64,
-    /// Line width here, m.
-    pub width: f64,
-    /// Paint colour.
-    pub color: Color,
-}
-
-/// Reads a paint log (JSON Lines); errors name the line.
-pub fn read_log(text: &str) -> Result<Vec<PaintSample>> {
-    let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let s: PaintSample =
-            serde_json::from_str(line).map_err(|e| Error::invalid(format!("line {}", i + 1), e))?;
-        if ![s.t, s.x, s.y, s.width].iter().all(|v| v.is_finite()) || s.width < 0.0 {
-            return Err(Error::invalid(
-                format!("line {}", i + 1),
-                "t, x, y and width must be finite",
-            ));
-        }
-        out.push(s);
-    }
-    Ok(out)
-}
-
-/// Writes a paint log, one sample a line.
-pub fn write_log(samples: &[PaintSample]) -> String {
-    let mut s = String::new();
-    for p in samples {
-        let r = |v: f64| (v * 1e5).round() / 1e5;
-        s.push_str(&format!(
-            "{{\"t\":{},\"x\":{},\"y\":{},\"width\":{},\"color\":\"{}\"}}\n",
-            r(p.t),
-            r(p.x),
-            r(p.y),
-            r(p.width),
-            p.color
-        ));
-    }
-    s
-}
+// The paint log is a format of the contract, owned by `doc` (so that `score` does not depend on
+// the simulator); re-exported here for the simulator's code.
+pub use crate::doc::paint_log::{PaintSample, read_log, write_log};
 
 /// Paint on the wall: samples grouped into strokes (one per valve opening).
 #[derive(Debug, Clone, Default)]

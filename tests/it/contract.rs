@@ -205,6 +205,22 @@ fn unknown_fields_survive_at_every_level() {
             assert_eq!(s["valve"], "b", "{name}: a kept spray block keeps its field");
             sprays_kept += 1;
         }
+        if name == "plan-spray" {
+            // plan-spray replans spray and flights, and keeps what others wrote inside them.
+            assert!(
+                d["paths"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|p| p["spray"]["valve"] == "b"),
+                "plan-spray keeps a spray block's unknown field"
+            );
+            assert_eq!(d["flights"][0]["paths"], json!([0, 2]), "one flight, as before");
+            assert_eq!(
+                d["flights"][0]["pilot"], "kim",
+                "plan-spray keeps a flight's unknown field"
+            );
+        }
         if let Some(f) = d["flights"].as_array().and_then(|f| f.first())
             && f["paths"] == json!([0, 2])
             && f["paint_g"] == 2.0
@@ -257,7 +273,7 @@ fn bad_documents_exit_2_naming_file_and_location() {
             let (out, file) = run_on(&tool, bytes);
             let err = stderr(&out);
             assert_eq!(out.status.code(), Some(2), "{} on {case}: {err}", tool.name);
-            let prefix = format!("{}: {file}: ", tool.name);
+            let prefix = format!("{}: error: {file}: ", tool.name);
             assert!(err.starts_with(&prefix), "{} on {case}: {err}", tool.name);
             assert!(err.contains(want), "{} on {case}: {err}", tool.name);
             assert!(

@@ -149,7 +149,7 @@ fn check(svg: &Path, args: &[&str], fonts: &Path, failures: &Mutex<Vec<String>>)
                 None
             }
         },
-        Some(2) if err.starts_with(&format!("svg2paths: {name}: ")) => Some(Verdict::Rejected),
+        Some(2) if err.starts_with(&format!("svg2paths: error: {name}: ")) => Some(Verdict::Rejected),
         code => {
             failures
                 .lock()

@@ -126,11 +126,15 @@ fn patches_cover_their_segments_even_when_the_line_was_painted_off_place() {
         assert_eq!(e.id, format!("e{k}"));
         assert_eq!(e.role, Role::Erase);
         assert_eq!(e.color, WALL);
-        let erases = &e.extra["erases"];
-        let src = &plan.paths[erases["index"].as_u64().unwrap() as usize];
-        assert_eq!(erases["path"], src.id.as_str());
+        let erases = e
+            .erases
+            .as_ref()
+            .and_then(|c| c.segment())
+            .expect("a segment patch");
+        let src = &plan.paths[erases.index];
+        assert_eq!(erases.path, src.id);
         assert!((e.width - (src.width + 2.0 * margin)).abs() < 1e-9);
-        let (from, to) = (erases["from"].as_f64().unwrap(), erases["to"].as_f64().unwrap());
+        let (from, to) = (erases.from, erases.to);
         // Where it should be, and painted up to 0.8 margin off in any direction.
         for off in [
             [0.0, 0.0],
@@ -186,12 +190,7 @@ fn a_box_is_covered_with_horizontal_strokes() {
         let strokes: Vec<&Path> = patch
             .paths
             .iter()
-            .filter(|p| {
-                p.extra["erases"]["box"]
-                    .as_array()
-                    .map(|v| v[0].as_f64() == Some(b[0]))
-                    == Some(true)
-            })
+            .filter(|p| p.erases.as_ref().and_then(|c| c.rect()).map(|r| r[0]) == Some(b[0]))
             .collect();
         assert!(!strokes.is_empty());
         assert!(
@@ -205,6 +204,7 @@ fn a_box_is_covered_with_horizontal_strokes() {
             color: Color::BLACK,
             fill_rule: FillRule::Nonzero,
             rings: vec![vec![[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]]],
+            source: None,
             extra: Default::default(),
         };
         let frame = Frame::around(b, 500.0, 0.3);
@@ -249,7 +249,7 @@ fn bad_segment_lists_name_the_line_and_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{list:?}");
         let err = common::stderr(&out);
         assert!(
-            err.starts_with("erase: ") && err.contains(needle),
+            err.starts_with("erase: error: ") && err.contains(needle),
             "{list:?}: {err}"
         );
         assert!(out.stdout.is_empty(), "no document on error");
@@ -301,15 +301,13 @@ fn a_repaint_paints_back_exactly_the_erased_segments() {
     let patch = patch_of(&plan, list, &[]);
     assert_eq!(fix.paths.len(), 2);
     for (f, e) in fix.paths.iter().zip(&patch.paths) {
-        let src = &plan.paths[f.extra["repaints"]["index"].as_u64().unwrap() as usize];
+        let r = f.repaints.as_ref().and_then(|c| c.segment()).expect("a repaint");
+        let src = &plan.paths[r.index];
         assert_eq!(
             (f.color, f.cap, f.width, f.role),
             (src.color, src.cap, src.width, src.role)
         );
-        let (from, to) = (
-            f.extra["repaints"]["from"].as_f64().unwrap(),
-            f.extra["repaints"]["to"].as_f64().unwrap(),
-        );
+        let (from, to) = (r.from, r.to);
         let seg = segment(src, from, to, [0.0, 0.0]);
         // The repaint is the segment: each covers the other, and the patch hides the repaint.
         assert!(covered(f, &seg) >= 0.99 && covered(&seg, f) >= 0.99, "{}", f.id);

@@ -278,8 +278,8 @@ proptest! {
         let points: Vec<Point> = pts.into_iter().map(|(x, y)| [x, y]).collect();
         prop_assume!(polyline_length(&points) > 1e-3);
         let d = Document { paths: vec![stroke("p", points)], wall: wall(4.0, 3.0 + origin, origin), ..Document::default() };
-        let opts = muralist::plan::extend::Options { length, ..Default::default() };
-        let (out, _) = muralist::plan::extend::run(d, &opts, &indicatif::ProgressBar::hidden()).unwrap();
+        let opts = muralist::plan::extend::Options::with_length(length);
+        let (out, _) = muralist::plan::extend::run(d, &opts, &mut muralist::report::Quiet).unwrap();
         prop_assert!(doc::validate(&out).is_ok());
         let p = &out.paths[0];
         for lead in p.lead_in.iter().chain(p.lead_out.iter()) {

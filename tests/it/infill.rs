@@ -17,6 +17,7 @@ fn region(id: &str, rule: FillRule, rings: Vec<Vec<Point>>) -> Region {
         color: Color([0x20, 0x40, 0xa0]),
         fill_rule: rule,
         rings,
+        source: None,
         extra: Extra::new(),
     }
 }
@@ -278,7 +279,7 @@ fn bad_input_is_named_and_exits_2() {
             r##"{"format":"muralist/paths","version":1,"units":"m","regions":[{"id":"r0","color":"#000000",
                "fill_rule":"nonzero","rings":[[[0,0],[1,0],[0,0]]]}]}"##,
             &[],
-            "infill: <stdin>: regions[0].rings: region r0 has no area",
+            "infill: error: <stdin>: regions[0].rings: region r0 has no area",
         ),
         (
             r##"{"format":"muralist/paths","version":1,"units":"m","regions":[{"id":"r0","color":"#000000",
@@ -520,7 +521,7 @@ proptest! {
         let opts = muralist::plan::infill::Options {
             angle: angle.to_radians(), outline, ..Default::default()
         };
-        let out = match muralist::plan::infill::run(d, &opts, &indicatif::ProgressBar::hidden()) {
+        let out = match muralist::plan::infill::run(d, &opts, &mut muralist::report::Quiet) {
             Ok((out, _)) => out,
             Err(e) => {
                 // The one refusal: a region whose rings all lack area.

@@ -47,11 +47,7 @@ fn document(paths: Vec<Path>) -> Document {
 fn paint_ends(p: &Path, params: &Params) -> (Point, Point, f64, f64) {
     let m = spray::path_motion(p, params);
     let s = p.spray.as_ref().expect("planned");
-    let close = s
-        .extra
-        .get("close_latency")
-        .and_then(|v| v.as_f64())
-        .expect("close_latency written");
+    let close = s.close_latency.expect("close_latency written");
     let line = spray::flown_line(p);
     let t_start = m.t_at(s.on) + s.latency;
     let t_stop = m.t_at(s.off) + close;
@@ -101,7 +97,7 @@ fn paint_starts_and_stops_within_a_centimetre_at_painting_speeds() {
             let params = Params {
                 speed,
                 latency: 0.15,
-                close_latency: 0.1,
+                close_latency: Some(0.1),
                 short_lead: if policy == "slow" {
                     ShortLead::Slow
                 } else {
@@ -216,7 +212,7 @@ fn bad_flags_and_documents_exit_2() {
     }
     let out = common::run(EXE, &[], b"{\"format\": \"nope\"}");
     assert_eq!(out.status.code(), Some(2));
-    assert!(common::stderr(&out).starts_with("plan-spray: <stdin>: format"));
+    assert!(common::stderr(&out).starts_with("plan-spray: error: <stdin>: format"));
 }
 
 #[test]
@@ -252,7 +248,7 @@ fn check_flights(plan: &Document, params: &Params) {
         );
         let paint: f64 = paths.iter().map(|p| spray::paint_g(p, params)).sum();
         assert!((paint - f.paint_g).abs() < 1e-6);
-        let fresh = f.extra["fresh_can"].as_bool().unwrap();
+        let fresh = f.fresh_can.unwrap();
         let left = match open.get(&f.color) {
             Some(&left) if !fresh => left,
             None if !fresh => panic!("flight {k}: no can of {} to carry on with", f.color),
@@ -323,7 +319,7 @@ proptest! {
             Ok((plan, summary, _)) => {
                 check_flights(&plan, &params);
                 prop_assert_eq!(summary.flight_count, plan.flights.len());
-                let fresh = plan.flights.iter().filter(|f| f.extra["fresh_can"] == true).count();
+                let fresh = plan.flights.iter().filter(|f| f.fresh_can == Some(true)).count();
                 prop_assert_eq!(summary.cans, fresh);
             }
             Err(e) => {
@@ -424,7 +420,7 @@ fn the_harbour_section_plans_end_to_end_and_its_patch_too() {
             .all(|f| f.color == Color([0xf2, 0xef, 0xe9]))
     );
     for p in &patch_plan.paths {
-        assert_eq!(p.extra["erases"]["path"], long.id.as_str());
+        assert_eq!(p.erases.as_ref().and_then(|c| c.segment()).unwrap().path, long.id);
         let (start, _, _, _) = paint_ends(p, &Params::default());
         assert!(dist(start, p.start()) < 0.01);
     }
@@ -522,7 +518,7 @@ fn a_section_makefile_replans_only_what_changed() {
 /// paint starts `latency` (stops `close_latency`) seconds after it.
 fn fly_valve(p: &Path, accel: f64, dt: f64) -> (f64, f64, f64, f64) {
     let spray = p.spray.as_ref().expect("planned");
-    let close = spray.extra["close_latency"].as_f64().expect("close_latency");
+    let close = spray.close_latency.expect("close_latency");
     let (vt, len) = (p.speed.expect("planned"), polyline_length(&spray::flown_line(p)));
     let (on, off) = (spray.on, spray.off);
     let (mut t, mut s, mut v) = (0.0f64, 0.0f64, 0.0f64);
@@ -599,7 +595,7 @@ fn a_time_stepped_flight_with_valve_delays_paints_from_the_first_point_to_the_la
                 let params = Params {
                     speed,
                     latency,
-                    close_latency: close,
+                    close_latency: Some(close),
                     short_lead: policy,
                     ..Params::default()
                 };

@@ -43,6 +43,7 @@ fn sample() -> Document {
         color: Color([0, 160, 0]),
         fill_rule: FillRule::Evenodd,
         rings: vec![sq(0.2, 0.8), sq(0.4, 0.6)],
+        source: None,
         extra: Extra::new(),
     });
     d
@@ -192,7 +193,10 @@ fn bad_input_exits_2_naming_the_file() {
     let out = run(BIN, &[f.to_str().unwrap()], b"");
     assert_eq!(out.status.code(), Some(2));
     let e = stderr(&out);
-    assert!(e.starts_with("preview: ") && e.contains("plan.json"), "{e}");
+    assert!(
+        e.starts_with("preview: error: ") && e.contains("plan.json"),
+        "{e}"
+    );
     let (_dir, f) = temp_file(
         "old.json",
         br#"{"format":"muralist/paths","version":7,"units":"m"}"#,

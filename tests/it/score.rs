@@ -2,8 +2,8 @@
 
 use crate::common;
 
+use muralist::doc::paint_log::{PaintSample, write_log};
 use muralist::doc::{self, Cap, Color, Document, Path, Role};
-use muralist::sim::paint::{PaintSample, write_log};
 
 fn plan() -> Document {
     let red = Color([208, 48, 32]);

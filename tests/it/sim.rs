@@ -1053,7 +1053,7 @@ fn the_binary_refuses_remote_addresses_and_bad_flags() {
         let out = common::run(env!("CARGO_BIN_EXE_sim"), args, b"");
         assert_eq!(out.status.code(), Some(2), "{args:?}: {}", common::stderr(&out));
         assert!(
-            common::stderr(&out).starts_with("sim: "),
+            common::stderr(&out).starts_with("sim: error: "),
             "{}",
             common::stderr(&out)
         );

@@ -3,7 +3,6 @@
 
 use crate::common;
 
-use indicatif::ProgressBar;
 use muralist::doc::{self, Cap, Color, Document, Path, Point, Role, Spray};
 use muralist::geom::dist;
 use muralist::plan::sort::{self, Objective, Options, Side};
@@ -109,7 +108,7 @@ fn fast(paths: Vec<Path>, w: f64, side: Side) -> Vec<(String, Point)> {
         from: side,
         ..Options::default()
     };
-    let (d, _, _) = sort::sort(doc_of(paths), &opts, &ProgressBar::hidden()).expect("sorts");
+    let (d, _) = sort::run(doc_of(paths), &opts, &mut muralist::report::Quiet).expect("sorts");
     d.paths.iter().map(|p| (p.id.clone(), p.start())).collect()
 }
 
@@ -314,6 +313,7 @@ fn regions_are_refused_unless_allowed_and_flights_are_dropped() {
         color: Color::BLACK,
         fill_rule: muralist::doc::FillRule::Nonzero,
         rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]],
+        source: None,
         extra: Default::default(),
     });
     let res = common::run(EXE, &[], &json(&d));
@@ -329,6 +329,9 @@ fn regions_are_refused_unless_allowed_and_flights_are_dropped() {
         color: Color::BLACK,
         paint_g: 10.0,
         time_s: 20.0,
+        can: None,
+        fresh_can: None,
+        limit: None,
         extra: Default::default(),
     });
     let res = common::run(EXE, &["--allow-regions"], &json(&d));
@@ -348,6 +351,7 @@ fn reversing_swaps_leads_and_drops_spray_and_unknown_fields_survive() {
         on: 0.1,
         off: 1.2,
         latency: 0.1,
+        close_latency: None,
         extra: Default::default(),
     };
     a.spray = Some(spray.clone());
@@ -434,7 +438,7 @@ fn objective_travel_library_call_reports_convergence() {
         improve: std::time::Duration::from_secs(30),
         ..Options::default()
     };
-    let (_, _, s) = sort::sort(doc_of(scattered(200, 1)), &opts, &ProgressBar::hidden()).unwrap();
+    let (_, s) = sort::run(doc_of(scattered(200, 1)), &opts, &mut muralist::report::Quiet).unwrap();
     assert!(s.converged);
     assert!(s.travel_after < s.travel_before);
 }

@@ -87,7 +87,7 @@ fn svg_shapes_split_and_join_as_the_drone_needs() {
     let arcs = inside(&d, [6.99, 1.89, 8.01, 2.91]);
     assert_eq!(arcs.len(), 1);
     assert!(arcs[0].closed);
-    assert_eq!(arcs[0].extra["joined"].as_array().unwrap().len(), 2);
+    assert_eq!(arcs[0].joined.len(), 2);
     // dashes joined (6 cm, kept), the 2 cm crumb dropped, and said so
     let dashes = inside(&d, [0.09, 0.99, 0.17, 1.01]);
     assert_eq!(dashes.len(), 1);
@@ -174,7 +174,10 @@ fn bad_input_exits_2_naming_the_file() {
     let out = run(BIN, &[f.to_str().unwrap()], b"");
     assert_eq!(out.status.code(), Some(2));
     let e = stderr(&out);
-    assert!(e.starts_with("split-corners: ") && e.contains("art.json"), "{e}");
+    assert!(
+        e.starts_with("split-corners: error: ") && e.contains("art.json"),
+        "{e}"
+    );
     let (_dir, f) = temp_file(
         "v2.json",
         br#"{"format":"muralist/paths","version":2,"units":"m"}"#,

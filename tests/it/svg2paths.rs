@@ -39,13 +39,13 @@ fn the_example_mural_lands_inside_its_wall_section() {
     let sun = d
         .regions
         .iter()
-        .find(|r| r.extra.get("source").and_then(|v| v.as_str()) == Some("sun"))
+        .find(|r| r.source.as_deref() == Some("sun"))
         .unwrap();
     assert_eq!((sun.fill_rule, sun.rings.len()), (FillRule::Evenodd, 2));
     let title = d
         .regions
         .iter()
-        .find(|r| r.extra.get("source").and_then(|v| v.as_str()) == Some("title"))
+        .find(|r| r.source.as_deref() == Some("title"))
         .unwrap();
     assert!(title.rings.len() >= 7, "HARBOUR has at least one ring per letter");
     // The waves are two strokes 10 cm wide (10 units at 1 cm per unit), cut where the mural's two
@@ -53,7 +53,7 @@ fn the_example_mural_lands_inside_its_wall_section() {
     let half = |id: &str| {
         d.paths
             .iter()
-            .find(|p| p.extra.get("source").and_then(|v| v.as_str()) == Some(id))
+            .find(|p| p.source.as_deref() == Some(id))
             .unwrap_or_else(|| panic!("no path from {id}"))
     };
     let (left, right) = (half("waves-left"), half("waves-right"));
@@ -70,12 +70,12 @@ fn holes_follow_each_fill_rule() {
     let nz = d
         .regions
         .iter()
-        .find(|r| r.extra.get("source").and_then(|v| v.as_str()) == Some("nz"))
+        .find(|r| r.source.as_deref() == Some("nz"))
         .unwrap();
     let eo = d
         .regions
         .iter()
-        .find(|r| r.extra.get("source").and_then(|v| v.as_str()) == Some("eo"))
+        .find(|r| r.source.as_deref() == Some("eo"))
         .unwrap();
     assert_eq!(nz.fill_rule, FillRule::Nonzero);
     assert_eq!(eo.fill_rule, FillRule::Evenodd);
@@ -167,7 +167,10 @@ fn bad_svgs_exit_2_naming_the_file() {
         let out = run(BIN, &["--width", "1", &p], b"");
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{name}: {err}");
-        assert!(err.starts_with(&format!("svg2paths: {p}: ")), "{name}: {err}");
+        assert!(
+            err.starts_with(&format!("svg2paths: error: {p}: ")),
+            "{name}: {err}"
+        );
         assert!(err.contains(want), "{name}: {err}");
         assert!(out.stdout.is_empty(), "{name}: nothing on stdout");
     }
@@ -188,7 +191,10 @@ fn a_missing_size_is_a_usage_error() {
         let out = run(BIN, &[args[0], args[1], &fixture("holes.svg")], b"");
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = stderr(&out);
-        assert!(err.starts_with(&format!("svg2paths: {flag}")), "{args:?}: {err}");
+        assert!(
+            err.starts_with("svg2paths: error: ") && err.contains(flag),
+            "{args:?}: {err}"
+        );
         assert!(out.stdout.is_empty());
     }
 }
@@ -211,20 +217,18 @@ fn reads_stdin_and_writes_output_files_atomically() {
     );
 }
 
-fn source<'a, T>(items: &'a [T], id: &str, get: impl Fn(&T) -> &muralist::doc::Extra) -> Option<&'a T> {
-    items
-        .iter()
-        .find(|x| get(x).get("source").and_then(|v| v.as_str()) == Some(id))
+fn source<'a, T>(items: &'a [T], id: &str, get: impl Fn(&T) -> Option<&str>) -> Option<&'a T> {
+    items.iter().find(|x| get(x) == Some(id))
 }
 
 #[test]
 fn layer_and_id_select_parts_by_the_binary() {
     let f = fixture("layers.svg");
     let d = run_doc(BIN, &["--scale", "0.01", "--layer", "sea", &f], b"");
-    assert!(source(&d.regions, "boat", |r| &r.extra).is_some());
-    assert!(source(&d.paths, "wave", |p| &p.extra).is_some());
+    assert!(source(&d.regions, "boat", |r| r.source.as_deref()).is_some());
+    assert!(source(&d.paths, "wave", |p| p.source.as_deref()).is_some());
     assert!(
-        source(&d.regions, "cloud", |r| &r.extra).is_none(),
+        source(&d.regions, "cloud", |r| r.source.as_deref()).is_none(),
         "the sky layer is left out"
     );
     let d = run_doc(
@@ -232,11 +236,7 @@ fn layer_and_id_select_parts_by_the_binary() {
         &["--scale", "0.01", "--layer", "layer1", "--id", "boat", &f],
         b"",
     );
-    let got: Vec<_> = d
-        .regions
-        .iter()
-        .filter_map(|r| r.extra["source"].as_str())
-        .collect();
+    let got: Vec<_> = d.regions.iter().filter_map(|r| r.source.as_deref()).collect();
     // Paint order, whatever the order of the flags.
     assert_eq!(got, ["cloud", "boat"]);
     assert!(d.paths.is_empty());
@@ -267,7 +267,7 @@ fn gradients_are_painted_in_their_average_colour_with_a_warning() {
         "{err}"
     );
     let d = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
-    let cloud = source(&d.regions, "cloud", |r| &r.extra).unwrap();
+    let cloud = source(&d.regions, "cloud", |r| r.source.as_deref()).unwrap();
     assert_eq!(cloud.color, Color([0x80, 0, 0x80]));
 }
 
@@ -276,7 +276,7 @@ fn fit_content_origin_and_wall_place_the_drawing() {
     let f = fixture("layers.svg");
     // Canvas: 200 units -> 4 m, so 2 cm per unit; bottom-left corner of the canvas at (1, 0.5).
     let d = run_doc(BIN, &["--width", "4", "--origin", "1,0.5", &f], b"");
-    let boat = source(&d.regions, "boat", |r| &r.extra).unwrap();
+    let boat = source(&d.regions, "boat", |r| r.source.as_deref()).unwrap();
     let b = muralist::doc::bounds_of(boat.rings.iter().flatten()).unwrap();
     // x 100..130 -> 1 + 2..2.6; y 40..60 (down from the top of a 100-unit canvas) -> 0.5 + 0.8..1.2.
     for (got, want) in b.iter().zip([3.0, 1.3, 3.6, 1.7]) {
@@ -303,7 +303,7 @@ fn fit_content_origin_and_wall_place_the_drawing() {
         b"",
     );
     // The painted extent: regions, and stroke centrelines widened by half their width.
-    let wave = source(&d.paths, "wave", |p| &p.extra).unwrap();
+    let wave = source(&d.paths, "wave", |p| p.source.as_deref()).unwrap();
     let half = wave.width / 2.0;
     let regions = muralist::doc::bounds_of(d.regions.iter().flat_map(|r| r.rings.iter().flatten())).unwrap();
     let lines = d.bounds().unwrap();

@@ -1,0 +1,308 @@
+//! Typed values for command-line options, shared by every tool, and the one way options get
+//! their defaults.
+//!
+//! Each parser is a clap `value_parser` (`fn(&str) -> Result<T, String>`); its error says what
+//! was expected, and clap names the flag. Lengths take a unit where an artist writes one:
+//! `12`, `12m`, `1200cm`, `12000mm` are all 12 metres (a bare number is metres). Angles are
+//! degrees on the command line (`30`, `30deg`, `0.5rad`) and radians inside the code.
+//!
+//! An option struct is a `clap::Args` whose defaults live in its `#[arg(default_value...)]`
+//! attributes only; its `Default` is [`defaults`], which parses an empty command line, so the
+//! library and the binary cannot disagree.
+//!
+//! ```
+//! use muralist::args::{metres, positive_metres, numbers, range, degrees};
+//! assert_eq!(metres("1200cm"), Ok(12.0));
+//! assert_eq!(positive_metres("3000 mm"), Ok(3.0));
+//! assert!(positive_metres("0").unwrap_err().contains("positive"));
+//! assert_eq!(numbers::<3>("0,-1.5,2"), Ok([0.0, -1.5, 2.0]));
+//! assert_eq!(numbers::<2>("1,2,3").unwrap_err(), "expected 2 numbers X,Y separated by commas, found 3: '1,2,3'");
+//! assert_eq!(range("10..20"), Ok(10..20));
+//! assert!((degrees("90").unwrap() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+//! ```
+
+use crate::doc::MAX_COORD;
+use std::ops::Range;
+
+/// The default of an options struct: its clap defaults, parsed from an empty command line.
+///
+/// Panics only if the struct has a required argument or a default its own parser rejects: both
+/// programming errors that every unit test calling `Default` catches.
+pub fn defaults<T: clap::Args + clap::FromArgMatches>() -> T {
+    let cmd = T::augment_args(clap::Command::new("defaults").no_binary_name(true));
+    let matches = cmd
+        .try_get_matches_from(std::iter::empty::<&str>())
+        .unwrap_or_else(|e| panic!("an options struct's defaults must parse: {e}"));
+    T::from_arg_matches(&matches).unwrap_or_else(|e| panic!("an options struct's defaults must parse: {e}"))
+}
+
+/// A finite number (no unit).
+pub fn number(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("'{s}' is not a number"))?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(format!("'{s}' is not a finite number"))
+    }
+}
+
+/// A number > 0 (no unit).
+pub fn positive(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a positive number, found {s}"))
+    }
+}
+
+/// A number >= 0 (no unit).
+pub fn non_negative(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v >= 0.0 {
+        Ok(v.abs())
+    } else {
+        Err(format!("must be a number >= 0, found {s}"))
+    }
+}
+
+/// A length: a number with an optional unit `m`, `cm` or `mm` (default metres), in metres, at
+/// most 100 km either way (more is a unit mistake).
+pub fn metres(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, scale) = if let Some(n) = t.strip_suffix("mm") {
+        (n, 1e-3)
+    } else if let Some(n) = t.strip_suffix("cm") {
+        (n, 1e-2)
+    } else if let Some(n) = t.strip_suffix('m') {
+        (n, 1.0)
+    } else {
+        (t, 1.0)
+    };
+    let v: f64 = num.trim().parse().map_err(|_| {
+        format!("'{s}' is not a length (a number of metres, or with a unit: 12m, 1200cm, 12000mm)")
+    })?;
+    let v = v * scale;
+    if !v.is_finite() {
+        return Err(format!("'{s}' is not a finite length"));
+    }
+    if v.abs() > MAX_COORD {
+        return Err(format!(
+            "{s} is more than {} km: check the unit",
+            MAX_COORD / 1000.0
+        ));
+    }
+    Ok(v)
+}
+
+/// A length > 0, metres (see [`metres`]).
+pub fn positive_metres(s: &str) -> Result<f64, String> {
+    let v = metres(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a positive length, found {s}"))
+    }
+}
+
+/// A length >= 0, metres (see [`metres`]).
+pub fn non_negative_metres(s: &str) -> Result<f64, String> {
+    let v = metres(s)?;
+    if v >= 0.0 {
+        Ok(v.abs())
+    } else {
+        Err(format!("must be a length >= 0, found {s}"))
+    }
+}
+
+/// An angle in degrees (`30`, `30deg`, `30°`) or radians (`0.5rad`), returned in radians.
+pub fn degrees(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, to_rad) = if let Some(n) = t.strip_suffix("rad") {
+        (n, 1.0)
+    } else if let Some(n) = t.strip_suffix("deg").or_else(|| t.strip_suffix('°')) {
+        (n, std::f64::consts::PI / 180.0)
+    } else {
+        (t, std::f64::consts::PI / 180.0)
+    };
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not an angle (degrees, or with a unit: 30deg, 0.5rad)"))?;
+    if v.is_finite() && v.abs() <= 1e6 {
+        Ok(v * to_rad)
+    } else {
+        Err(format!("'{s}' is not a finite angle"))
+    }
+}
+
+/// Seconds >= 0, with an optional unit `s`, `min` or `h`, returned in seconds.
+pub fn seconds(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, scale) = if let Some(n) = t.strip_suffix("min") {
+        (n, 60.0)
+    } else if let Some(n) = t.strip_suffix('h') {
+        (n, 3600.0)
+    } else if let Some(n) = t.strip_suffix('s') {
+        (n, 1.0)
+    } else {
+        (t, 1.0)
+    };
+    let v: f64 = num
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a time (seconds, or with a unit: 90s, 1.5min, 2h)"))?;
+    let v = v * scale;
+    if !(v.is_finite() && v >= 0.0) {
+        return Err(format!("must be a finite time >= 0, found {s}"));
+    }
+    if v > 1e7 {
+        return Err(format!("{s} is more than 100 days"));
+    }
+    Ok(v)
+}
+
+/// Names for the components of an `N`-number list, for messages.
+fn component_names(n: usize) -> &'static str {
+    match n {
+        1 => "V",
+        2 => "X,Y",
+        3 => "X,Y,Z",
+        4 => "X0,Y0,X1,Y1",
+        _ => "numbers",
+    }
+}
+
+/// Exactly `N` finite numbers separated by commas (`X,Y`, `X,Y,D`, `X0,Y0,X1,Y1`); each may carry
+/// a length unit (see [`metres`]) and comes back in metres.
+pub fn numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    if parts.len() != N {
+        return Err(format!(
+            "expected {N} numbers {} separated by commas, found {}: '{s}'",
+            component_names(N),
+            parts.len()
+        ));
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(&parts) {
+        *o = metres(p).map_err(|e| format!("{e} (in '{s}')"))?;
+    }
+    Ok(out)
+}
+
+/// A point `X,Y`, metres (see [`numbers`]).
+pub fn pair(s: &str) -> Result<[f64; 2], String> {
+    numbers::<2>(s)
+}
+
+/// A half-open range of indices: `A..B` (A to B-1), `A..=B` (A to B), `A..` (A to the end, as
+/// `A..usize::MAX`), `..B`, or one index `N` (`N..N+1`). Empty ranges are refused.
+pub fn range(s: &str) -> Result<Range<usize>, String> {
+    let t = s.trim();
+    let idx = |v: &str, what: &str| -> Result<usize, String> {
+        v.trim()
+            .parse::<usize>()
+            .map_err(|_| format!("'{v}' is not a {what} index (a whole number >= 0) in '{s}'"))
+    };
+    let r = if let Some((a, b)) = t.split_once("..") {
+        let start = if a.is_empty() { 0 } else { idx(a, "first")? };
+        let end = if let Some(b) = b.strip_prefix('=') {
+            idx(b, "last")?
+                .checked_add(1)
+                .ok_or_else(|| format!("'{s}' is out of range"))?
+        } else if b.is_empty() {
+            usize::MAX
+        } else {
+            idx(b, "end")?
+        };
+        start..end
+    } else {
+        let n = idx(t, "path")?;
+        n..n + 1
+    };
+    if r.start >= r.end {
+        return Err(format!(
+            "'{s}' is an empty range: the end must come after the start"
+        ));
+    }
+    Ok(r)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lengths_take_units_and_refuse_junk() {
+        assert_eq!(metres("12"), Ok(12.0));
+        assert_eq!(metres("12m"), Ok(12.0));
+        assert_eq!(metres(" 12 m "), Ok(12.0));
+        assert!((metres("1200cm").unwrap() - 12.0).abs() < 1e-12);
+        assert!((metres("-25mm").unwrap() + 0.025).abs() < 1e-15);
+        for bad in ["", "m", "12ft", "1e9", "inf", "nan", "12 metres"] {
+            assert!(metres(bad).is_err(), "{bad}");
+        }
+        assert!(metres("1e9").unwrap_err().contains("check the unit"));
+        assert!(positive_metres("-1").is_err());
+        assert_eq!(non_negative_metres("0"), Ok(0.0));
+        assert_eq!(non_negative_metres("-0"), Ok(0.0));
+    }
+
+    #[test]
+    fn angles_are_degrees_unless_radians() {
+        assert!((degrees("180").unwrap() - std::f64::consts::PI).abs() < 1e-15);
+        assert!((degrees("180deg").unwrap() - std::f64::consts::PI).abs() < 1e-15);
+        assert!((degrees("45°").unwrap() - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+        assert_eq!(degrees("0.5rad"), Ok(0.5));
+        assert!(degrees("north").is_err());
+    }
+
+    #[test]
+    fn times_take_units() {
+        assert_eq!(seconds("90"), Ok(90.0));
+        assert_eq!(seconds("1.5min"), Ok(90.0));
+        assert_eq!(seconds("2h"), Ok(7200.0));
+        assert!(seconds("-1").is_err());
+        assert!(seconds("1e300").is_err());
+    }
+
+    #[test]
+    fn lists_name_the_count_they_expect() {
+        assert_eq!(pair("-1.5, 2"), Ok([-1.5, 2.0]));
+        assert_eq!(
+            pair("1").unwrap_err(),
+            "expected 2 numbers X,Y separated by commas, found 1: '1'"
+        );
+        assert!(pair("1,x").unwrap_err().contains("'x' is not a length"));
+        assert!(pair("inf,0").is_err());
+        assert_eq!(numbers::<4>("0,0,1,1"), Ok([0.0, 0.0, 1.0, 1.0]));
+        assert!(numbers::<3>("1,2").unwrap_err().contains("expected 3 numbers"));
+    }
+
+    #[test]
+    fn ranges_are_half_open() {
+        assert_eq!(range("0..40"), Ok(0..40));
+        assert_eq!(range("3..=5"), Ok(3..6));
+        assert_eq!(range("7"), Ok(7..8));
+        assert_eq!(range("..4"), Ok(0..4));
+        assert_eq!(range("12.."), Ok(12..usize::MAX));
+        assert!(range("5..5").unwrap_err().contains("empty range"));
+        assert!(range("a..b").is_err());
+        assert!(range("-1..3").is_err());
+    }
+
+    #[test]
+    fn defaults_come_from_the_clap_attributes() {
+        #[derive(clap::Args, Debug)]
+        struct O {
+            #[arg(long, default_value = "30cm", value_parser = positive_metres)]
+            length: f64,
+            #[arg(long)]
+            name: Option<String>,
+        }
+        let o: O = defaults();
+        assert!((o.length - 0.3).abs() < 1e-15);
+        assert_eq!(o.name, None);
+    }
+}
