@@ -70,16 +70,36 @@ pub fn harbour_args(extra: &[&str]) -> Vec<String> {
     v
 }
 
-/// `../shared/corpus` beside the project, or `None` (with a message) when this clone lacks it.
+/// Skips the calling test for `why` (return right after calling this); under CI (the env var
+/// `CI` set and not empty) a skip is a failure instead, so CI never reports a skip as a pass.
+pub fn skip(why: &str) {
+    if std::env::var_os("CI").is_some_and(|v| !v.is_empty()) {
+        panic!("{why}: under CI a test must not skip (CI is set)");
+    }
+    eprintln!("skipping: {why}");
+}
+
+/// `../shared/corpus` beside the project, or `None` (after [`skip`]) when this clone lacks it.
 pub fn corpus() -> Option<PathBuf> {
     let p = root().join("../shared/corpus");
     if p.is_dir() {
         Some(p)
     } else {
-        eprintln!(
-            "skipping: {} is absent (the shared corpus is only beside CI's clone)",
+        skip(&format!(
+            "{} is absent (the shared corpus is only beside CI's clone)",
             p.display()
-        );
+        ));
+        None
+    }
+}
+
+/// A file of the shared corpus, or `None` (after [`skip`]) when it is missing.
+pub fn corpus_file(corpus: &Path, rel: &str) -> Option<PathBuf> {
+    let p = corpus.join(rel);
+    if p.exists() {
+        Some(p)
+    } else {
+        skip(&format!("{} is missing from the corpus", p.display()));
         None
     }
 }
@@ -95,4 +115,30 @@ pub fn temp_file(name: &str, text: &[u8]) -> (tempfile::TempDir, PathBuf) {
 /// True if `p` exists.
 pub fn exists(p: &Path) -> bool {
     p.exists()
+}
+
+/// Only run by [`a_skip_fails_under_ci_and_passes_otherwise`], in a child process.
+#[test]
+#[ignore = "run by a_skip_fails_under_ci_and_passes_otherwise"]
+fn always_skips() {
+    skip("this test always skips");
+}
+
+#[test]
+fn a_skip_fails_under_ci_and_passes_otherwise() {
+    let me = std::env::current_exe().expect("the test binary");
+    let run = |ci: Option<&str>| {
+        let mut c = Command::new(&me);
+        c.args(["--ignored", "--exact", "common::always_skips", "--test-threads=1"]);
+        match ci {
+            Some(v) => c.env("CI", v),
+            None => c.env_remove("CI"),
+        };
+        c.output().expect("the test binary runs")
+    };
+    assert!(run(None).status.success(), "a skip passes outside CI");
+    assert!(run(Some("")).status.success(), "an empty CI is unset");
+    let ci = run(Some("true"));
+    assert!(!ci.status.success(), "a skip fails under CI");
+    assert!(String::from_utf8_lossy(&ci.stdout).contains("must not skip"));
 }

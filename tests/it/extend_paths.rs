@@ -230,17 +230,12 @@ fn bad_input_is_named_and_exits_2() {
 #[test]
 fn corpus_icons_get_valid_leads() {
     let Some(corpus) = common::corpus() else { return };
-    let svg2paths = common::root().join("target/debug/svg2paths");
-    if !svg2paths.exists() {
-        eprintln!("skipping: {} is not built", svg2paths.display());
-        return;
-    }
+    let svg2paths = env!("CARGO_BIN_EXE_svg2paths");
     let infill = env!("CARGO_BIN_EXE_infill");
     for name in ["github", "rust"] {
-        let icon = corpus.join(format!("simple-icons/icons/{name}.svg"));
-        if !icon.exists() {
-            continue;
-        }
+        let Some(icon) = common::corpus_file(&corpus, &format!("simple-icons/icons/{name}.svg")) else {
+            return;
+        };
         let args = [
             "--width",
             "4",
@@ -250,7 +245,7 @@ fn corpus_icons_get_valid_leads() {
             "1",
             icon.to_str().unwrap(),
         ];
-        let conv = common::run(svg2paths.to_str().unwrap(), &args, b"");
+        let conv = common::run(svg2paths, &args, b"");
         assert!(conv.status.success(), "{}", common::stderr(&conv));
         let filled = common::run(infill, &["--outline"], &conv.stdout);
         assert!(filled.status.success(), "{}", common::stderr(&filled));

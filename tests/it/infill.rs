@@ -347,18 +347,13 @@ fn an_empty_document_passes_through() {
 #[test]
 fn corpus_icons_fill_to_valid_documents() {
     let Some(corpus) = common::corpus() else { return };
-    let svg2paths = common::root().join("target/debug/svg2paths");
-    if !svg2paths.exists() {
-        eprintln!("skipping: {} is not built", svg2paths.display());
-        return;
-    }
+    let svg2paths = env!("CARGO_BIN_EXE_svg2paths");
     for name in ["github", "rust", "apple", "mozilla"] {
-        let icon = corpus.join(format!("simple-icons/icons/{name}.svg"));
-        if !icon.exists() {
-            continue;
-        }
+        let Some(icon) = common::corpus_file(&corpus, &format!("simple-icons/icons/{name}.svg")) else {
+            return;
+        };
         let conv = common::run(
-            svg2paths.to_str().unwrap(),
+            svg2paths,
             &["--width", "4", icon.to_str().unwrap()],
             b"",
         );

@@ -452,7 +452,7 @@ fn a_section_makefile_replans_only_what_changed() {
         .output()
         .is_err()
     {
-        eprintln!("skipping: make is not installed");
+        common::skip("make is not installed");
         return;
     }
     let section = common::root().join("examples/harbour/right");

@@ -135,7 +135,7 @@ fn strokes_travel_leads_and_regions_are_drawn_where_they_are() {
 #[test]
 fn labels_are_rendered_with_a_system_font() {
     if muralist::render::preview::system_fonts().is_empty() {
-        eprintln!("skipping: no system fonts, labels cannot be rasterised");
+        common::skip("no system fonts, labels cannot be rasterised (.ci/run installs fonts-dejavu-core)");
         return;
     }
     let with = render(&sample(), &[]);

@@ -1063,7 +1063,7 @@ fn the_binary_refuses_remote_addresses_and_bad_flags() {
 #[test]
 fn a_pymavlink_ground_station_flies_the_binary() {
     let Ok(python) = std::env::var("MURALIST_TEST_PYTHON") else {
-        eprintln!("skipping: MURALIST_TEST_PYTHON is unset (make test installs pymavlink and sets it)");
+        common::skip("MURALIST_TEST_PYTHON is unset (make test installs pymavlink and sets it)");
         return;
     };
     let (child, addr, _err) = spawn_sim(&[
