@@ -352,11 +352,7 @@ fn corpus_icons_fill_to_valid_documents() {
         let Some(icon) = common::corpus_file(&corpus, &format!("simple-icons/icons/{name}.svg")) else {
             return;
         };
-        let conv = common::run(
-            svg2paths,
-            &["--width", "4", icon.to_str().unwrap()],
-            b"",
-        );
+        let conv = common::run(svg2paths, &["--width", "4", icon.to_str().unwrap()], b"");
         assert!(conv.status.success(), "{}", common::stderr(&conv));
         let d = doc::read_str(std::str::from_utf8(&conv.stdout).unwrap()).unwrap();
         let out = common::run_doc(EXE, &["--outline"], &conv.stdout);
