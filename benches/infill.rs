@@ -97,6 +97,7 @@ fn scaling() {
             fill_rule: muralist::doc::FillRule::Nonzero,
             rings: vec![ring],
             source: None,
+            layer: None,
             extra: muralist::doc::Extra::new(),
         });
         let t = Instant::now();

@@ -4,6 +4,7 @@ use clap::Parser;
 use muralist::Error;
 use muralist::cli::{self, input_name};
 use muralist::doc::{Color, Extra, Wall};
+use muralist::plan::colour::Palette;
 use muralist::plan::svg::{self, Sizing};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -65,6 +66,28 @@ struct Args {
     /// Do not load the system's fonts (only --font-dir).
     #[arg(long)]
     no_system_fonts: bool,
+    /// Width the thin cap paints, metres: wider strokes become filled regions (their outline),
+    /// narrower ones are painted this wide (with a warning).
+    #[arg(long, value_name = "M", default_value_t = svg::DEFAULT_THIN_CAP)]
+    thin_cap: f64,
+    /// Also paint shapes in the wall's colour (--background); by default they are left out where
+    /// nothing lies beneath them.
+    #[arg(long)]
+    paint_background: bool,
+    /// The cans: one a line, `#rrggbb NAME`; every colour is painted with the nearest can
+    /// (CIEDE2000) and the table is printed on stderr.
+    #[arg(long, value_name = "FILE")]
+    palette: Option<PathBuf>,
+    /// Without --palette: colours closer than this CIEDE2000 difference are merged into the most
+    /// used one (0: none); also how near the wall's colour a shape must be to count as it.
+    #[arg(long, value_name = "DELTA_E", default_value_t = svg::DEFAULT_MERGE_DELTA_E)]
+    merge_delta_e: f64,
+    /// With --palette: warn about colours farther than this CIEDE2000 difference from their can.
+    #[arg(long, value_name = "DELTA_E", default_value_t = svg::DEFAULT_MAX_DELTA_E)]
+    max_delta_e: f64,
+    /// Content reaching outside --wall is an error (exit 2) instead of a warning.
+    #[arg(long)]
+    strict: bool,
 }
 
 fn main() -> ExitCode {
@@ -99,6 +122,15 @@ fn main() -> ExitCode {
         let resources_dir = (args.input.as_os_str() != "-")
             .then(|| args.input.parent().map(PathBuf::from))
             .flatten();
+        let palette = match &args.palette {
+            Some(p) => {
+                let pname = p.display().to_string();
+                let text = String::from_utf8(cli.read_bytes(p)?)
+                    .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&pname))?;
+                Some(Palette::parse(&text).map_err(|e| e.in_file(&pname))?)
+            }
+            None => None,
+        };
         let opts = svg::Options {
             sizing,
             fit_content: args.fit == "content",
@@ -110,10 +142,46 @@ fn main() -> ExitCode {
             font_dirs: args.font_dir.clone(),
             system_fonts: !args.no_system_fonts,
             resources_dir,
+            thin_cap: args.thin_cap,
+            paint_background: args.paint_background,
+            palette,
+            merge_delta_e: args.merge_delta_e,
+            max_delta_e: args.max_delta_e,
+            strict: args.strict,
         };
         let name = input_name(&args.input);
         let bytes = cli.read_bytes(&args.input)?;
-        let (mut doc, warnings) = svg::convert(&bytes, &opts).map_err(|e| e.in_file(&name))?;
+        let conv = svg::convert_full(&bytes, &opts).map_err(|e| e.in_file(&name))?;
+        let (mut doc, warnings) = (conv.doc, conv.warnings);
+        let changed = conv.colours.iter().filter(|m| m.to != m.from).count();
+        if opts.palette.is_some() || changed > 0 {
+            let cans: std::collections::BTreeSet<_> = conv.colours.iter().map(|m| m.to).collect();
+            cli.note(format!(
+                "colours: {} in the art, {} painted ({})",
+                conv.colours.len(),
+                cans.len(),
+                if opts.palette.is_some() {
+                    "nearest can, CIEDE2000".to_string()
+                } else {
+                    format!("merged below ΔE {}", opts.merge_delta_e)
+                }
+            ));
+            // The table: colour -> can -> delta E, most used first; long lists are cut.
+            for m in conv.colours.iter().take(40) {
+                let can = if m.can.is_empty() {
+                    String::new()
+                } else {
+                    format!(" '{}'", m.can)
+                };
+                cli.note(format!(
+                    "  {} -> {}{can}  ΔE {:.1}  {:.2} m²",
+                    m.from, m.to, m.delta_e, m.weight
+                ));
+            }
+            if conv.colours.len() > 40 {
+                cli.note(format!("  ... and {} more colours", conv.colours.len() - 40));
+            }
+        }
         for w in &warnings {
             cli.warn(&muralist::Warning::new(
                 if w.at.is_empty() {

@@ -212,6 +212,10 @@ pub struct Path {
     /// The SVG element id it came from (`svg2paths`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// Paint-order number of the SVG shape it came from (`svg2paths`): where paths of different
+    /// colours overlap, the lower layer is painted first (`sort-paths`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layer: Option<u32>,
     /// Ids of the pieces `split-corners` joined into this path, in drawing order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub joined: Vec<String>,
@@ -330,6 +334,7 @@ impl Path {
             speed: None,
             spray: None,
             source: None,
+            layer: None,
             joined: Vec::new(),
             erases: None,
             repaints: None,
@@ -394,7 +399,7 @@ impl Spray {
 }
 
 impl Region {
-    /// A region with no `source` and no unknown fields.
+    /// A region with no `source`, no `layer` and no unknown fields.
     pub fn new(id: impl Into<String>, color: Color, fill_rule: FillRule, rings: Vec<Vec<Point>>) -> Self {
         Region {
             id: id.into(),
@@ -402,6 +407,7 @@ impl Region {
             fill_rule,
             rings,
             source: None,
+            layer: None,
             extra: Extra::new(),
         }
     }
@@ -421,6 +427,9 @@ pub struct Region {
     /// The SVG element id it came from (`svg2paths`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub source: Option<String>,
+    /// Paint-order number of the SVG shape (as on paths); `infill` gives it to the region's lines.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub layer: Option<u32>,
     /// Unknown fields, kept.
     #[serde(flatten)]
     pub extra: Extra,
@@ -595,6 +604,7 @@ mod tests {
             fill_rule: FillRule::Nonzero,
             rings: vec![vec![[-1.0, 0.0], [0.0, 5.0], [1.0, 0.0]]],
             source: None,
+            layer: None,
             extra: Extra::new(),
         });
         assert_eq!(d.bounds(), Some([-1.0, 0.0, 2.0, 5.0]));

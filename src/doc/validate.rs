@@ -323,6 +323,7 @@ mod tests {
             fill_rule: FillRule::Evenodd,
             rings: vec![vec![[0.0, 0.0], [0.0, 0.0], [1.0, 1.0]]],
             source: None,
+            layer: None,
             extra: Extra::new(),
         });
         assert_eq!(

@@ -18,10 +18,12 @@ use crate::error::Result;
 use crate::report::Report;
 use std::path::PathBuf;
 
+pub mod colour;
 pub mod corners;
 pub mod erase;
 pub mod extend;
 pub mod infill;
+pub mod scene;
 pub mod sort;
 pub mod spray;
 pub mod svg;

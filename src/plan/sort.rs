@@ -176,6 +176,13 @@ impl fmt::Display for Summary {
                 }
             )?;
         }
+        if self.constraints > 0 {
+            write!(
+                f,
+                ", {} layer constraint(s) kept in {} colour run(s)",
+                self.constraints, self.colour_runs
+            )?;
+        }
         Ok(())
     }
 }
@@ -204,6 +211,10 @@ pub struct Summary {
     pub kicks_kept: u64,
     /// False when the time box stopped the improvement before no move improved.
     pub converged: bool,
+    /// Pairs of paths of different colours and layers that overlap: the lower is painted first.
+    pub constraints: usize,
+    /// Colour runs painted (more than the colours when the layer order splits a colour).
+    pub colour_runs: usize,
 }
 
 /// Pen-up travel of paths in this order: the sum of distances from each path's last point to the
@@ -259,6 +270,8 @@ fn sort(
         or_opt_moves: 0,
         kicks_kept: 0,
         converged: true,
+        constraints: 0,
+        colour_runs: 0,
     };
     let Some(bbox) = bounds_of(doc.paths.iter().flat_map(|p| p.points.iter())) else {
         return Ok((doc, warnings, summary));
@@ -266,6 +279,21 @@ fn sort(
     let frame = Frame::new(opts.from, bbox);
     let anchor = opts.start.unwrap_or_else(|| frame.anchor());
     let groups = colour_groups(&doc.paths, &opts.color_order, &mut warnings);
+    let colours = groups.len();
+    let succ = layer_constraints(&doc.paths);
+    summary.constraints = succ.iter().map(Vec::len).sum();
+    let groups = layered_runs(&doc.paths, groups, &succ);
+    summary.colour_runs = groups.len();
+    if groups.len() > colours {
+        warnings.push(Warning::new(
+            "layers",
+            format!(
+                "{colours} colour(s) are painted in {} runs: where shapes of different colours overlap, the lower is painted first ({} overlapping pair(s))",
+                groups.len(),
+                summary.constraints
+            ),
+        ));
+    }
 
     progress.start("sorting", doc.paths.len() as u64);
     // The improvement budget, shared by the groups in proportion to their sizes.
@@ -281,7 +309,6 @@ fn sort(
                 &frame,
                 opts.height_weight,
                 prev,
-                gi == 0,
                 &mut *progress,
             ),
             Objective::Travel => {
@@ -418,6 +445,156 @@ fn colour_groups(paths: &[Path], order: &[Color], warnings: &mut Vec<Warning>) -
         }
     }
     out
+}
+
+/// Overlap closer than this (metres) does not count: bands that merely touch need no order.
+const TOUCH: f64 = 1e-3;
+
+/// Distance between segments `a-b` and `c-d`.
+fn segment_distance(a: Point, b: Point, c: Point, d: Point) -> f64 {
+    let cross = |o: Point, p: Point, q: Point| (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]);
+    let (d1, d2, d3, d4) = (cross(a, b, c), cross(a, b, d), cross(c, d, a), cross(c, d, b));
+    if ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0)) && d1 != 0.0 && d2 != 0.0 {
+        return 0.0;
+    }
+    let to_seg = |p: Point, s: Point, e: Point| {
+        let v = [e[0] - s[0], e[1] - s[1]];
+        let l2 = v[0] * v[0] + v[1] * v[1];
+        let t = if l2 > 0.0 {
+            (((p[0] - s[0]) * v[0] + (p[1] - s[1]) * v[1]) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        dist(p, [s[0] + v[0] * t, s[1] + v[1] * t])
+    };
+    to_seg(a, c, d)
+        .min(to_seg(b, c, d))
+        .min(to_seg(c, a, b))
+        .min(to_seg(d, a, b))
+}
+
+/// The layer order between paths: for each path, the paths that must come after it. Two paths
+/// are ordered when both have a `layer`, their colours and layers differ, and their painted bands
+/// (each `width / 2` around its points) overlap by more than [`TOUCH`]: the lower layer first.
+/// An R-tree of the segments keeps this near-linear.
+fn layer_constraints(paths: &[Path]) -> Vec<Vec<u32>> {
+    use rstar::primitives::Rectangle;
+    let layers: Vec<Option<u32>> = paths.iter().map(|p| p.layer).collect();
+    let mut succ: Vec<Vec<u32>> = vec![Vec::new(); paths.len()];
+    let distinct = {
+        let mut v: Vec<(Color, u32)> = paths
+            .iter()
+            .zip(&layers)
+            .filter_map(|(p, l)| l.map(|l| (p.color, l)))
+            .collect();
+        v.sort_unstable();
+        v.dedup_by_key(|x| x.0);
+        v.len()
+    };
+    if distinct < 2 {
+        return succ;
+    }
+    let mut items = Vec::new();
+    for (i, p) in paths.iter().enumerate() {
+        if layers[i].is_none() {
+            continue;
+        }
+        let r = p.width / 2.0;
+        for (k, w) in p.points.windows(2).enumerate() {
+            let lo = [w[0][0].min(w[1][0]) - r, w[0][1].min(w[1][1]) - r];
+            let hi = [w[0][0].max(w[1][0]) + r, w[0][1].max(w[1][1]) + r];
+            items.push(GeomWithData::new(
+                Rectangle::from_corners(lo, hi),
+                (i as u32, k as u32),
+            ));
+        }
+    }
+    let tree = RTree::bulk_load(items);
+    let mut seen = std::collections::HashSet::new();
+    for item in tree.iter() {
+        let (i, k) = item.data;
+        let (pi, li) = (
+            &paths[i as usize],
+            layers[i as usize].expect("indexed paths have a layer"),
+        );
+        let env = rstar::RTreeObject::envelope(item.geom());
+        for other in tree.locate_in_envelope_intersecting(&env) {
+            let (j, m) = other.data;
+            if j <= i || seen.contains(&(i, j)) {
+                continue;
+            }
+            let (pj, lj) = (
+                &paths[j as usize],
+                layers[j as usize].expect("indexed paths have a layer"),
+            );
+            if pi.color == pj.color || li == lj {
+                continue;
+            }
+            let (a, b) = (pi.points[k as usize], pi.points[k as usize + 1]);
+            let (c, d) = (pj.points[m as usize], pj.points[m as usize + 1]);
+            if segment_distance(a, b, c, d) < (pi.width + pj.width) / 2.0 - TOUCH {
+                seen.insert((i, j));
+                if li < lj {
+                    succ[i as usize].push(j);
+                } else {
+                    succ[j as usize].push(i);
+                }
+            }
+        }
+    }
+    succ
+}
+
+/// Splits the colour groups (in painting preference order) into runs that keep the layer order:
+/// repeatedly, a colour's paths whose lower neighbours are all painted form the next run. The
+/// colour chosen is the first (in preference order) whose remaining paths are all ready, so that
+/// it is finished in one run; when none is, the one with the most ready paths. Without
+/// constraints this is the colour groups unchanged.
+fn layered_runs(paths: &[Path], groups: Vec<Vec<usize>>, succ: &[Vec<u32>]) -> Vec<Vec<usize>> {
+    if succ.iter().all(Vec::is_empty) {
+        return groups;
+    }
+    let mut rank = vec![0usize; paths.len()];
+    for (g, group) in groups.iter().enumerate() {
+        for &i in group {
+            rank[i] = g;
+        }
+    }
+    let mut preds = vec![0u32; paths.len()];
+    for s in succ {
+        for &j in s {
+            preds[j as usize] += 1;
+        }
+    }
+    let mut ready: Vec<Vec<usize>> = groups
+        .iter()
+        .map(|g| g.iter().copied().filter(|&i| preds[i] == 0).collect())
+        .collect();
+    let mut left: Vec<usize> = groups.iter().map(Vec::len).collect();
+    let mut runs = Vec::new();
+    while left.iter().any(|&n| n > 0) {
+        let g = (0..groups.len())
+            .find(|&g| left[g] > 0 && ready[g].len() == left[g])
+            .or_else(|| {
+                (0..groups.len())
+                    .filter(|&g| !ready[g].is_empty())
+                    .max_by_key(|&g| (ready[g].len(), std::cmp::Reverse(g)))
+            })
+            .expect("layers only grow along constraints, so some path is always ready");
+        let mut run = std::mem::take(&mut ready[g]);
+        run.sort_unstable();
+        left[g] -= run.len();
+        for &i in &run {
+            for &j in &succ[i] {
+                preds[j as usize] -= 1;
+                if preds[j as usize] == 0 {
+                    ready[rank[j as usize]].push(j as usize);
+                }
+            }
+        }
+        runs.push(run);
+    }
+    runs
 }
 
 /// The start side or corner and the height function it implies.
@@ -572,15 +749,14 @@ fn candidates(paths: &[Path], group: &[usize], frame: &Frame, w: f64) -> (Vec<Ca
     (cands, ranges)
 }
 
-/// The exact greedy order of one group, starting from `prev`. When `by_distance_first`, the first
-/// path is simply the one with the nearest candidate.
+/// The exact greedy order of one group, starting from `prev`; the first pick too is by rank
+/// (distance plus height terms), so painting starts low.
 fn greedy(
     paths: &[Path],
     group: &[usize],
     frame: &Frame,
     w: f64,
     mut prev: Point,
-    by_distance_first: bool,
     progress: &mut dyn Report,
 ) -> Vec<Choice> {
     let (cands, ranges) = candidates(paths, group, frame, w);
@@ -598,7 +774,7 @@ fn greedy(
         }
     }
     let mut out = Vec::with_capacity(group.len());
-    let mut use_z = !by_distance_first;
+    let use_z = true;
     while let Some(k) = best_candidate(&tree, &cands, prev, use_z) {
         let c = cands[k as usize];
         out.push(c.choice);
@@ -609,7 +785,6 @@ fn greedy(
             let removed = tree.remove(&GeomWithData::new([cj.at[0], cj.at[1], cj.z], j));
             debug_assert!(removed.is_some(), "every candidate is in the tree once");
         }
-        use_z = true;
         if out.len().is_multiple_of(1024) {
             progress.advance(1024);
         }
@@ -1384,6 +1559,7 @@ mod tests {
             fill_rule: crate::doc::FillRule::Nonzero,
             rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]],
             source: None,
+            layer: None,
             extra: Default::default(),
         });
         let e = sort(doc.clone(), &Options::default(), &mut crate::report::Quiet).unwrap_err();
@@ -1480,15 +1656,7 @@ mod tests {
             .collect();
         let group: Vec<usize> = (0..paths.len()).collect();
         let frame = Frame::new(Side::Bottom, [0.0, 0.0, 10.0, 10.0]);
-        let mut chosen = greedy(
-            &paths,
-            &group,
-            &frame,
-            0.0,
-            [0.0, 0.0],
-            true,
-            &mut crate::report::Quiet,
-        );
+        let mut chosen = greedy(&paths, &group, &frame, 0.0, [0.0, 0.0], &mut crate::report::Quiet);
         let cost = |ch: &[Choice]| -> f64 {
             dist([0.0, 0.0], ch[0].start(&paths))
                 + ch.windows(2)

@@ -754,6 +754,15 @@ fn plan_path(path: &mut Path, at: &str, p: &Params, area: Option<&Area>, adj: &m
 /// unknown fields (a crew's notes on a flight survive a re-plan that does not move it).
 pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(Document, Summary)> {
     p.check()?;
+    if !doc.regions.is_empty() {
+        return Err(Error::invalid(
+            "regions",
+            format!(
+                "{} region(s) are not infilled yet: only paths can be flown; run infill (and sort-paths, extend-paths) first",
+                doc.regions.len()
+            ),
+        ));
+    }
     let mut adj = Adjusted::default();
     let area = Area::of(&doc, p.min_height);
     report.start("planning paths", doc.paths.len() as u64);
@@ -762,8 +771,22 @@ pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(D
         report.advance(1);
     }
     report.finish();
+    let split = split_long(&mut doc, p, area.as_ref(), &mut adj)?;
     for w in adjustment_warnings(&adj, p) {
         report.warn(w);
+    }
+    if !split.is_empty() {
+        let ids: Vec<(String, ())> = split.iter().map(|(id, _)| (id.clone(), ())).collect();
+        report.warn(Warning::new(
+            "",
+            format!(
+                "{} path(s) too long for one battery or one can: split into {} parts that abut \
+                 (each part's valve timing starts and stops the paint at the cut) ({})",
+                split.len(),
+                split.iter().map(|(_, n)| n).sum::<usize>(),
+                first_ids(&ids)
+            ),
+        ));
     }
     let (mut flights, fsum) = split_flights(&doc, p)?;
     let old: std::collections::HashMap<[usize; 2], Extra> = std::mem::take(&mut doc.flights)
@@ -788,6 +811,99 @@ pub fn plan(doc: Document, p: &Options) -> Result<(Document, Summary, Vec<Warnin
     let mut c = crate::report::Collect::new();
     let (doc, summary) = run(doc, p, &mut c)?;
     Ok((doc, summary, c.warnings))
+}
+
+/// A part of a split path may use at most this share of a battery or a can, so that a flight
+/// still has room for the way to and from it.
+const SPLIT_SHARE: f64 = 0.9;
+
+/// Splits every path that alone needs more than a battery flight or a can into equal parts (by
+/// arc length) that fit, ids `p12.1`, `p12.2`, ...: the first part keeps the lead-in, the last
+/// the lead-out, and each part is planned again (its leads lengthened as `--short-lead` says), so
+/// the parts abut and the valve timing of each starts and stops the paint exactly at the cut.
+/// Returns the ids split and their number of parts.
+fn split_long(
+    doc: &mut Document,
+    p: &Params,
+    area: Option<&Area>,
+    adj: &mut Adjusted,
+) -> Result<Vec<(String, usize)>> {
+    let h = home(doc, p);
+    let fits_share = |x: &Path, share: f64| {
+        let alone = p.takeoff_s
+            + transit_time(h, flown_start(x), p)
+            + path_time(x, p)
+            + transit_time(flown_end(x), h, p)
+            + p.landing_s;
+        alone <= p.budget_s() * share && paint_g(x, p) <= p.can_grams * share
+    };
+    // Only paths that cannot be flown at all are split; their parts aim at 90% of a battery and
+    // a can (room for the way there), and must at least fit.
+    let fits = |x: &Path| fits_share(x, 1.0);
+    if doc.paths.iter().all(fits) {
+        return Ok(Vec::new());
+    }
+    let mut taken: std::collections::HashSet<String> = doc.paths.iter().map(|x| x.id.clone()).collect();
+    let mut out = Vec::with_capacity(doc.paths.len());
+    let mut split = Vec::new();
+    for (i, path) in std::mem::take(&mut doc.paths).into_iter().enumerate() {
+        if fits(&path) {
+            out.push(path);
+            continue;
+        }
+        let len = path.length();
+        let need = paint_g(&path, p) / (p.can_grams * SPLIT_SHARE);
+        let mut n = (need.ceil() as usize).max(2);
+        let parts = loop {
+            if n > 100_000 || len / n as f64 <= 1e-3 {
+                return Err(Error::invalid(
+                    format!("paths[{i}]"),
+                    format!(
+                        "path {} cannot be split into parts that fit a battery flight (--flight-minutes minus --reserve-minutes) and a can (--can-grams): even 1 mm of it does not",
+                        path.id
+                    ),
+                ));
+            }
+            let mut parts = Vec::with_capacity(n);
+            for k in 0..n {
+                let mut part = path.clone();
+                part.points = crate::geom::sub_polyline(
+                    &path.points,
+                    len * k as f64 / n as f64,
+                    len * (k + 1) as f64 / n as f64,
+                );
+                crate::geom::dedup(&mut part.points, 1e-9);
+                part.closed = false;
+                part.spray = None;
+                part.speed = None;
+                if k > 0 {
+                    part.lead_in = None;
+                }
+                if k + 1 < n {
+                    part.lead_out = None;
+                }
+                let mut id = format!("{}.{}", path.id, k + 1);
+                while taken.contains(&id) {
+                    id.push('a');
+                }
+                taken.insert(id.clone());
+                part.id = id;
+                plan_path(&mut part, &format!("paths[{i}]"), p, area, adj)?;
+                parts.push(part);
+            }
+            if parts.iter().all(|x| fits_share(x, SPLIT_SHARE)) || (n > 1000 && parts.iter().all(fits)) {
+                break parts;
+            }
+            for part in &parts {
+                taken.remove(&part.id);
+            }
+            n = n * 3 / 2 + 1;
+        };
+        split.push((path.id.clone(), parts.len()));
+        out.extend(parts);
+    }
+    doc.paths = out;
+    Ok(split)
 }
 
 fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
@@ -1201,13 +1317,59 @@ mod tests {
     }
 
     #[test]
-    fn a_path_too_long_for_a_can_is_named() {
+    fn a_path_too_long_for_a_can_is_split_into_parts_that_abut() {
         let mut d = Document::default();
         d.paths
             .push(line("huge", Color::BLACK, Cap::Thin, 0.0, 1.0, 400.0, 1.0));
-        let e = plan(d, &Params::default()).unwrap_err();
+        let p = Params::default();
+        let (out, _, w) = plan(d.clone(), &p).unwrap();
+        assert!(
+            out.paths.len() >= 3,
+            "400 m at 1 g/s and 0.6 m/s is 667 g: {}",
+            out.paths.len()
+        );
+        let mut at = [0.0, 1.0];
+        for (k, part) in out.paths.iter().enumerate() {
+            assert_eq!(part.id, format!("huge.{}", k + 1));
+            assert!(
+                crate::geom::dist(part.start(), at) < 1e-9,
+                "part {k} starts where the last ended"
+            );
+            at = part.end();
+            assert!(paint_g(part, &p) <= p.can_grams * SPLIT_SHARE + 1e-9);
+            let s = part.spray.as_ref().expect("each part gets its valve timing");
+            assert!(s.on < s.off);
+        }
+        assert!(crate::geom::dist(at, [400.0, 1.0]) < 1e-9);
+        let total: f64 = out.paths.iter().map(Path::length).sum();
+        assert!((total - 400.0).abs() < 1e-6);
+        assert!(out.flights.iter().all(|f| f.paint_g <= p.can_grams));
+        assert!(
+            w.iter()
+                .any(|w| w.what.contains("split into") && w.what.contains("huge")),
+            "{w:?}"
+        );
+        // A path that no part of can be flown (home a thousand km away) is an error naming it.
+        let far = Params {
+            home_x: Some(1e6),
+            ..Params::default()
+        };
+        let e = plan(d, &far).unwrap_err();
         assert_eq!(e.exit_code(), 2);
         assert!(e.to_string().contains("huge"), "{e}");
+    }
+
+    #[test]
+    fn a_document_with_regions_is_refused() {
+        let mut d = Document::default();
+        d.regions.push(crate::doc::Region::new(
+            "r0",
+            Color::BLACK,
+            crate::doc::FillRule::Nonzero,
+            vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]],
+        ));
+        let e = plan(d, &Params::default()).unwrap_err().to_string();
+        assert!(e.starts_with("regions: 1 region(s) are not infilled yet"), "{e}");
     }
 
     #[test]

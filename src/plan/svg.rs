@@ -24,6 +24,8 @@
 
 use crate::doc::{self, Cap, Color, Document, FillRule, Path, Point, Region, Role, Wall};
 use crate::error::{Error, Result, Warning};
+use crate::plan::colour::{self, Mapping, Palette};
+use crate::plan::scene::{self, Scene, Shapes};
 use kurbo::{Affine, BezPath, PathEl, Shape};
 use std::path::PathBuf;
 use usvg::tiny_skia_path::PathSegment;
@@ -62,7 +64,29 @@ pub struct Options {
     pub system_fonts: bool,
     /// Directory that relative references in the SVG resolve against.
     pub resources_dir: Option<PathBuf>,
+    /// Width the thin cap paints, metres: strokes wider than it (by more than
+    /// [`THIN_TOLERANCE`]) become regions, narrower ones are painted at this width.
+    pub thin_cap: f64,
+    /// Paint shapes in the wall's colour (`wall.background`) too.
+    pub paint_background: bool,
+    /// The cans to paint with: every colour is mapped to the nearest (CIEDE2000).
+    pub palette: Option<Palette>,
+    /// Without a palette, colours closer than this (CIEDE2000) are merged into the most used;
+    /// also how close to the wall's colour a shape must be to count as it. 0 merges nothing.
+    pub merge_delta_e: f64,
+    /// With a palette, colours farther than this from their can are warned about.
+    pub max_delta_e: f64,
+    /// Content outside the wall (`wall.width` x `wall.height`) is an error, not a warning.
+    pub strict: bool,
 }
+
+/// Default width the thin cap paints, metres (a fine round cap at the drone's standoff).
+pub const DEFAULT_THIN_CAP: f64 = 0.04;
+/// Default `--merge-delta-e`: about the step between neighbouring shades of a spray-can range;
+/// `#111111` and `#000000` (ΔE 2.7) merge, anti-aliasing shades of one colour merge.
+pub const DEFAULT_MERGE_DELTA_E: f64 = 3.0;
+/// Default `--max-delta-e`: a difference anyone sees side by side.
+pub const DEFAULT_MAX_DELTA_E: f64 = 5.0;
 
 impl Default for Options {
     fn default() -> Self {
@@ -77,6 +101,12 @@ impl Default for Options {
             font_dirs: Vec::new(),
             system_fonts: true,
             resources_dir: None,
+            thin_cap: DEFAULT_THIN_CAP,
+            paint_background: false,
+            palette: None,
+            merge_delta_e: DEFAULT_MERGE_DELTA_E,
+            max_delta_e: DEFAULT_MAX_DELTA_E,
+            strict: false,
         }
     }
 }
@@ -88,6 +118,12 @@ const INKSCAPE_NS: &str = "http://www.inkscape.org/namespaces/inkscape";
 /// Errors (exit 2) on input that is not XML, not SVG, or whose coordinates are not finite or
 /// absurd on a wall. A valid SVG that draws nothing gives an empty document and a warning.
 pub fn convert(svg: &[u8], opts: &Options) -> Result<(Document, Vec<Warning>)> {
+    let c = convert_full(svg, opts)?;
+    Ok((c.doc, c.warnings))
+}
+
+/// Converts SVG bytes to a path document, with the colour table and what was left unpainted.
+pub fn convert_full(svg: &[u8], opts: &Options) -> Result<Conversion> {
     check_options(opts)?;
     if svg.iter().all(u8::is_ascii_whitespace) {
         return Err(Error::invalid("", "empty input: expected an SVG document"));
@@ -134,14 +170,13 @@ pub fn convert(svg: &[u8], opts: &Options) -> Result<(Document, Vec<Warning>)> {
     let tree = usvg::Tree::from_xmltree(&xml, &uopt).map_err(|e| Error::invalid("", usvg_error(&e)))?;
 
     let mut warnings = Vec::new();
-    let mut items = Vec::new();
+    let mut ops = Vec::new();
     let mut c = Collector {
-        items: &mut items,
         warnings: &mut warnings,
         text_drawn: false,
     };
     if selected.is_empty() {
-        c.group(tree.root(), 1.0);
+        c.group(tree.root(), Affine::IDENTITY, &mut ops);
     } else {
         if let Some(k) = selected.iter().position(|id| tree.node_by_id(id).is_none()) {
             let id = &selected[k];
@@ -154,7 +189,7 @@ pub fn convert(svg: &[u8], opts: &Options) -> Result<(Document, Vec<Warning>)> {
             });
         }
         // In paint order, each selected element once (also when it lies inside another).
-        c.selected(tree.root(), 1.0, &selected);
+        c.selected(tree.root(), Affine::IDENTITY, &selected, &mut ops);
     }
 
     if has_text && !c.text_drawn {
@@ -170,7 +205,7 @@ pub fn convert(svg: &[u8], opts: &Options) -> Result<(Document, Vec<Warning>)> {
         f64::from(tree.size().height()),
     ];
     let bbox = if opts.fit_content {
-        content_box(&items).unwrap_or(canvas)
+        content_box(&ops).unwrap_or(canvas)
     } else {
         canvas
     };
@@ -196,21 +231,37 @@ pub fn convert(svg: &[u8], opts: &Options) -> Result<(Document, Vec<Warning>)> {
         opts.origin[1] + bbox[3] * scale,
     ]);
 
-    let mut doc = Document {
-        wall: opts.wall.clone(),
-        ..Document::default()
+    let background = opts
+        .wall
+        .as_ref()
+        .and_then(|w| w.background)
+        .map_or([255.0; 3], colour::rgb);
+    let mut scene = Scene::new(background);
+    let mut painter = Painter {
+        to_wall,
+        scale,
+        tolerance: opts.tolerance,
+        thin_cap: opts.thin_cap,
+        layer: 0,
+        warnings: &mut warnings,
+        outline_all: false,
+        white: false,
     };
-    for item in &items {
-        emit(&mut doc, item, to_wall, scale, opts.tolerance, &mut warnings)?;
-    }
-    if doc.paths.is_empty() && doc.regions.is_empty() {
+    painter.run(&ops, &mut scene)?;
+    let (doc, colours, background_area) = emit(&scene, opts, &mut warnings)?;
+    if doc.paths.is_empty() && doc.regions.is_empty() && background_area == 0.0 {
         warnings.push(Warning::new(
             "",
             "the SVG is valid but draws nothing: the document is empty",
         ));
     }
     doc::validate(&doc)?;
-    Ok((doc, warnings))
+    Ok(Conversion {
+        doc,
+        warnings: group_warnings(warnings),
+        colours,
+        background_area,
+    })
 }
 
 fn check_options(o: &Options) -> Result<()> {
@@ -232,6 +283,22 @@ fn check_options(o: &Options) -> Result<()> {
     }
     if !(o.origin[0].is_finite() && o.origin[1].is_finite()) {
         return Err(Error::Usage("--origin must be finite".into()));
+    }
+    if !(o.thin_cap.is_finite() && o.thin_cap > 0.0 && o.thin_cap <= 1.0) {
+        return Err(Error::Usage(format!(
+            "--thin-cap must be positive metres, at most 1, not {}",
+            o.thin_cap
+        )));
+    }
+    for (v, flag) in [
+        (o.merge_delta_e, "--merge-delta-e"),
+        (o.max_delta_e, "--max-delta-e"),
+    ] {
+        if !(v.is_finite() && (0.0..=100.0).contains(&v)) {
+            return Err(Error::Usage(format!(
+                "{flag} must be a CIEDE2000 difference between 0 and 100, not {v}"
+            )));
+        }
     }
     Ok(())
 }
@@ -479,156 +546,301 @@ fn load_fonts(uopt: &mut usvg::Options, opts: &Options) {
     }
 }
 
+/// A stroke as SVG describes it, in the element's user units.
+struct StrokeSpec {
+    color: Color,
+    alpha: f64,
+    /// The stroke's width, canvas units (user width times the transform's scale).
+    width: f64,
+    /// The centreline in canvas units, dashed when the stroke is.
+    centreline: BezPath,
+    /// The user-space path, its stroke style (caps, joins, dashes) and transform to the canvas,
+    /// for the outline of a wide stroke.
+    user: usvg::tiny_skia_path::Path,
+    style: usvg::tiny_skia_path::Stroke,
+    transform: Affine,
+}
+
 /// One painted SVG shape in canvas units (y down).
 struct Item {
     source: String,
     geometry: BezPath,
-    fill: Option<(Color, FillRule)>,
-    stroke: Option<(Color, f64)>,
+    fill: Option<(Color, FillRule, f64)>,
+    stroke: Option<StrokeSpec>,
+    /// `paint-order: stroke`: the stroke is painted first.
+    stroke_first: bool,
+}
+
+/// A clip path in canvas units: the union of its parts, within its own clip path.
+struct ClipSpec {
+    parts: Vec<ClipPart>,
+    inner: Option<Box<ClipSpec>>,
+}
+
+/// Shapes of a clip path (their union), within the clip path of their own group, if any.
+struct ClipPart {
+    geometry: Vec<(BezPath, FillRule)>,
+    clip: Option<Box<ClipSpec>>,
+}
+
+/// A mask in canvas units: its content, its rectangle, its kind, within its own mask.
+struct MaskSpec {
+    ops: Vec<Op>,
+    rect: BezPath,
+    alpha: bool,
+    inner: Option<Box<MaskSpec>>,
+}
+
+/// What the SVG paints, in paint order.
+enum Op {
+    Shape(Item),
+    /// A group composited on its own: with opacity, a clip path or a mask.
+    Group {
+        ops: Vec<Op>,
+        opacity: f64,
+        clip: Option<ClipSpec>,
+        mask: Option<MaskSpec>,
+    },
+}
+
+fn affine(t: usvg::Transform) -> Affine {
+    Affine::new([t.sx, t.ky, t.kx, t.sy, t.tx, t.ty].map(f64::from))
 }
 
 struct Collector<'a> {
-    items: &'a mut Vec<Item>,
     warnings: &'a mut Vec<Warning>,
     /// Whether any text produced glyph outlines.
     text_drawn: bool,
 }
 
 impl Collector<'_> {
-    fn group(&mut self, g: &usvg::Group, opacity: f64) {
-        let opacity = opacity * f64::from(g.opacity().get());
+    /// The ops of a group's children, `t` the transform of the group's user space to the canvas.
+    fn children(&mut self, g: &usvg::Group, t: Affine, out: &mut Vec<Op>) {
+        for n in g.children() {
+            self.node(n, t, out);
+        }
+    }
+
+    fn group(&mut self, g: &usvg::Group, parent: Affine, out: &mut Vec<Op>) {
+        let opacity = f64::from(g.opacity().get());
         if opacity <= 1e-3 {
             return;
         }
-        if g.mask().is_some() || !clips_nothing(g) {
-            self.warnings.push(Warning::new(
-                label(g.id()),
-                "clip path or mask ignored: its content is painted unclipped",
-            ));
-        }
+        let t = parent * affine(g.transform());
         if !g.filters().is_empty() {
             self.warnings
                 .push(Warning::new(label(g.id()), "filter effects ignored"));
         }
+        let clip = if clips_nothing(g) {
+            None
+        } else {
+            g.clip_path().map(|c| self.clip_spec(c, t))
+        };
+        let mask = g.mask().map(|m| self.mask_spec(m, t));
+        if opacity >= 1.0 - 1e-3 && clip.is_none() && mask.is_none() {
+            self.children(g, t, out);
+            return;
+        }
+        let mut ops = Vec::new();
+        self.children(g, t, &mut ops);
+        out.push(Op::Group {
+            ops,
+            opacity,
+            clip,
+            mask,
+        });
+    }
+
+    fn clip_spec(&mut self, c: &usvg::ClipPath, t: Affine) -> ClipSpec {
+        let tc = t * affine(c.transform());
+        let mut parts = Vec::new();
+        self.clip_parts(c.root(), tc, &mut parts);
+        ClipSpec {
+            parts,
+            // A clip path's own clip path is in the clipped element's space.
+            inner: c.clip_path().map(|inner| Box::new(self.clip_spec(inner, t))),
+        }
+    }
+
+    fn clip_parts(&mut self, g: &usvg::Group, t: Affine, parts: &mut Vec<ClipPart>) {
         for n in g.children() {
-            self.node(n, opacity);
+            match n {
+                usvg::Node::Path(p) if p.is_visible() => {
+                    let rule = p.fill().map_or(FillRule::Nonzero, |f| fill_rule(f.rule()));
+                    parts.push(ClipPart {
+                        geometry: vec![(t * to_bez(p.data()), rule)],
+                        clip: None,
+                    });
+                }
+                usvg::Node::Text(text) => {
+                    let f = text.flattened();
+                    self.clip_parts(f, t * affine(f.transform()), parts);
+                }
+                usvg::Node::Group(inner) => {
+                    let ti = t * affine(inner.transform());
+                    match inner.clip_path() {
+                        Some(c) => {
+                            // A child with its own clip path: its union, clipped by it, is one part.
+                            let mut sub = Vec::new();
+                            self.clip_parts(inner, ti, &mut sub);
+                            parts.push(ClipPart {
+                                geometry: sub.into_iter().flat_map(|p| p.geometry).collect(),
+                                clip: Some(Box::new(self.clip_spec(c, ti))),
+                            });
+                        }
+                        None => self.clip_parts(inner, ti, parts),
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+
+    fn mask_spec(&mut self, m: &usvg::Mask, t: Affine) -> MaskSpec {
+        let r = m.rect();
+        let rect = t * kurbo::Rect::new(
+            f64::from(r.left()),
+            f64::from(r.top()),
+            f64::from(r.right()),
+            f64::from(r.bottom()),
+        )
+        .to_path(0.1);
+        let mut ops = Vec::new();
+        self.children(m.root(), t, &mut ops);
+        MaskSpec {
+            ops,
+            rect,
+            alpha: m.kind() == usvg::MaskType::Alpha,
+            inner: m.mask().map(|inner| Box::new(self.mask_spec(inner, t))),
         }
     }
 
     /// Walks `g` in paint order and collects the nodes whose id is in `ids`, with everything
-    /// inside them, under the opacity of their ancestors.
-    fn selected(&mut self, g: &usvg::Group, opacity: f64, ids: &[String]) {
-        let opacity = opacity * f64::from(g.opacity().get());
+    /// inside them, under the opacity, clips and masks of their ancestors.
+    fn selected(&mut self, g: &usvg::Group, parent: Affine, ids: &[String], out: &mut Vec<Op>) {
+        let opacity = f64::from(g.opacity().get());
         if opacity <= 1e-3 {
             return;
         }
+        let t = parent * affine(g.transform());
+        let mut ops = Vec::new();
         for n in g.children() {
             if !n.id().is_empty() && ids.iter().any(|id| id == n.id()) {
-                self.node(n, opacity);
+                self.node(n, t, &mut ops);
             } else if let usvg::Node::Group(inner) = n {
-                self.selected(inner, opacity, ids);
+                self.selected(inner, t, ids, &mut ops);
             }
+        }
+        if ops.is_empty() {
+            return;
+        }
+        let clip = if clips_nothing(g) {
+            None
+        } else {
+            g.clip_path().map(|c| self.clip_spec(c, t))
+        };
+        let mask = g.mask().map(|m| self.mask_spec(m, t));
+        if opacity >= 1.0 - 1e-3 && clip.is_none() && mask.is_none() {
+            out.extend(ops);
+        } else {
+            out.push(Op::Group {
+                ops,
+                opacity,
+                clip,
+                mask,
+            });
         }
     }
 
-    fn node(&mut self, n: &usvg::Node, opacity: f64) {
+    fn node(&mut self, n: &usvg::Node, t: Affine, out: &mut Vec<Op>) {
         match n {
-            usvg::Node::Group(g) => self.group(g, opacity),
-            usvg::Node::Path(p) => self.path(p, opacity, p.id()),
+            usvg::Node::Group(g) => self.group(g, t, out),
+            usvg::Node::Path(p) => self.path(p, t, p.id(), out),
             usvg::Node::Image(i) => self.warnings.push(Warning::new(
                 label(i.id()),
                 "raster image skipped: a drone paints vectors",
             )),
-            usvg::Node::Text(t) => {
-                let before = self.items.len();
-                self.text_group(t.flattened(), opacity, t.id());
-                if self.items.len() == before {
+            usvg::Node::Text(text) => {
+                let mut ops = Vec::new();
+                self.text_group(text.flattened(), t, text.id(), &mut ops);
+                if ops.is_empty() {
                     self.warnings.push(Warning::new(
-                        label(t.id()),
+                        label(text.id()),
                         "text drew nothing: no font found for it (add one with --font-dir)",
                     ));
                 } else {
                     self.text_drawn = true;
+                    out.extend(ops);
                 }
             }
         }
     }
 
-    fn text_group(&mut self, g: &usvg::Group, opacity: f64, text_id: &str) {
-        let opacity = opacity * f64::from(g.opacity().get());
+    fn text_group(&mut self, g: &usvg::Group, parent: Affine, text_id: &str, out: &mut Vec<Op>) {
+        if g.opacity().get() <= 1e-3 {
+            return;
+        }
+        let t = parent * affine(g.transform());
         for n in g.children() {
             match n {
-                usvg::Node::Group(inner) => self.text_group(inner, opacity, text_id),
-                usvg::Node::Path(p) => self.path(p, opacity, text_id),
-                other => self.node(other, opacity),
+                usvg::Node::Group(inner) => self.text_group(inner, t, text_id, out),
+                usvg::Node::Path(p) => self.path(p, t, text_id, out),
+                other => self.node(other, t, out),
             }
         }
     }
 
-    fn path(&mut self, p: &usvg::Path, opacity: f64, source: &str) {
+    fn path(&mut self, p: &usvg::Path, t: Affine, source: &str, out: &mut Vec<Op>) {
         if !p.is_visible() {
             return;
         }
-        let t = p.abs_transform();
-        let affine = Affine::new([t.sx, t.ky, t.kx, t.sy, t.tx, t.ty].map(f64::from));
         let user = to_bez(p.data());
         let fill = p.fill().and_then(|f| {
-            let o = opacity * f64::from(f.opacity().get());
-            (o > 1e-3).then(|| (self.colour(f.paint(), source), fill_rule(f.rule())))
+            let o = f64::from(f.opacity().get());
+            let (c, a) = self.colour(f.paint(), source);
+            (o * a > 1e-3).then(|| (c, fill_rule(f.rule()), o * a))
         });
         let mut stroke = None;
-        let mut dashed = None;
         if let Some(s) = p.stroke() {
-            let o = opacity * f64::from(s.opacity().get());
-            if o > 1e-3 {
-                let width = f64::from(s.width().get()) * affine.determinant().abs().sqrt();
-                stroke = Some((self.colour(s.paint(), source), width));
+            let o = f64::from(s.opacity().get());
+            let (color, a) = self.colour(s.paint(), source);
+            if o * a > 1e-3 {
+                let width = f64::from(s.width().get()) * t.determinant().abs().sqrt();
+                let mut centreline = user.clone();
                 if let Some(d) = s.dasharray() {
                     let dashes: Vec<f64> = d.iter().map(|v| f64::from(*v)).collect();
                     if dashes.iter().sum::<f64>() > 0.0 {
                         let els = kurbo::dash(user.iter(), f64::from(s.dashoffset()), &dashes);
-                        dashed = Some(BezPath::from_vec(els.collect()));
+                        centreline = BezPath::from_vec(els.collect());
                     }
                 }
+                stroke = Some(StrokeSpec {
+                    color,
+                    alpha: o * a,
+                    width,
+                    centreline: t * centreline,
+                    user: p.data().clone(),
+                    style: s.to_tiny_skia(),
+                    transform: t,
+                });
             }
         }
         if fill.is_none() && stroke.is_none() {
             return;
         }
-        let source = source.to_string();
-        match dashed {
-            Some(d) => {
-                if let Some(f) = fill {
-                    self.push(Item {
-                        source: source.clone(),
-                        geometry: affine * user,
-                        fill: Some(f),
-                        stroke: None,
-                    });
-                }
-                self.push(Item {
-                    source,
-                    geometry: affine * d,
-                    fill: None,
-                    stroke,
-                });
-            }
-            None => self.push(Item {
-                source,
-                geometry: affine * user,
-                fill,
-                stroke,
-            }),
-        }
+        out.push(Op::Shape(Item {
+            source: source.to_string(),
+            geometry: t * user,
+            fill,
+            stroke,
+            stroke_first: p.paint_order() == usvg::PaintOrder::StrokeAndFill,
+        }));
     }
 
-    fn push(&mut self, item: Item) {
-        self.items.push(item);
-    }
-
-    fn colour(&mut self, paint: &usvg::Paint, source: &str) -> Color {
+    /// A paint's colour and its own opacity (a gradient's stops may be translucent).
+    fn colour(&mut self, paint: &usvg::Paint, source: &str) -> (Color, f64) {
         match paint {
-            usvg::Paint::Color(c) => Color([c.red, c.green, c.blue]),
+            usvg::Paint::Color(c) => (Color([c.red, c.green, c.blue]), 1.0),
             usvg::Paint::LinearGradient(g) => self.average(g.stops(), source, "linear gradient"),
             usvg::Paint::RadialGradient(g) => self.average(g.stops(), source, "radial gradient"),
             usvg::Paint::Pattern(p) => {
@@ -649,18 +861,23 @@ impl Collector<'_> {
                     label(source),
                     format!("pattern painted as its average colour {c}"),
                 ));
-                c
+                (c, 1.0)
             }
         }
     }
 
-    fn average(&mut self, stops: &[usvg::Stop], source: &str, what: &str) -> Color {
+    fn average(&mut self, stops: &[usvg::Stop], source: &str, what: &str) -> (Color, f64) {
         let c = average_stops(stops);
+        let alpha = if stops.is_empty() {
+            1.0
+        } else {
+            stops.iter().map(|s| f64::from(s.opacity().get())).sum::<f64>() / stops.len() as f64
+        };
         self.warnings.push(Warning::new(
             label(source),
             format!("{what} painted as its average colour {c}"),
         ));
-        c
+        (c, alpha)
     }
 }
 
@@ -750,103 +967,475 @@ fn to_bez(data: &usvg::tiny_skia_path::Path) -> BezPath {
     b
 }
 
-/// The bounding box `[x0, y0, x1, y1]` (canvas units) of what the items paint, strokes included.
-fn content_box(items: &[Item]) -> Option<[f64; 4]> {
-    let mut out: Option<kurbo::Rect> = None;
-    for it in items {
-        let mut r = it.geometry.bounding_box();
-        if let Some((_, w)) = it.stroke {
-            r = r.inflate(w / 2.0, w / 2.0);
+/// The bounding box `[x0, y0, x1, y1]` (canvas units) of what the ops paint, strokes included.
+fn content_box(ops: &[Op]) -> Option<[f64; 4]> {
+    fn walk(ops: &[Op], out: &mut Option<kurbo::Rect>) {
+        for op in ops {
+            match op {
+                Op::Shape(it) => {
+                    let mut r = it.geometry.bounding_box();
+                    if let Some(s) = &it.stroke {
+                        r = r.inflate(s.width / 2.0, s.width / 2.0);
+                    }
+                    *out = Some(out.map_or(r, |o| o.union(r)));
+                }
+                Op::Group { ops, .. } => walk(ops, out),
+            }
         }
-        out = Some(out.map_or(r, |o| o.union(r)));
     }
+    let mut out = None;
+    walk(ops, &mut out);
     out.filter(|r| r.width() > 0.0 && r.height() > 0.0)
         .map(|r| [r.x0, r.y0, r.x1, r.y1])
 }
 
-/// Flattens an item on the wall and appends its region and stroke paths.
-fn emit(
-    doc: &mut Document,
-    item: &Item,
+/// A stroke whose width on the wall is within this fraction of the thin cap's width is painted by
+/// the thin cap in one pass; a wider one becomes a region, a narrower one is painted at the
+/// cap's width with a warning.
+pub const THIN_TOLERANCE: f64 = 0.25;
+
+/// Paint a square metre of fill takes at `plan-spray`'s and `infill`'s defaults, grams (2 g/s of
+/// the wide cap at 0.4 m/s over lines 0.05 m apart): used only for the paint saved on the wall's
+/// colour.
+pub const FILL_G_PER_M2: f64 = 100.0;
+/// Paint in one can, grams (`plan-spray --can-grams`).
+pub const CAN_G: f64 = 300.0;
+
+/// Evaluates the ops on the wall into a [`Scene`].
+struct Painter<'a> {
     to_wall: Affine,
     scale: f64,
     tolerance: f64,
-    warnings: &mut Vec<Warning>,
-) -> Result<()> {
-    let wall = to_wall * item.geometry.clone();
-    let subpaths = flatten(&wall, tolerance);
-    let at = if item.source.is_empty() {
+    thin_cap: f64,
+    /// Paint-order number of the next shape painted.
+    layer: u32,
+    warnings: &'a mut Vec<Warning>,
+    /// Every stroke as its outline (inside masks).
+    outline_all: bool,
+    /// Every colour white (an alpha mask).
+    white: bool,
+}
+
+fn element(source: &str) -> String {
+    if source.is_empty() {
         "an element without an id".to_string()
     } else {
-        format!("element '{}'", item.source)
-    };
-    for (pts, _) in &subpaths {
-        for p in pts {
-            if !(p[0].is_finite() && p[1].is_finite()) {
-                return Err(Error::invalid(at, "a coordinate is not finite"));
-            }
-            if p[0].abs() > doc::MAX_COORD || p[1].abs() > doc::MAX_COORD {
-                return Err(Error::invalid(
-                    at,
-                    format!(
-                        "coordinate ({:.0}, {:.0}) m is absurd for a wall: check the scale",
-                        p[0], p[1]
-                    ),
-                ));
+        format!("element '{source}'")
+    }
+}
+
+impl Painter<'_> {
+    fn run(&mut self, ops: &[Op], scene: &mut Scene) -> Result<()> {
+        for op in ops {
+            match op {
+                Op::Shape(item) => self.shape(item, scene)?,
+                Op::Group {
+                    ops,
+                    opacity,
+                    clip,
+                    mask,
+                    ..
+                } => {
+                    let mut sub = Scene::new(scene.background);
+                    self.run(ops, &mut sub)?;
+                    if let Some(c) = clip {
+                        let s = self.clip_shapes(c)?;
+                        sub.clip(&s);
+                    }
+                    if let Some(m) = mask {
+                        let s = self.mask_shapes(m)?;
+                        sub.clip(&s);
+                    }
+                    scene.composite(sub, *opacity);
+                }
             }
         }
+        Ok(())
     }
-    let source = (!item.source.is_empty()).then(|| item.source.clone());
-    if let Some((color, rule)) = item.fill {
-        let rings: Vec<Vec<Point>> = subpaths
-            .iter()
-            .filter_map(|(pts, _)| {
-                let mut ring = pts.clone();
+
+    /// Flattens canvas geometry on the wall; errors name the element when a coordinate is absurd.
+    fn polylines(&self, geom: &BezPath, source: &str) -> Result<Vec<(Vec<Point>, bool)>> {
+        let wall = self.to_wall * geom.clone();
+        let subpaths = flatten(&wall, self.tolerance);
+        for (pts, _) in &subpaths {
+            for p in pts {
+                if !(p[0].is_finite() && p[1].is_finite()) {
+                    return Err(Error::invalid(element(source), "a coordinate is not finite"));
+                }
+                if p[0].abs() > doc::MAX_COORD || p[1].abs() > doc::MAX_COORD {
+                    return Err(Error::invalid(
+                        element(source),
+                        format!(
+                            "coordinate ({:.0}, {:.0}) m is absurd for a wall: check the scale",
+                            p[0], p[1]
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(subpaths)
+    }
+
+    /// Canvas geometry filled by its rule, on the wall, as disjoint shapes.
+    fn shapes(&self, geom: &BezPath, rule: FillRule, source: &str) -> Result<Shapes> {
+        let rings: Vec<Vec<Point>> = self
+            .polylines(geom, source)?
+            .into_iter()
+            .filter_map(|(mut ring, _)| {
                 if ring.len() > 1 && crate::geom::dist(ring[0], ring[ring.len() - 1]) < 1e-9 {
                     ring.pop();
                 }
-                let mut distinct = ring.clone();
-                distinct.dedup_by(|a, b| crate::geom::dist(*a, *b) <= 1e-6);
-                (distinct.len() >= 3 && ring_area(&distinct).abs() > 1e-12).then_some(distinct)
+                ring.dedup_by(|a, b| crate::geom::dist(*a, *b) <= 1e-9);
+                (ring.len() >= 3).then_some(ring)
             })
             .collect();
-        if !rings.is_empty() {
-            let mut region = Region::new(format!("r{}", doc.regions.len()), color, rule, rings);
-            region.source = source.clone();
-            doc.regions.push(region);
+        Ok(scene::from_rings(&rings, rule == FillRule::Evenodd))
+    }
+
+    fn colour(&self, c: Color) -> [f64; 3] {
+        if self.white { [255.0; 3] } else { colour::rgb(c) }
+    }
+
+    fn next_layer(&mut self) -> u32 {
+        self.layer += 1;
+        self.layer - 1
+    }
+
+    fn shape(&mut self, item: &Item, scene: &mut Scene) -> Result<()> {
+        if item.stroke_first {
+            self.stroke(item, scene)?;
+            self.fill(item, scene)
+        } else {
+            self.fill(item, scene)?;
+            self.stroke(item, scene)
         }
     }
-    if let Some((color, width_units)) = item.stroke {
-        let width = width_units * scale;
-        for (pts, closed) in &subpaths {
-            let mut pts = pts.clone();
+
+    fn fill(&mut self, item: &Item, scene: &mut Scene) -> Result<()> {
+        let Some((c, rule, alpha)) = item.fill else {
+            return Ok(());
+        };
+        let shapes = self.shapes(&item.geometry, rule, &item.source)?;
+        let layer = self.next_layer();
+        scene.paint(shapes, self.colour(c), alpha, &item.source, layer, None);
+        Ok(())
+    }
+
+    fn stroke(&mut self, item: &Item, scene: &mut Scene) -> Result<()> {
+        let Some(s) = &item.stroke else {
+            return Ok(());
+        };
+        let width = s.width * self.scale;
+        let layer = self.next_layer();
+        if self.outline_all || width > self.thin_cap * (1.0 + THIN_TOLERANCE) {
+            // Wider than the thin cap paints: the stroke's outline, with its caps, joins and
+            // dashes, becomes a region.
+            let res = ((s.transform.determinant().abs().sqrt() * self.scale / self.tolerance) as f32)
+                .clamp(1e-3, 1e6);
+            let dashed = match &s.style.dash {
+                Some(d) => s.user.dash(d, res),
+                None => Some(s.user.clone()),
+            };
+            let Some(outline) = dashed.and_then(|p| p.stroke(&s.style, res)) else {
+                return Ok(());
+            };
+            let geom = s.transform * to_bez(&outline);
+            let shapes = self.shapes(&geom, FillRule::Nonzero, &item.source)?;
+            scene.paint(shapes, self.colour(s.color), s.alpha, &item.source, layer, None);
+            return Ok(());
+        }
+        if width < self.thin_cap * (1.0 - THIN_TOLERANCE) {
+            self.warnings.push(Warning::new(
+                element(&item.source),
+                format!(
+                    "stroke narrower than the thin cap: painted {:.3} m wide (--thin-cap)",
+                    self.thin_cap
+                ),
+            ));
+        }
+        let wall = self.polylines(&s.centreline, &item.source)?;
+        for (mut pts, closed) in wall {
             crate::geom::dedup(&mut pts, 1e-6);
             if pts.len() < 2 || crate::geom::polyline_length(&pts) <= 1e-6 {
-                warnings.push(Warning::new(
-                    at.clone(),
+                self.warnings.push(Warning::new(
+                    element(&item.source),
                     "a zero-length stroke (a dot) was skipped",
                 ));
                 continue;
             }
-            let mut path = Path::new(
-                format!("p{}", doc.paths.len()),
-                Role::Stroke,
-                color,
-                Cap::Thin,
-                width,
-                pts,
-            );
-            if *closed {
-                let first = path.points[0];
-                let n = path.points.len();
-                path.points[n - 1] = first;
-                path.closed = path.points.len() >= 3;
+            let closed = closed && pts.len() >= 3;
+            if closed {
+                let n = pts.len();
+                pts[n - 1] = pts[0];
             }
-            path.source = source.clone();
-            doc.paths.push(path);
+            scene.stroke(
+                scene::Line {
+                    points: pts,
+                    closed,
+                    color: self.colour(s.color),
+                    width: self.thin_cap,
+                    source: item.source.clone(),
+                    layer,
+                },
+                s.alpha,
+            );
+        }
+        Ok(())
+    }
+
+    fn clip_shapes(&mut self, c: &ClipSpec) -> Result<Shapes> {
+        let mut acc: Shapes = Vec::new();
+        for part in &c.parts {
+            let mut s: Shapes = Vec::new();
+            for (g, rule) in &part.geometry {
+                s = scene::union(&s, &self.shapes(g, *rule, "")?);
+            }
+            if let Some(pc) = &part.clip {
+                s = scene::intersection(&s, &self.clip_shapes(pc)?);
+            }
+            acc = scene::union(&acc, &s);
+        }
+        if let Some(inner) = &c.inner {
+            acc = scene::intersection(&acc, &self.clip_shapes(inner)?);
+        }
+        Ok(acc)
+    }
+
+    /// Where a mask lets its content show: its content flattened over black, kept where its
+    /// luminance (or, for `mask-type: alpha`, its opacity) is at least one half; within the
+    /// mask's rectangle and its own mask.
+    fn mask_shapes(&mut self, m: &MaskSpec) -> Result<Shapes> {
+        let saved = (self.outline_all, self.white);
+        self.outline_all = true;
+        self.white = m.alpha;
+        let mut sub = Scene::new([0.0; 3]);
+        let done = self.run(&m.ops, &mut sub);
+        (self.outline_all, self.white) = saved;
+        done?;
+        let mut s = sub.area_where(|p| colour::luminance(p.color) >= 0.5);
+        s = scene::intersection(&s, &self.shapes(&m.rect, FillRule::Nonzero, "")?);
+        if let Some(inner) = &m.inner {
+            s = scene::intersection(&s, &self.mask_shapes(inner)?);
+        }
+        Ok(s)
+    }
+}
+
+/// What a conversion found besides the document.
+#[derive(Debug, Clone, Default)]
+pub struct Conversion {
+    /// The path document.
+    pub doc: Document,
+    /// Warnings, grouped: one per kind, naming the first elements.
+    pub warnings: Vec<Warning>,
+    /// How each colour of the art is painted (to a can of the palette, or merged), most used
+    /// first.
+    pub colours: Vec<Mapping>,
+    /// Area in the wall's colour left unpainted, m².
+    pub background_area: f64,
+}
+
+/// Merges warnings of one kind (the same text) into one that names the first three places and
+/// counts the rest.
+pub fn group_warnings(ws: Vec<Warning>) -> Vec<Warning> {
+    let mut kinds: Vec<(String, Vec<String>)> = Vec::new();
+    for w in ws {
+        match kinds.iter_mut().find(|(what, _)| *what == w.what) {
+            Some((_, ats)) => {
+                if !ats.contains(&w.at) {
+                    ats.push(w.at);
+                }
+            }
+            None => kinds.push((w.what, vec![w.at])),
         }
     }
-    Ok(())
+    kinds
+        .into_iter()
+        .map(|(what, ats)| {
+            let n = ats.len();
+            let mut at = ats.iter().take(3).cloned().collect::<Vec<_>>().join(", ");
+            if n > 3 {
+                at.push_str(&format!(" and {} more ({n} in all)", n - 3));
+            }
+            Warning::new(at, what)
+        })
+        .collect()
+}
+
+/// Distance from a box to the inside of the wall `[0, w] x [0, h]`, metres (0 when inside).
+fn outside(b: [f64; 4], w: f64, h: f64) -> f64 {
+    [-b[0], b[2] - w, -b[1], b[3] - h].into_iter().fold(0.0, f64::max)
+}
+
+/// Turns the flattened scene into regions and paths: the wall's colour left out, colours mapped
+/// to cans, the wall's bounds checked.
+fn emit(scene: &Scene, opts: &Options, warnings: &mut Vec<Warning>) -> Result<(Document, Vec<Mapping>, f64)> {
+    let mut doc = Document {
+        wall: opts.wall.clone(),
+        ..Document::default()
+    };
+    let background = opts.wall.as_ref().and_then(|w| w.background);
+    let is_wall =
+        |c: Color| background.is_some_and(|bg| c == bg || colour::delta_e(c, bg) < opts.merge_delta_e);
+    let mut saved_area = 0.0;
+    let mut saved_shapes: Vec<String> = Vec::new();
+    let mut pieces: Vec<(&scene::Piece, Color, f64)> = Vec::new();
+    for p in scene.pieces() {
+        let c = colour::to_color(p.color);
+        let a = scene::area(&p.shapes);
+        if !opts.paint_background && is_wall(c) {
+            saved_area += a;
+            if !saved_shapes.contains(&p.source) {
+                saved_shapes.push(p.source.clone());
+            }
+            continue;
+        }
+        pieces.push((p, c, a));
+    }
+    let mut lines: Vec<(&scene::Line, Color, f64)> = Vec::new();
+    for l in scene.lines() {
+        let c = colour::to_color(l.color);
+        let a = crate::geom::polyline_length(&l.points) * l.width;
+        if !opts.paint_background && is_wall(c) {
+            saved_area += a;
+            if !saved_shapes.contains(&l.source) {
+                saved_shapes.push(l.source.clone());
+            }
+            continue;
+        }
+        lines.push((l, c, a));
+    }
+    if !saved_shapes.is_empty() {
+        let grams = saved_area * FILL_G_PER_M2;
+        for s in &saved_shapes {
+            warnings.push(Warning::new(
+                element(s),
+                format!(
+                    "in the wall's colour with nothing beneath: not painted, {saved_area:.2} m² in all, about {:.1} kg of paint ({:.0} cans at {FILL_G_PER_M2:.0} g/m²); --paint-background paints it",
+                    grams / 1000.0,
+                    (grams / CAN_G).ceil()
+                ),
+            ));
+        }
+    }
+
+    // Colours, weighted by painted area.
+    let mut weights: Vec<(Color, f64)> = Vec::new();
+    for (c, a) in pieces
+        .iter()
+        .map(|(_, c, a)| (*c, *a))
+        .chain(lines.iter().map(|(_, c, a)| (*c, *a)))
+    {
+        match weights.iter_mut().find(|(x, _)| *x == c) {
+            Some((_, w)) => *w += a,
+            None => weights.push((c, a)),
+        }
+    }
+    let mappings = match &opts.palette {
+        Some(p) => colour::map_to_palette(&weights, p),
+        None => colour::merge(&weights, opts.merge_delta_e),
+    };
+    if opts.palette.is_some() {
+        for m in mappings.iter().filter(|m| m.delta_e > opts.max_delta_e) {
+            warnings.push(Warning::new(
+                format!("colour {} -> '{}' (ΔE {:.1})", m.from, m.can, m.delta_e),
+                format!(
+                    "no can of the palette within ΔE {:.1} (--max-delta-e): painted with the nearest",
+                    opts.max_delta_e
+                ),
+            ));
+        }
+    }
+    let to = |c: Color| mappings.iter().find(|m| m.from == c).map_or(c, |m| m.to);
+
+    // The wall's bounds.
+    let mut out_of_wall: Vec<(String, f64)> = Vec::new();
+    let mut check = |source: &str, b: Option<[f64; 4]>| {
+        let (Some(w), Some(b)) = (opts.wall.as_ref(), b) else {
+            return;
+        };
+        let (Some(ww), Some(wh)) = (w.width, w.height) else {
+            return;
+        };
+        let d = outside(b, ww, wh);
+        if d > 1e-3 {
+            match out_of_wall.iter_mut().find(|(s, _)| s == source) {
+                Some((_, e)) => *e = e.max(d),
+                None => out_of_wall.push((source.to_string(), d)),
+            }
+        }
+    };
+    for (p, c, _) in &pieces {
+        let rings: Vec<Vec<Point>> = p
+            .shapes
+            .iter()
+            .flatten()
+            .filter(|r| r.len() >= 3 && scene::contour_area(r).abs() > 1e-12)
+            .cloned()
+            .collect();
+        if rings.is_empty() {
+            continue;
+        }
+        check(&p.source, scene::shapes_bbox(&p.shapes));
+        let mut region = Region::new(
+            format!("r{}", doc.regions.len()),
+            to(*c),
+            FillRule::Evenodd,
+            rings,
+        );
+        region.source = (!p.source.is_empty()).then(|| p.source.clone());
+        region.layer = Some(p.layer);
+        doc.regions.push(region);
+    }
+    for (l, c, _) in &lines {
+        let b = doc::bounds_of(l.points.iter()).map(|b| {
+            let r = l.width / 2.0;
+            [b[0] - r, b[1] - r, b[2] + r, b[3] + r]
+        });
+        check(&l.source, b);
+        let mut path = Path::new(
+            format!("p{}", doc.paths.len()),
+            Role::Stroke,
+            to(*c),
+            Cap::Thin,
+            l.width,
+            l.points.clone(),
+        );
+        path.closed = l.closed;
+        path.source = (!l.source.is_empty()).then(|| l.source.clone());
+        path.layer = Some(l.layer);
+        doc.paths.push(path);
+    }
+    if !out_of_wall.is_empty() {
+        out_of_wall.sort_by(|a, b| b.1.total_cmp(&a.1));
+        if opts.strict {
+            let list: Vec<String> = out_of_wall
+                .iter()
+                .take(5)
+                .map(|(s, d)| format!("{} {d:.3} m", element(s)))
+                .collect();
+            return Err(Error::invalid(
+                "",
+                format!(
+                    "{} element(s) reach outside the {} x {} m wall (--strict): {}{}",
+                    out_of_wall.len(),
+                    opts.wall.as_ref().and_then(|w| w.width).unwrap_or(0.0),
+                    opts.wall.as_ref().and_then(|w| w.height).unwrap_or(0.0),
+                    list.join(", "),
+                    if out_of_wall.len() > 5 { ", ..." } else { "" }
+                ),
+            ));
+        }
+        for (s, d) in &out_of_wall {
+            warnings.push(Warning::new(
+                format!("{} ({d:.3} m out)", element(s)),
+                "reaches outside the wall (--wall): it is planned as it is; --strict makes this an error",
+            ));
+        }
+    }
+    let mut table = mappings;
+    table.sort_by(|a, b| b.weight.total_cmp(&a.weight).then(a.from.cmp(&b.from)));
+    Ok((doc, table, saved_area))
 }
 
 /// Flattens a path into polylines, each with whether its subpath was closed. A closed
@@ -907,6 +1496,33 @@ mod tests {
         convert(svg.as_bytes(), &opts).unwrap()
     }
 
+    /// As `conv`, with a 1 m thin cap (so that 1-unit strokes at 1 m a unit stay lines).
+    fn conv_thin(svg: &str, sizing: Sizing) -> (Document, Vec<Warning>) {
+        let opts = Options {
+            sizing,
+            thin_cap: 1.0,
+            system_fonts: false,
+            ..Options::default()
+        };
+        convert(svg.as_bytes(), &opts).unwrap()
+    }
+
+    fn with(svg: &str, opts: Options) -> Conversion {
+        convert_full(
+            svg.as_bytes(),
+            &Options {
+                system_fonts: false,
+                ..opts
+            },
+        )
+        .unwrap()
+    }
+
+    fn region_area(r: &Region) -> f64 {
+        let rings: Vec<Vec<Point>> = r.rings.clone();
+        scene::area(&scene::from_rings(&rings, r.fill_rule == FillRule::Evenodd))
+    }
+
     fn err(svg: &str) -> String {
         convert(svg.as_bytes(), &Options::default())
             .unwrap_err()
@@ -932,14 +1548,20 @@ mod tests {
 
     #[test]
     fn a_stroked_circle_is_one_closed_path_within_tolerance() {
-        let (d, _) = conv(
-            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><circle cx="50" cy="50" r="40" fill="none" stroke="black" stroke-width="2"/></svg>"#,
+        let (d, w) = conv(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><circle id="c" cx="50" cy="50" r="40" fill="none" stroke="black" stroke-width="2"/></svg>"#,
             Sizing::Scale(0.01),
         );
         assert_eq!(d.paths.len(), 1);
         let p = &d.paths[0];
         assert!(p.closed);
-        assert!((p.width - 0.02).abs() < 1e-9);
+        // 2 cm is narrower than the 4 cm thin cap: painted at the cap's width, with a warning.
+        assert!((p.width - DEFAULT_THIN_CAP).abs() < 1e-9);
+        assert!(
+            w.iter()
+                .any(|w| w.at == "element 'c'" && w.what.contains("narrower than the thin cap")),
+            "{w:?}"
+        );
         assert_eq!(p.points[0], p.end());
         for q in &p.points {
             let r = (q[0] - 0.5).hypot(q[1] - 0.5);
@@ -951,13 +1573,17 @@ mod tests {
 
     #[test]
     fn transforms_compose_and_scale_stroke_width() {
-        let (d, _) = conv(
-            r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><g transform="translate(10 0) scale(2)"><line x1="0" y1="10" x2="10" y2="10" stroke="blue" stroke-width="3"/></g></svg>"#,
-            Sizing::Scale(1.0),
+        let (d, w) = conv(
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="100" height="100"><g transform="translate(10 0) scale(2)"><line x1="0" y1="10" x2="10" y2="10" stroke="blue" stroke-width="2"/></g></svg>"#,
+            Sizing::Scale(0.01),
         );
         let p = &d.paths[0];
-        assert_eq!(p.points, vec![[10.0, 80.0], [30.0, 80.0]]);
-        assert!((p.width - 6.0).abs() < 1e-9);
+        for (got, want) in p.points.iter().zip([[0.1, 0.8], [0.3, 0.8]]) {
+            assert!(crate::geom::dist(*got, want) < 1e-9, "{:?}", p.points);
+        }
+        // 2 units x 2 (the group's scale) x 0.01 m = the 4 cm thin cap: no warning.
+        assert!((p.width - 0.04).abs() < 1e-9);
+        assert!(w.is_empty(), "{w:?}");
     }
 
     #[test]
@@ -993,7 +1619,7 @@ mod tests {
 
     #[test]
     fn fill_and_stroke_give_both_with_the_source_id() {
-        let (d, _) = conv(
+        let (d, _) = conv_thin(
             r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"><rect id="r" width="5" height="5" fill="red" stroke="black"/></svg>"#,
             Sizing::Scale(1.0),
         );
@@ -1004,7 +1630,7 @@ mod tests {
 
     #[test]
     fn dashes_become_separate_paths() {
-        let (d, _) = conv(
+        let (d, _) = conv_thin(
             r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 10"><line x1="0" y1="5" x2="100" y2="5" stroke="black" stroke-dasharray="10 10"/></svg>"#,
             Sizing::Scale(1.0),
         );
@@ -1056,28 +1682,297 @@ mod tests {
     }
 
     #[test]
-    fn only_a_clip_that_hides_something_is_reported() {
-        let warned = |svg: &str| {
-            conv(svg, Sizing::Scale(1.0))
-                .1
-                .iter()
-                .any(|w| w.what.contains("clip path"))
-        };
+    fn clip_paths_and_viewports_clip_by_polygon_intersection() {
         let head = r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">"#;
-        // A nested svg or symbol viewport around its content clips nothing.
-        assert!(!warned(&format!(
-            r#"{head}<svg x="10" y="10" width="20" height="20" viewBox="0 0 10 10"><rect width="10" height="10"/></svg></svg>"#
-        )));
-        assert!(!warned(&format!(
-            r#"{head}<clipPath id="c"><rect width="50" height="50"/></clipPath><g clip-path="url(#c)"><rect x="10" y="10" width="5" height="5"/></g></svg>"#
-        )));
-        // Content overflowing the viewport, or a round clip, is clipped: reported.
-        assert!(warned(&format!(
-            r#"{head}<svg width="20" height="20" viewBox="0 0 10 10"><rect width="30" height="10"/></svg></svg>"#
-        )));
-        assert!(warned(&format!(
-            r#"{head}<clipPath id="c"><circle cx="50" cy="50" r="5"/></clipPath><g clip-path="url(#c)"><rect x="48" y="48" width="4" height="4"/></g></svg>"#
-        )));
+        // Content overflowing a nested svg's viewport is cut at it: the 30 x 10 rect at scale 2
+        // keeps 10 x 10, 400 square units (unclipped it would be 1200).
+        let (d, _) = conv(
+            &format!(
+                r#"{head}<svg width="20" height="20" viewBox="0 0 10 10"><rect width="30" height="10"/></svg></svg>"#
+            ),
+            Sizing::Scale(1.0),
+        );
+        assert_eq!(d.regions.len(), 1);
+        assert!(
+            (region_area(&d.regions[0]) - 400.0).abs() < 1e-6,
+            "{}",
+            region_area(&d.regions[0])
+        );
+        // A round clip: the square keeps only its part inside the circle.
+        let (d, _) = conv(
+            &format!(
+                r#"{head}<clipPath id="c"><circle cx="50" cy="50" r="10"/></clipPath><g clip-path="url(#c)"><rect x="50" y="0" width="50" height="100"/></g></svg>"#
+            ),
+            Sizing::Scale(1.0),
+        );
+        let half_disc = std::f64::consts::PI * 100.0 / 2.0;
+        assert!(
+            (region_area(&d.regions[0]) - half_disc).abs() < 0.5,
+            "{}",
+            region_area(&d.regions[0])
+        );
+        // A clip around content it does not cut changes nothing.
+        let (d, w) = conv(
+            &format!(
+                r#"{head}<clipPath id="c"><rect width="50" height="50"/></clipPath><g clip-path="url(#c)"><rect x="10" y="10" width="5" height="5"/></g></svg>"#
+            ),
+            Sizing::Scale(1.0),
+        );
+        assert!((region_area(&d.regions[0]) - 25.0).abs() < 1e-6);
+        assert!(w.is_empty(), "{w:?}");
+    }
+
+    #[test]
+    fn masks_keep_what_their_luminance_lets_through() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <mask id="m"><rect width="100" height="100" fill="white"/><rect x="0" y="0" width="50" height="100" fill="#202020"/></mask>
+            <rect id="a" width="100" height="100" fill="#2040a0" mask="url(#m)"/></svg>"##;
+        let (d, _) = conv(svg, Sizing::Scale(1.0));
+        assert_eq!(d.regions.len(), 1);
+        let r = &d.regions[0];
+        assert!((region_area(r) - 5000.0).abs() < 1e-6, "{}", region_area(r));
+        let b = crate::doc::bounds_of(r.rings.iter().flatten()).unwrap();
+        assert!((b[0] - 50.0).abs() < 1e-6, "the dark half is masked out: {b:?}");
+    }
+
+    #[test]
+    fn only_the_visible_parts_are_painted_in_paint_order() {
+        // The issue's example: a blue rectangle, a red circle over it, a small blue square on
+        // the red.
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <rect id="blue" x="0" y="0" width="100" height="100" fill="#2040a0"/>
+            <circle id="red" cx="50" cy="50" r="30" fill="#d03020"/>
+            <rect id="small" x="45" y="45" width="10" height="10" fill="#2040a0"/></svg>"##;
+        let (d, _) = conv(svg, Sizing::Scale(1.0));
+        let by = |s: &str| d.regions.iter().find(|r| r.source.as_deref() == Some(s)).unwrap();
+        let disc = scene::area(&scene::from_rings(&[by("red").rings[0].clone()], false));
+        assert!(
+            (region_area(by("blue")) - (10_000.0 - disc)).abs() < 1e-3,
+            "blue loses the circle"
+        );
+        assert!(
+            (region_area(by("red")) - (disc - 100.0)).abs() < 1e-3,
+            "red loses the square"
+        );
+        assert!((region_area(by("small")) - 100.0).abs() < 1e-6);
+        let layers: Vec<u64> = d.regions.iter().map(|r| u64::from(r.layer.unwrap())).collect();
+        assert_eq!(layers, vec![0, 1, 2]);
+        // A stroke loses what a later fill covers, and keeps its direction.
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <path id="line" d="M 0 50 L 100 50" stroke="#000000" stroke-width="0.04"/>
+            <rect id="box" x="40" y="40" width="20" height="20" fill="#d03020"/></svg>"##;
+        let (d, _) = conv(svg, Sizing::Scale(0.01));
+        let pts: Vec<Vec<Point>> = d.paths.iter().map(|p| p.points.clone()).collect();
+        assert_eq!(pts.len(), 2, "{pts:?}");
+        assert!(
+            (pts[0][1][0] - 0.4).abs() < 1e-9 && (pts[1][0][0] - 0.6).abs() < 1e-9,
+            "{pts:?}"
+        );
+    }
+
+    #[test]
+    fn wide_strokes_become_their_outline_with_the_svgs_caps() {
+        // 20 units at 1 cm = 0.2 m, wider than the thin cap: a region 1 m x 0.2 m plus square
+        // caps of 0.1 m at both ends.
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 200 100">
+            <path id="w" d="M 50 50 L 150 50" stroke="#000000" stroke-width="20" stroke-linecap="square"/></svg>"##;
+        let (d, w) = conv(svg, Sizing::Scale(0.01));
+        assert!(d.paths.is_empty() && w.is_empty(), "{w:?}");
+        assert_eq!(d.regions.len(), 1);
+        assert!((region_area(&d.regions[0]) - 1.2 * 0.2).abs() < 1e-6);
+        let b = crate::doc::bounds_of(d.regions[0].rings.iter().flatten()).unwrap();
+        for (g, e) in b.iter().zip([0.4, 0.4, 1.6, 0.6]) {
+            assert!((g - e).abs() < 1e-6, "{b:?}");
+        }
+        // Round caps: the caps are half discs.
+        let round = svg.replace("square", "round");
+        let (d, _) = conv(&round, Sizing::Scale(0.01));
+        let want = 0.2 + std::f64::consts::PI * 0.01;
+        assert!(
+            (region_area(&d.regions[0]) - want).abs() < 1e-3,
+            "{}",
+            region_area(&d.regions[0])
+        );
+    }
+
+    #[test]
+    fn the_walls_colour_is_left_out_unless_asked() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <rect id="bg" width="100" height="100" fill="#f2efe9"/>
+            <rect id="art" x="10" y="10" width="10" height="10" fill="#d03020"/></svg>"##;
+        let wall = Wall {
+            background: Color::parse("#f2efe9"),
+            ..Wall::default()
+        };
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(0.1),
+                wall: Some(wall.clone()),
+                ..Options::default()
+            },
+        );
+        assert_eq!(c.doc.regions.len(), 1);
+        assert_eq!(c.doc.regions[0].source.as_deref(), Some("art"));
+        assert!((c.background_area - 99.0).abs() < 1e-6, "{}", c.background_area);
+        let w = c
+            .warnings
+            .iter()
+            .find(|w| w.at == "element 'bg'")
+            .expect("the saving is reported");
+        assert!(
+            w.what.contains("99.00 m²") && w.what.contains("--paint-background"),
+            "{w:?}"
+        );
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(0.1),
+                wall: Some(wall),
+                paint_background: true,
+                ..Options::default()
+            },
+        );
+        assert_eq!(c.doc.regions.len(), 2);
+    }
+
+    #[test]
+    fn near_duplicate_colours_merge_and_palettes_map_to_cans() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <rect id="a" width="50" height="50" fill="#000000"/>
+            <rect id="b" x="50" width="10" height="10" fill="#111111"/>
+            <rect id="c" y="60" width="10" height="10" fill="#d03020"/></svg>"##;
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(1.0),
+                ..Options::default()
+            },
+        );
+        let colours: Vec<String> = c.doc.regions.iter().map(|r| r.color.to_string()).collect();
+        assert_eq!(colours, ["#000000", "#000000", "#d03020"]);
+        let m = c.colours.iter().find(|m| m.from == Color([0x11; 3])).unwrap();
+        assert!(m.delta_e > 2.0 && m.delta_e < DEFAULT_MERGE_DELTA_E, "{m:?}");
+        // --merge-delta-e 0 keeps both.
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(1.0),
+                merge_delta_e: 0.0,
+                ..Options::default()
+            },
+        );
+        assert_eq!(c.doc.regions[1].color, Color([0x11; 3]));
+        // A palette: every colour to its nearest can; far ones are warned about.
+        let palette = Palette::parse(
+            "#101010 Shock Black
+#c8281e Shock Red
+",
+        )
+        .unwrap();
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(1.0),
+                palette: Some(palette),
+                max_delta_e: 2.0,
+                ..Options::default()
+            },
+        );
+        let colours: Vec<String> = c.doc.regions.iter().map(|r| r.color.to_string()).collect();
+        assert_eq!(colours, ["#101010", "#101010", "#c8281e"]);
+        assert!(c.colours.iter().all(|m| !m.can.is_empty()));
+        assert!(
+            c.warnings
+                .iter()
+                .any(|w| w.what.contains("no can of the palette within ΔE 2.0")),
+            "{:?}",
+            c.warnings
+        );
+    }
+
+    #[test]
+    fn translucent_paint_is_the_colour_it_makes_over_what_is_beneath() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <rect id="under" width="50" height="100" fill="#0000ff"/>
+            <rect id="glass" width="100" height="100" fill="#ff0000" fill-opacity="0.5"/></svg>"##;
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(1.0),
+                merge_delta_e: 0.0,
+                ..Options::default()
+            },
+        );
+        let mut colours: Vec<(String, f64)> = c
+            .doc
+            .regions
+            .iter()
+            .map(|r| (r.color.to_string(), region_area(r)))
+            .collect();
+        colours.sort_by(|a, b| a.0.cmp(&b.0));
+        // Over blue: #800080 (half red, half blue); over the (white, by default) wall: #ff8080.
+        assert_eq!(colours.len(), 2, "{colours:?}");
+        assert_eq!(colours[0].0, "#800080");
+        assert_eq!(colours[1].0, "#ff8080");
+        assert!((colours[0].1 - 5000.0).abs() < 1e-6 && (colours[1].1 - 5000.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn content_outside_the_wall_is_named_or_refused() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+            <rect id="in" width="10" height="10"/><rect id="out" x="95" y="0" width="10" height="10"/></svg>"##;
+        let wall = Wall {
+            width: Some(1.0),
+            height: Some(1.0),
+            ..Wall::default()
+        };
+        let opts = Options {
+            sizing: Sizing::Width(1.0),
+            wall: Some(wall),
+            ..Options::default()
+        };
+        let c = with(svg, opts.clone());
+        let w = c
+            .warnings
+            .iter()
+            .find(|w| w.what.contains("outside the wall"))
+            .expect("warned");
+        assert_eq!(w.at, "element 'out' (0.050 m out)");
+        let e = convert(
+            svg.as_bytes(),
+            &Options {
+                strict: true,
+                system_fonts: false,
+                ..opts
+            },
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("element 'out' 0.050 m") && e.contains("--strict"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn warnings_of_one_kind_are_one_line_with_a_count() {
+        let ws: Vec<Warning> = (0..7)
+            .map(|i| {
+                Warning::new(
+                    format!("element 'e{i}'"),
+                    "a zero-length stroke (a dot) was skipped",
+                )
+            })
+            .chain([Warning::new("element 'x'", "filter effects ignored")])
+            .collect();
+        let g = group_warnings(ws);
+        assert_eq!(g.len(), 2);
+        assert_eq!(
+            g[0].at,
+            "element 'e0', element 'e1', element 'e2' and 4 more (7 in all)"
+        );
+        assert_eq!(g[1].at, "element 'x'");
     }
 
     #[test]

@@ -660,6 +660,7 @@ mod tests {
             fill_rule: FillRule::Evenodd,
             rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]]],
             source: None,
+            layer: None,
             extra: Extra::new(),
         });
         let p = svg(&doc, &Options::default()).unwrap();

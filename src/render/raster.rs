@@ -219,6 +219,7 @@ mod tests {
             fill_rule: rule,
             rings,
             source: None,
+            layer: None,
             extra: Extra::new(),
         }
     }

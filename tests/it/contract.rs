@@ -153,7 +153,12 @@ fn unknown_fields_survive_at_every_level() {
             // It refuses regions not yet infilled unless told to keep them.
             tool.args = &["--allow-regions"];
         }
-        let (out, _) = run_on(&tool, annotated_everywhere().to_string().as_bytes());
+        let mut input = annotated_everywhere();
+        if tool.name == "plan-spray" {
+            // It refuses regions not yet infilled (only paths can be flown).
+            input["regions"] = json!([]);
+        }
+        let (out, _) = run_on(&tool, input.to_string().as_bytes());
         let d = output_doc(&tool, &out);
         let name = tool.name;
         assert_eq!(d["custom"], json!({"crew": "north", "n": 3}), "{name}: top level");
@@ -187,7 +192,7 @@ fn unknown_fields_survive_at_every_level() {
                 fills.iter().all(|p| p["tag"] == "sea"),
                 "infill: fill lines keep the region's field"
             );
-        } else {
+        } else if name != "plan-spray" {
             assert_eq!(d["regions"][0]["tag"], "sea", "{name}: region");
         }
         // A spray block and flights survive where the tool keeps them (tools that change the

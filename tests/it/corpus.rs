@@ -23,8 +23,9 @@ const RESVG_DIRS: [&str; 5] = ["shapes", "structure", "painting", "paint-servers
 const CHANNEL_TOLERANCE: u8 = 80;
 /// A file matches its reference when at most this share of its pixels differ.
 const PIXEL_TOLERANCE: f64 = 0.02;
-/// Files that matched when this floor was last raised; the count must not fall below it.
-const MATCH_FLOOR: usize = 535;
+/// Files that matched when this floor was last raised (689 with visibility, clips and masks,
+/// 2026-12-16; 535 before); the count must not fall below it.
+const MATCH_FLOOR: usize = 689;
 
 /// How long one conversion may take before it counts as a hang.
 const TIMEOUT: Duration = Duration::from_secs(20);

@@ -205,6 +205,7 @@ fn a_box_is_covered_with_horizontal_strokes() {
             fill_rule: FillRule::Nonzero,
             rings: vec![vec![[b[0], b[1]], [b[2], b[1]], [b[2], b[3]], [b[0], b[3]]]],
             source: None,
+            layer: None,
             extra: Default::default(),
         };
         let frame = Frame::around(b, 500.0, 0.3);

@@ -18,6 +18,7 @@ fn region(id: &str, rule: FillRule, rings: Vec<Vec<Point>>) -> Region {
         fill_rule: rule,
         rings,
         source: None,
+        layer: None,
         extra: Extra::new(),
     }
 }

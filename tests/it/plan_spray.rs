@@ -175,20 +175,41 @@ fn the_summary_file_matches_the_plan() {
 }
 
 #[test]
-fn a_path_over_a_budget_is_named_and_exits_2() {
+fn a_path_over_a_budget_is_split_or_named() {
     let long = wavy("too-long", Color::BLACK, Cap::Thin, 0.0, 1.0, 30.0, Some(0.5));
-    let input = doc::write_string(&document(vec![long]));
+    let input = doc::write_string(&document(vec![long.clone()]));
+    // More paint than a can holds: split into parts that each fit, abutting, in order.
     let out = common::run(EXE, &["--can-grams", "20"], input.as_bytes());
-    assert_eq!(out.status.code(), Some(2));
-    let err = common::stderr(&out);
-    assert!(err.contains("too-long") && err.contains("can"), "{err}");
-    let out = common::run(
-        EXE,
-        &["--flight-minutes", "1", "--reserve-minutes", "0"],
-        input.as_bytes(),
+    assert_eq!(out.status.code(), Some(0), "{}", common::stderr(&out));
+    let plan = doc::read_str(&String::from_utf8(out.stdout.clone()).unwrap()).unwrap();
+    assert!(plan.paths.len() > 1);
+    for (k, w) in plan.paths.windows(2).enumerate() {
+        assert_eq!(w[0].id, format!("too-long.{}", k + 1));
+        assert!(muralist::geom::dist(w[0].end(), w[1].start()) < 1e-9);
+    }
+    let total: f64 = plan.paths.iter().map(|p| p.length()).sum();
+    assert!((total - long.length()).abs() < 1e-6);
+    assert!(plan.flights.iter().all(|f| f.paint_g <= 20.0 + 1e-9));
+    assert!(
+        common::stderr(&out).contains("split into"),
+        "{}",
+        common::stderr(&out)
     );
+}
+
+#[test]
+fn a_document_with_regions_is_refused() {
+    let d = doc::read_str(
+        r##"{"format":"muralist/paths","version":1,"units":"m","regions":[{"id":"r0","color":"#ff0000","fill_rule":"nonzero","rings":[[[0,0],[1,0],[1,1]]]}]}"##,
+    )
+    .unwrap();
+    let out = common::run(EXE, &[], doc::write_string(&d).as_bytes());
     assert_eq!(out.status.code(), Some(2));
-    assert!(common::stderr(&out).contains("too-long"));
+    assert!(
+        common::stderr(&out).contains("not infilled yet"),
+        "{}",
+        common::stderr(&out)
+    );
 }
 
 #[test]
@@ -459,7 +480,7 @@ fn a_section_makefile_replans_only_what_changed() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("out");
     let bad = dir.path().join("bad.txt");
-    std::fs::write(&bad, "p7 1.0 1.4\n").unwrap();
+    std::fs::write(&bad, "p0 0.1 0.4\n").unwrap();
     let first = make(&section, &out, &bad, &["-j2"]);
     assert!(
         first.status.success(),
@@ -485,7 +506,7 @@ fn a_section_makefile_replans_only_what_changed() {
     assert_eq!(make(&section, &out, &bad, &["-q"]).status.code(), Some(0));
     // A new bad.txt: the plan stays, the patch is out of date.
     std::thread::sleep(std::time::Duration::from_millis(1100));
-    std::fs::write(&bad, "p7 1.0 1.4\np7 2.0 2.2\n").unwrap();
+    std::fs::write(&bad, "p0 0.1 0.4\np1 0.1 0.3\n").unwrap();
     let plan_target = out.join("plan.json").display().to_string();
     let patch_target = out.join("patch-plan.json").display().to_string();
     assert_eq!(

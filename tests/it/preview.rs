@@ -44,6 +44,7 @@ fn sample() -> Document {
         fill_rule: FillRule::Evenodd,
         rings: vec![sq(0.2, 0.8), sq(0.4, 0.6)],
         source: None,
+        layer: None,
         extra: Extra::new(),
     });
     d

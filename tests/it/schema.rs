@@ -107,14 +107,14 @@ fn full() -> Value {
         "format": "muralist/paths", "version": 1, "units": "m",
         "wall": {"width": 10.0, "height": 5.0, "origin_height": 0.5, "background": "#f2efe9"},
         "history": [{"tool": "svg2paths", "version": "0.1.0", "args": ["--width", "10"]}],
-        "regions": [{"id": "r0", "color": "#00aa00", "fill_rule": "evenodd", "source": "sea",
+        "regions": [{"id": "r0", "color": "#00aa00", "fill_rule": "evenodd", "source": "sea", "layer": 0,
                      "rings": [[[5.0, 1.0], [6.0, 1.0], [6.0, 2.0]]]}],
         "paths": [
             {"id": "p0", "role": "stroke", "color": "#aa2200", "cap": "thin", "width": 0.03,
              "points": [[1.0, 1.0], [2.0, 1.0], [1.0, 1.0]], "closed": true,
              "lead_in": [[0.7, 1.0], [1.0, 1.0]], "lead_out": [[1.0, 1.0], [1.3, 1.0]],
              "speed": 0.6, "spray": {"on": 0.21, "off": 2.21, "latency": 0.15, "close_latency": 0.1},
-             "source": "gull", "joined": ["p0", "p3"]},
+             "source": "gull", "layer": 1, "joined": ["p0", "p3"]},
             {"id": "e0", "role": "erase", "color": "#f2efe9", "cap": "wide", "width": 0.1,
              "points": [[1.0, 2.0], [2.0, 2.0]],
              "erases": {"path": "p9", "index": 9, "from": 0.4, "to": 0.95, "line": 2}},
@@ -170,6 +170,12 @@ fn broken() -> Vec<Case> {
         ("an empty source", |d| d["paths"][0]["source"] = json!("")),
         ("a numeric region source", |d| {
             d["regions"][0]["source"] = json!(5)
+        }),
+        ("a negative layer", |d| d["paths"][0]["layer"] = json!(-1)),
+        ("a fractional layer", |d| d["paths"][0]["layer"] = json!(1.5)),
+        ("a layer as a string", |d| d["paths"][0]["layer"] = json!("top")),
+        ("a region layer beyond 32 bits", |d| {
+            d["regions"][0]["layer"] = json!(5_000_000_000u64)
         }),
         ("joined not strings", |d| d["paths"][0]["joined"] = json!([1, 2])),
         ("joined an empty id", |d| d["paths"][0]["joined"] = json!([""])),

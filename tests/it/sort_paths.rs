@@ -34,7 +34,8 @@ fn json(d: &Document) -> Vec<u8> {
 }
 
 /// The naive greedy: every remaining candidate scanned at every step. Heights per `side`; the first
-/// path is the one with the candidate nearest the anchor; ties by path index, then candidate
+/// path too is the one of least rank from the anchor (distance plus height terms); ties by path
+/// index, then candidate
 /// (first point, last point; a loop's vertices in order). Returns (id, first point) in order.
 fn naive(paths: &[Path], w: f64, side: Side) -> Vec<(String, Point)> {
     let b = doc::bounds_of(paths.iter().flat_map(|p| p.points.iter())).expect("some points");
@@ -78,17 +79,13 @@ fn naive(paths: &[Path], w: f64, side: Side) -> Vec<(String, Point)> {
     }
     let mut done = vec![false; paths.len()];
     let mut out = Vec::new();
-    for step in 0..paths.len() {
+    for _ in 0..paths.len() {
         let mut best: Option<(f64, usize)> = None;
         for (k, c) in cands.iter().enumerate() {
             if done[c.0] {
                 continue;
             }
-            let r = if step == 0 {
-                dist(prev, c.1)
-            } else {
-                dist(prev, c.1) + c.3
-            };
+            let r = dist(prev, c.1) + c.3;
             if best.is_none_or(|(b, _)| r < b) {
                 best = Some((r, k));
             }
@@ -314,6 +311,7 @@ fn regions_are_refused_unless_allowed_and_flights_are_dropped() {
         fill_rule: muralist::doc::FillRule::Nonzero,
         rings: vec![vec![[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]],
         source: None,
+        layer: None,
         extra: Default::default(),
     });
     let res = common::run(EXE, &[], &json(&d));
@@ -381,8 +379,8 @@ fn reversing_swaps_leads_and_drops_spray_and_unknown_fields_survive() {
 fn start_and_from_choose_where_painting_begins() {
     let paths = scattered(80, 9);
     let input = json(&doc_of(paths.clone()));
-    let out = common::run_doc(EXE, &["--start", "6,3"], &input);
-    // The first path starts at the candidate nearest (6, 3).
+    let out = common::run_doc(EXE, &["--start", "6,3", "--height-weight", "0"], &input);
+    // With no height terms, the first path starts at the candidate nearest (6, 3).
     let nearest = paths
         .iter()
         .flat_map(|p| {
@@ -395,6 +393,41 @@ fn start_and_from_choose_where_painting_begins() {
         .map(|q| dist(q, [6.0, 3.0]))
         .fold(f64::INFINITY, f64::min);
     assert!((dist(out.paths[0].start(), [6.0, 3.0]) - nearest).abs() < 1e-12);
+    // With them (the default), the first pick weighs height too: it is the least rank from
+    // (6, 3), and it starts lower than the nearest candidate would.
+    let ranked = common::run_doc(EXE, &["--start", "6,3"], &input);
+    let b = doc::bounds_of(paths.iter().flat_map(|p| p.points.iter())).unwrap();
+    let rank = |p: &Path| {
+        let h = |q: Point| q[1] - b[1];
+        let z = if p.closed {
+            2.0 * h(p.start())
+        } else {
+            h(p.start()) + h(p.end())
+        };
+        dist(p.start(), [6.0, 3.0]) + z
+    };
+    let first = &ranked.paths[0];
+    let best = paths
+        .iter()
+        .flat_map(|p| {
+            let mut v = vec![];
+            if p.closed {
+                for k in 0..p.points.len() - 1 {
+                    let mut q = p.clone();
+                    q.points = [&p.points[k..p.points.len() - 1], &p.points[..=k]].concat();
+                    v.push(q);
+                }
+            } else {
+                let mut r = p.clone();
+                r.points.reverse();
+                v.push(p.clone());
+                v.push(r);
+            }
+            v
+        })
+        .map(|p| rank(&p))
+        .fold(f64::INFINITY, f64::min);
+    assert!((rank(first) - best).abs() < 1e-9, "{} vs {best}", rank(first));
     let top = common::run_doc(EXE, &["--from", "upper-right"], &input);
     let got: Vec<(String, Point)> = top.paths.iter().map(|p| (p.id.clone(), p.start())).collect();
     assert_eq!(got, naive(&paths, 1.0, Side::TopRight));

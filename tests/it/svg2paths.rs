@@ -48,20 +48,28 @@ fn the_example_mural_lands_inside_its_wall_section() {
         .find(|r| r.source.as_deref() == Some("title"))
         .unwrap();
     assert!(title.rings.len() >= 7, "HARBOUR has at least one ring per letter");
-    // The waves are two strokes 10 cm wide (10 units at 1 cm per unit), cut where the mural's two
-    // sections meet (x = 600 units: 1 + 6 m on the wall), each over 5.5 m long.
+    // The waves are two strokes 10 cm wide (10 units at 1 cm per unit), wider than the 4 cm thin
+    // cap: each becomes its outline, a region 10 cm thick, cut where the mural's two sections
+    // meet (x = 600 units: 1 + 6 m on the wall), each over 5.5 m long.
     let half = |id: &str| {
-        d.paths
+        let r = d
+            .regions
             .iter()
-            .find(|p| p.source.as_deref() == Some(id))
-            .unwrap_or_else(|| panic!("no path from {id}"))
+            .find(|r| r.source.as_deref() == Some(id))
+            .unwrap_or_else(|| panic!("no region from {id}"));
+        muralist::doc::bounds_of(r.rings.iter().flatten()).unwrap()
     };
     let (left, right) = (half("waves-left"), half("waves-right"));
-    for w in [left, right] {
-        assert!((w.width - 0.1).abs() < 1e-9);
-        assert!(w.length() > 5.5, "{}", w.length());
+    for b in [left, right] {
+        assert!(b[2] - b[0] > 5.5, "{b:?}");
+        assert!(b[3] - b[1] > 0.1, "{b:?}");
     }
-    assert!((left.end()[0] - 7.0).abs() < 1e-6 && (right.start()[0] - 7.0).abs() < 1e-6);
+    // The butt ends are square to the curve, which is not quite horizontal there: within half
+    // the stroke's width of x = 7 m.
+    assert!(
+        (left[2] - 7.0).abs() < 0.05 && (right[0] - 7.0).abs() < 0.05,
+        "{left:?} {right:?}"
+    );
 }
 
 #[test]
@@ -77,7 +85,8 @@ fn holes_follow_each_fill_rule() {
         .iter()
         .find(|r| r.source.as_deref() == Some("eo"))
         .unwrap();
-    assert_eq!(nz.fill_rule, FillRule::Nonzero);
+    // The visible parts are written normalised (holes as rings, even-odd), whatever the SVG's rule.
+    assert_eq!(nz.fill_rule, FillRule::Evenodd);
     assert_eq!(eo.fill_rule, FillRule::Evenodd);
     // Same-direction hole: nonzero fills it (0.16 m2), evenodd leaves it empty (0.12 m2).
     assert!((area_m2(nz, 1000.0) - 0.16).abs() < 0.003);
@@ -87,16 +96,22 @@ fn holes_follow_each_fill_rule() {
 #[test]
 fn use_symbol_and_nested_svg_are_placed_and_scaled() {
     let d = run_doc(BIN, &["--scale", "1", &fixture("use.svg")], b"");
-    let ticks: Vec<_> = d.paths.iter().collect();
-    assert_eq!(ticks.len(), 2);
-    // The second use is twice the size: twice the stroke width and twice the length.
-    assert!((ticks[1].width / ticks[0].width - 2.0).abs() < 1e-9);
-    assert!((ticks[1].length() / ticks[0].length() - 2.0).abs() < 1e-6);
-    // Its first point (0, 5) in a 20-unit viewport at (50, 50): canvas (50, 60), wall y = 100 - 60.
-    let p = ticks[1].start();
-    assert!((p[0] - 50.0).abs() < 1e-6 && (p[1] - 40.0).abs() < 1e-6, "{p:?}");
+    // At 1 m a unit the ticks' strokes are 1 m and 2 m wide: their outlines are regions.
+    assert_eq!(d.regions.len(), 3);
+    let bb = |k: usize| muralist::doc::bounds_of(d.regions[k].rings.iter().flatten()).unwrap();
+    let area = |k: usize| area_m2(&d.regions[k], 20.0);
+    let (t0, t1) = (bb(0), bb(1));
+    // The second use is twice the size: twice as wide and tall, four times the area.
+    assert!(((t1[2] - t1[0]) / (t0[2] - t0[0]) - 2.0).abs() < 1e-6);
+    assert!(((t1[3] - t1[1]) / (t0[3] - t0[1]) - 2.0).abs() < 1e-6);
+    assert!((area(1) / area(0) - 4.0).abs() < 0.1, "{} {}", area(0), area(1));
+    // Placed at (50, 50) in canvas units: x doubles from 50, y (wall, up) from 100 - 50 down.
+    let c = |b: [f64; 4]| [(b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0];
+    let (c0, c1) = (c(t0), c(t1));
+    assert!((c1[0] - (50.0 + 2.0 * c0[0])).abs() < 1e-6, "{c0:?} {c1:?}");
+    assert!((c1[1] - (2.0 * c0[1] - 150.0)).abs() < 1e-6, "{c0:?} {c1:?}");
+    let b = bb(2);
     // The nested svg's circle: radius 4 of 10 in a 20-unit viewport at (80, 0) -> centre (90, 90).
-    let b = muralist::doc::bounds_of(d.regions[0].rings.iter().flatten()).unwrap();
     assert!(((b[0] + b[2]) / 2.0 - 90.0).abs() < 0.01 && ((b[1] + b[3]) / 2.0 - 90.0).abs() < 0.01);
     assert!((b[2] - b[0] - 16.0).abs() < 0.01);
 }
@@ -302,22 +317,19 @@ fn fit_content_origin_and_wall_place_the_drawing() {
         ],
         b"",
     );
-    // The painted extent: regions, and stroke centrelines widened by half their width.
-    let wave = source(&d.paths, "wave", |p| p.source.as_deref()).unwrap();
-    let half = wave.width / 2.0;
-    let regions = muralist::doc::bounds_of(d.regions.iter().flat_map(|r| r.rings.iter().flatten())).unwrap();
-    let lines = d.bounds().unwrap();
-    let painted = [
-        regions[0].min(lines[0] - half),
-        regions[1].min(lines[1] - half),
-        regions[2].max(lines[2] + half),
-        regions[3].max(lines[3] + half),
-    ];
-    assert!((painted[0] - 1.0).abs() < 1e-6, "{painted:?}");
-    assert!((painted[1] - 0.5).abs() < 1e-6, "{painted:?}");
-    assert!((painted[2] - painted[0] - 2.0).abs() < 1e-6, "{painted:?}");
-    // 104 units (50..150 and the wave's half widths) -> 2 m: the wave is 4 units thick.
-    assert!((wave.width - 4.0 * 2.0 / 104.0).abs() < 1e-6, "{}", wave.width);
+    // 104 units (50..150 and the wave's half widths) -> 2 m. The wave, 4 units = 7.7 cm thick, is
+    // wider than the thin cap: its outline is a region, with butt ends where the line ends.
+    let unit = 2.0 / 104.0;
+    let wave = source(&d.regions, "wave", |r| r.source.as_deref()).unwrap();
+    let b = muralist::doc::bounds_of(wave.rings.iter().flatten()).unwrap();
+    assert!((b[3] - b[1] - 4.0 * unit).abs() < 1e-6, "{b:?}");
+    assert!((b[0] - (1.0 + 2.0 * unit)).abs() < 1e-6, "{b:?}");
+    assert!(
+        (b[1] - 0.5).abs() < 1e-6,
+        "the lowest thing sits on the origin: {b:?}"
+    );
+    let all = d.bounds().unwrap();
+    assert!((all[2] - 1.0 - 2.0 + 2.0 * unit).abs() < 1e-6, "{all:?}");
     let wall = d.wall.unwrap();
     assert_eq!((wall.width, wall.height), (Some(6.0), Some(3.0)));
     assert_eq!(wall.background, Some(Color([0xf2, 0xef, 0xe9])));
