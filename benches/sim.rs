@@ -3,9 +3,11 @@
 //! The peer is real time: a rehearsal must run far faster than the flight it stands for. The
 //! workload is a painting flight in gusty wind: take off, then pass after pass along the wall at
 //! 0.5 m/s with the valve open, the velocity setpoint renewed at 20 Hz (as `fly` streams it),
-//! every telemetry stream at its default rate and encoded as MAVLink 2 frames, the paint log and the trace recorded. Prints the
-//! steps per second and the ratio of simulated to wall-clock seconds. Needs no peer tool, so it
-//! runs whether or not VPYPE is set.
+//! the seven common telemetry streams on (as `--unasked-streams` sends them) and encoded as
+//! MAVLink 2 frames, the paint log and the trace recorded. Prints the steps per second and the
+//! ratio of simulated to wall-clock seconds, then the autopilot's responses measured as flight.md
+//! measured ArduPilot SITL's, beside ArduPilot's figures. Needs no peer tool, so it runs whether
+//! or not VPYPE is set.
 
 use mavlink::MavHeader;
 use muralist::mav::dialect::{self, MavCmd, MavMessage};
@@ -16,7 +18,8 @@ use std::time::Instant;
 fn velocity(vx: f32) -> MavMessage {
     MavMessage::SET_POSITION_TARGET_LOCAL_NED(dialect::SET_POSITION_TARGET_LOCAL_NED_DATA {
         vx,
-        type_mask: dialect::PositionTargetTypemask::from_bits_truncate(typemask::VELOCITY),
+        yaw: -std::f32::consts::FRAC_PI_2,
+        type_mask: dialect::PositionTargetTypemask::from_bits_truncate(typemask::VELOCITY_YAW),
         target_system: 1,
         target_component: 1,
         coordinate_frame: dialect::MavFrame::MAV_FRAME_LOCAL_NED,
@@ -33,7 +36,8 @@ fn flight(sim_seconds: f64) -> (u64, f64, usize, usize) {
     let mut sim = Sim::new(Config {
         gust: 0.8,
         wind: [1.0, 0.0, 0.3],
-        ekf_settle: 1.0,
+        boot_time: 1.0,
+        unasked_streams: true,
         start: [0.0, 0.0, 0.8],
         ..Config::default()
     });
@@ -73,7 +77,7 @@ fn flight(sim_seconds: f64) -> (u64, f64, usize, usize) {
     ] {
         sim.handle(&hdr, &command_long(cmd, p));
     }
-    step_to(&mut sim, 8.0, &mut steps, &mut out);
+    step_to(&mut sim, 10.0, &mut steps, &mut out);
     sim.handle(
         &hdr,
         &command_long(
@@ -82,6 +86,8 @@ fn flight(sim_seconds: f64) -> (u64, f64, usize, usize) {
         ),
     );
     let mut dir = 1.0f32;
+    // Painting facing the wall: velocity with the yaw (ArduPilot turns the nose along the travel
+    // when the yaw is left out).
     let mut next_turn = sim.t + 8.0;
     while sim.t < sim_seconds && !sim.finished() {
         if sim.t >= next_turn {
@@ -109,4 +115,33 @@ fn main() {
         sim_seconds / wall
     );
     println!("  {samples} paint samples, {msgs} telemetry messages generated");
+    let t = muralist::sim::measure::timing(&Config {
+        boot_time: 2.0,
+        start: [0.0, 0.0, 3.0],
+        ..Config::default()
+    });
+    println!("autopilot responses (sim vs ArduPilot Copter 4.7 SITL, flight.md):");
+    for (what, sim, ap) in [
+        ("0.5 m/s step: first motion, s", t.first_motion, "0.08-0.28"),
+        ("0.5 m/s step: 63%, s", t.t63, "0.63-0.69"),
+        ("0.5 m/s step: 90%, s", t.t90, "1.0-1.3"),
+        ("stop from 0.5 m/s: time to < 0.05 m/s, s", t.stop_time, "1.1-1.5"),
+        ("stop from 0.5 m/s: distance, m", t.stop_distance, "0.36-0.40"),
+        ("take-off to 2 m: first climb, s", t.takeoff_first, "~3"),
+        ("take-off to 2 m: height at 3.75 s, m", t.height_at_3_75, "1.0"),
+        ("take-off to 2 m: height at 4.85 s, m", t.height_at_4_85, "1.9"),
+        (
+            "1 m sideways move, yaw ignored: turn, deg",
+            t.yaw_on_1m_move.to_degrees(),
+            "63",
+        ),
+        ("setpoints stop: speed kept, s", t.speed_kept, "3.3"),
+        (
+            "LOITER, throttle low, from 4 m: lost in 2 s, m",
+            t.loiter_drop_2s,
+            "2.8",
+        ),
+    ] {
+        println!("  {what:<50} {sim:>6.2}   {ap}");
+    }
 }

@@ -74,6 +74,10 @@ def main():
     g.m.target_system, g.m.target_component = 1, 1
     if g.m.flightmode != "STABILIZE":
         fail("boots in %s, not STABILIZE" % g.m.flightmode)
+    # ArduPilot sends nothing but heartbeats until asked: position and servo outputs at 10 Hz.
+    for msg_id in (mav.MAVLINK_MSG_ID_LOCAL_POSITION_NED, mav.MAVLINK_MSG_ID_SERVO_OUTPUT_RAW):
+        if g.command(mav.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 100000) != mav.MAV_RESULT_ACCEPTED:
+            fail("message interval refused for %d" % msg_id)
     g.wait("a position", lambda m: m.get_type() == "LOCAL_POSITION_NED", 10)
     # pymavlink's own mode change (COMMAND_LONG MAV_CMD_DO_SET_MODE for ArduPilot), confirmed in the heartbeat.
     g.m.set_mode("GUIDED")
@@ -97,8 +101,9 @@ def main():
     # Velocity leg: 0.5 m/s north (along the wall) for 2 wall seconds, streamed at 20 Hz.
     leg_end = time.monotonic() + 2.0
     while time.monotonic() < leg_end:
+        # Velocity and yaw (2503): facing the wall (-90 degrees), as ArduPilot needs it said.
         g.m.mav.set_position_target_local_ned_send(
-            0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 3527, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, 0, 0
+            0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 2503, 0, 0, 0, 0.5, 0, 0, 0, 0, 0, -1.5707963, 0
         )
         g.wait("a position during the leg", lambda m: m.get_type() == "LOCAL_POSITION_NED", 1)
         time.sleep(0.04)

@@ -4,6 +4,7 @@ use clap::Parser;
 use muralist::doc::Color;
 use muralist::error::{Error, Result};
 use muralist::mav::Link;
+use muralist::mav::frame::WallFrame;
 use muralist::sim::flags::{numbers, spray_angle};
 use muralist::sim::outputs::Outputs;
 use muralist::sim::paint::Nozzle;
@@ -20,7 +21,9 @@ use std::process::ExitCode;
     about = "A simulated spray-painting drone that speaks MAVLink like ArduPilot Copter",
     after_help = "Example:\n  sim --listen udpin:127.0.0.1:14550 --wind 0,0,1 --gust 0.5 --seed 7 \\\n      --fault rc-takeover@120 --wall-png wall.png --px-per-m 200 --paint-log paint.jsonl\n\n\
                   The local NED frame is the wall frame: north = x along the wall, east = d out of the\n\
-                  wall, down = -y. The drone starts disarmed on the ground at --start, facing the wall.\n\
+                  wall, down = -y (move it with --wall-origin/--wall-heading). The drone boots disarmed on\n\
+                  the ground at --start, facing the wall, armable after --boot-time (45 s) as ArduPilot, and\n\
+                  streams nothing but HEARTBEAT until asked (docs/ardupilot.md).\n\
                   Outputs are written when the run ends: --duration, a crash, --exit-on-disarm, or\n\
                   SIGINT/SIGTERM. Exit 1 after a crash."
 )]
@@ -37,7 +40,8 @@ struct Args {
     /// Simulated seconds per wall-clock second (1 = real time).
     #[arg(long, value_name = "N", default_value_t = 1.0)]
     speedup: f64,
-    /// Stop after S seconds of simulated time (default: run until interrupted or a crash).
+    /// Stop after S seconds of simulated time, counted after --uptime (default: run until
+    /// interrupted or a crash).
     #[arg(long, value_name = "S")]
     duration: Option<f64>,
     /// Stop once the drone has flown and is disarmed again.
@@ -66,15 +70,9 @@ struct Args {
     /// Take-off mass, kg.
     #[arg(long, value_name = "KG", default_value_t = 5.0)]
     mass: f64,
-    /// Velocity loop time constant, seconds.
-    #[arg(long, value_name = "S", default_value_t = 0.25)]
-    tau: f64,
-    /// Acceleration limit, m/s².
-    #[arg(long, value_name = "M/S2", default_value_t = 4.0)]
-    max_accel: f64,
-    /// Speed limit, m/s.
-    #[arg(long, value_name = "M/S", default_value_t = 5.0)]
-    max_speed: f64,
+    /// Attitude time constant of the airframe, seconds.
+    #[arg(long, value_name = "S", default_value_t = 0.10)]
+    att_tau: f64,
     /// Airframe radius including propellers, m: closer to the wall is a crash.
     #[arg(long, value_name = "M", default_value_t = 0.45)]
     radius: f64,
@@ -119,9 +117,36 @@ struct Args {
     /// PWM that releases the valve, µs.
     #[arg(long, value_name = "US", default_value_t = 1100)]
     pwm_released: u16,
-    /// Seconds after start before the position estimate is ready (SITL needs ~30).
-    #[arg(long, value_name = "S", default_value_t = 2.0)]
-    ekf_settle: f64,
+    /// Boot to armable, seconds, as ArduPilot: BOOT status until "ArduPilot Ready" (8%, at most
+    /// 3 s), GPS fix at 22/45, EKF using it at 41/45, armable at the end. A sim convenience when
+    /// shortened; a client should wait for the vehicle instead (or see --uptime).
+    #[arg(long, value_name = "S", default_value_t = 45.0, alias = "ekf-settle")]
+    boot_time: f64,
+    /// Start the run this many simulated seconds after the autopilot powered up (simulated at
+    /// once, before listening), as when a crew connects to a drone that has been on for a while:
+    /// --uptime 60 skips the boot wait without changing how the autopilot behaves.
+    #[arg(long, value_name = "S", default_value_t = 0.0)]
+    uptime: f64,
+    /// Stream SYS_STATUS, ATTITUDE, LOCAL_POSITION_NED, SERVO_OUTPUT_RAW, RC_CHANNELS,
+    /// DISTANCE_SENSOR and BATTERY_STATUS without being asked (a sim convenience: ArduPilot sends
+    /// only HEARTBEAT, STATUSTEXT and TIMESYNC until a client asks).
+    #[arg(long)]
+    unasked_streams: bool,
+    /// Set an autopilot parameter at boot, NAME=VALUE (ArduPilot's units; docs/ardupilot.md
+    /// lists them). Repeatable.
+    #[arg(long, value_name = "NAME=VALUE")]
+    param: Vec<String>,
+    /// Where the wall frame's origin is in the autopilot's local NED frame, N,E,D metres.
+    #[arg(
+        long,
+        value_name = "N,E,D",
+        default_value = "0,0,0",
+        allow_hyphen_values = true
+    )]
+    wall_origin: String,
+    /// NED heading of the wall's x axis, degrees (0: x points north, flight.md's frame).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true)]
+    wall_heading: f64,
     /// A fault `KIND@T[:DURATION]` (seconds): rc-takeover, link-loss, position-loss, battery-sag,
     /// paint-out, gust. Repeatable.
     #[arg(long, value_name = "KIND@T[:DUR]")]
@@ -168,6 +193,11 @@ fn config(args: &Args) -> Result<Config> {
     let l = numbers(&args.valve_latency, "valve-latency", 2)?;
     let n = numbers(&args.nozzle, "nozzle", 3)?;
     let angle = spray_angle(args.spray_angle)?;
+    let o = numbers(&args.wall_origin, "wall-origin", 3)?;
+    if !args.wall_heading.is_finite() {
+        return Err(Error::Usage("--wall-heading must be a number of degrees".into()));
+    }
+    let heading = args.wall_heading.to_radians();
     let faults = args
         .fault
         .iter()
@@ -183,9 +213,7 @@ fn config(args: &Args) -> Result<Config> {
         gust_time: args.gust_time,
         airframe: Airframe {
             mass: args.mass,
-            tau: args.tau,
-            a_max: args.max_accel,
-            v_max: args.max_speed,
+            att_tau: args.att_tau,
             radius: args.radius,
             ..d.airframe
         },
@@ -204,7 +232,10 @@ fn config(args: &Args) -> Result<Config> {
         spray_servo: args.spray_servo,
         pwm_pressed: args.pwm_pressed,
         pwm_released: args.pwm_released,
-        ekf_settle: args.ekf_settle,
+        boot_time: args.boot_time,
+        unasked_streams: args.unasked_streams,
+        params: args.param.clone(),
+        frame: WallFrame::new([o[0], o[1], o[2]], heading),
         faults,
         paint_rate: args.paint_rate,
         trace_rate: args.trace_rate,
@@ -245,6 +276,9 @@ fn main() -> ExitCode {
             exit_on_disarm: args.exit_on_disarm,
         };
         opts.check()?;
+        if !(args.uptime.is_finite() && args.uptime >= 0.0) {
+            return Err(Error::Usage("--uptime must be >= 0".into()));
+        }
         let address = listen_address(&args.listen, args.allow_remote)?;
         let out = outputs(cli, &args)?;
         let link = Link::open(&address, 1, 1)?;
@@ -257,6 +291,9 @@ fn main() -> ExitCode {
         // The first SIGINT/SIGTERM ends the run cleanly (outputs written); a second one exits.
         let stop = cli.stop_flag();
         let mut sim = Sim::new(cfg);
+        // The autopilot has been powered for --uptime seconds before anyone connects.
+        sim.run_until(args.uptime);
+        sim.take_outbox();
         let why = muralist::sim::run(&mut sim, &link, &opts, &stop)?;
         link.close();
         muralist::sim::outputs::write(&out, &sim)?;

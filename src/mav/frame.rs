@@ -90,6 +90,17 @@ impl WallFrame {
         wrap(self.x_heading - std::f64::consts::FRAC_PI_2)
     }
 
+    /// A heading in the wall frame (radians from the wall's `x` axis towards `d`, turning as NED
+    /// yaw turns, so `-pi/2` faces the wall) as NED yaw.
+    pub fn heading_to_ned(&self, heading: f64) -> f64 {
+        wrap(heading + self.x_heading)
+    }
+
+    /// A NED yaw as a heading in the wall frame (the inverse of [`WallFrame::heading_to_ned`]).
+    pub fn heading_from_ned(&self, ned_yaw: f64) -> f64 {
+        wrap(ned_yaw - self.x_heading)
+    }
+
     /// A NED yaw as the angle from facing the wall, radians in `(-pi, pi]`: 0 faces it; positive
     /// is clockwise seen from above, as NED yaw turns, which swings the nose towards `+x`.
     pub fn yaw_from_facing(&self, ned_yaw: f64) -> f64 {
@@ -133,6 +144,8 @@ mod tests {
         assert!(close(f.to_ned([2.0, 0.0, 1.0]), [9.0, 2.0, 1.0]));
         // Facing the wall means facing north.
         assert!(f.facing_yaw().abs() < 1e-12);
+        assert!(f.heading_to_ned(-FRAC_PI_2).abs() < 1e-12);
+        assert!((f.heading_from_ned(f.heading_to_ned(0.3)) - 0.3).abs() < 1e-12);
         for p in [[0.0, 0.0, 0.0], [1.5, -2.0, 0.3], [-4.0, 7.0, 12.0]] {
             assert!(close(f.from_ned(f.to_ned(p)), p));
             assert!(close(f.vec_from_ned(f.vec_to_ned(p)), p));

@@ -9,22 +9,26 @@
 //! lock-step, one fixed step at a time.
 //!
 //! The parts, each in its own module:
-//! - [`physics`]: the velocity loop as a lagged acceleration-limited tracker, quadratic drag on
-//!   the air-relative velocity, Dryden-like gusts, wall wash, yaw with a rate limit.
+//! - [`physics`]: attitude and thrust following the autopilot after a delay and a lag, the
+//!   tilted thrust vector, quadratic drag on the air-relative velocity, Dryden-like gusts, wall
+//!   wash, the ground.
 //! - [`sensors`]: positioning (50 Hz, 5 mm, 40 ms late) and LiDAR (7 Hz) with noise and latency.
 //! - [`power`]: battery with voltage sag, paint can, valve with latency and jitter.
 //! - [`paint`]: nozzle geometry, line width with standoff, paint log and the wall image.
 //! - [`fault`]: the fault timeline.
-//! - [`autopilot`]: modes, arming, commands, setpoints, failsafes and telemetry streams.
+//! - [`autopilot`]: the ArduPilot state machine: boot, modes, arming, commands, setpoints,
+//!   RC, parameters, failsafes, telemetry; its own unit tests.
 //!
-//! Lock-step, as a test drives it:
+//! Lock-step, as a test drives it (the autopilot boots as ArduPilot does: armable after
+//! [`Config::boot_time`], 45 s by default; a lock-step test can shorten it, a MAVLink client
+//! should wait for it):
 //!
 //! ```
 //! use muralist::mav::{command_long, copter, dialect::MavCmd};
 //! use muralist::sim::{Config, Sim};
 //! let gcs = mavlink::MavHeader { system_id: 255, component_id: 190, sequence: 0 };
-//! let mut sim = Sim::new(Config { ekf_settle: 1.0, ..Config::default() });
-//! sim.run_until(1.5);
+//! let mut sim = Sim::new(Config { boot_time: 2.0, ..Config::default() });
+//! sim.run_until(2.5);
 //! for (cmd, p) in [
 //!     (MavCmd::MAV_CMD_DO_SET_MODE, [1.0, copter::GUIDED as f32, 0.0, 0.0, 0.0, 0.0, 0.0]),
 //!     (MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
@@ -32,17 +36,21 @@
 //! ] {
 //!     sim.handle(&gcs, &command_long(cmd, p));
 //! }
-//! sim.run_until(8.0);
+//! sim.run_until(12.0);
 //! assert!((sim.body.pos[1] - 2.0).abs() < 0.05, "hovers 2 m up");
-//! assert!(!sim.take_outbox().is_empty(), "acks and telemetry to send");
+//! assert!(!sim.take_outbox().is_empty(), "acks, heartbeats and texts to send");
 //! ```
 //!
-//! Local frame: the wall frame as NED (north = wall `x`, east = `d`, down = `-y`), origin at
-//! the wall frame's origin; the drone starts on the ground at [`Config::start`].
+//! Frames: the world is in the wall frame (`x` along the wall, `y` up, `d` out of it); the
+//! autopilot thinks in its local NED frame, as ArduPilot does. [`Config::frame`] (a
+//! [`crate::mav::frame::WallFrame`], flight.md's mapping by default) converts between them at
+//! the one boundary, [`Sim::step`] and the sensors; the drone starts on the ground at
+//! [`Config::start`].
 
 pub mod autopilot;
 pub mod fault;
 pub mod flags;
+pub mod measure;
 pub mod outputs;
 pub mod paint;
 pub mod physics;
@@ -58,6 +66,8 @@ pub use run::{RunOptions, Stop, run};
 use crate::doc::Color;
 use crate::error::{Error, Result};
 use crate::mav::dialect::MavMessage;
+use crate::mav::frame::WallFrame;
+use autopilot::{Inputs, Setup, params::Params};
 use paint::{Nozzle, PaintSample, Wall};
 use physics::{Airframe, Body, V3, Wind};
 use power::{Battery, Can, Valve};
@@ -74,8 +84,12 @@ pub struct Config {
     pub dt: f64,
     /// Start position on the ground, wall frame `[x, y, d]`; the ground is at this `y`.
     pub start: V3,
-    /// Start heading (NED yaw), rad; -pi/2 faces the wall.
+    /// Start heading in the wall frame, rad; -pi/2 faces the wall.
     pub start_yaw: f64,
+    /// Where the wall frame sits in the autopilot's local NED frame.
+    pub frame: WallFrame,
+    /// Latitude, longitude (degrees) and altitude (m) of the local NED origin.
+    pub origin: [f64; 3],
     /// The airframe and its velocity loop.
     pub airframe: Airframe,
     /// Mean wind, wall frame, m/s.
@@ -118,8 +132,13 @@ pub struct Config {
     pub position_sensor: (f64, f64, f64),
     /// LiDAR: rate Hz, distance noise sigma m, latency s.
     pub lidar: (f64, f64, f64),
-    /// Time after boot before the position estimate is good enough to arm, s.
-    pub ekf_settle: f64,
+    /// Boot to armable, s: "ArduPilot Ready" at 8% of it (3 s at most), the GPS fix at 22/45,
+    /// the EKF using it at 41/45, armable at the end (ArduPilot SITL: 45 s).
+    pub boot_time: f64,
+    /// Stream the common telemetry without being asked (a convenience ArduPilot lacks).
+    pub unasked_streams: bool,
+    /// Parameter overrides `NAME=VALUE` applied over the defaults at boot.
+    pub params: Vec<String>,
     /// Faults on the timeline.
     pub faults: Vec<Fault>,
     /// Paint log samples per second while paint lands.
@@ -135,6 +154,9 @@ impl Default for Config {
             dt: 0.005,
             start: [0.0, 0.0, 2.0],
             start_yaw: -std::f64::consts::FRAC_PI_2,
+            frame: WallFrame::default(),
+            // ArduPilot SITL's default location (CMAC, Canberra).
+            origin: [-35.363_261, 149.165_230, 584.0],
             airframe: Airframe::default(),
             wind: [0.0; 3],
             gust: 0.0,
@@ -156,7 +178,9 @@ impl Default for Config {
             pwm_released: 1100,
             position_sensor: (50.0, 0.005, 0.04),
             lidar: (7.0, 0.005, 0.05),
-            ekf_settle: 2.0,
+            boot_time: 45.0,
+            unasked_streams: false,
+            params: Vec::new(),
             faults: Vec::new(),
             paint_rate: 50.0,
             trace_rate: 20.0,
@@ -165,10 +189,20 @@ impl Default for Config {
 }
 
 impl Config {
+    /// The autopilot's parameters: the defaults for this battery with [`Config::params`] applied.
+    pub fn parameters(&self) -> Result<Params> {
+        let mut p = Params::new(1000.0 * self.battery_ah, self.battery_cells);
+        for s in &self.params {
+            p.set_from(s).map_err(Error::Usage)?;
+        }
+        Ok(p)
+    }
+
     /// Refuses values the simulation cannot run with, naming the `sim` flag that sets each:
     /// a step above 0.05 s, non-positive rates and sizes, a start closer to the wall than the
     /// airframe radius, an unordered valve latency, a spray cone of 170 degrees or more, a
-    /// valve servo that drives a motor (1-6) and equal pressed and released PWMs.
+    /// valve servo that drives a motor (1-6), equal pressed and released PWMs and a `--param`
+    /// that is not `NAME=VALUE` of a served parameter.
     pub fn check(&self) -> Result<()> {
         use flags::positive;
         positive(self.dt, "dt")?;
@@ -180,9 +214,7 @@ impl Config {
         }
         positive(self.gust_time, "gust-time")?;
         positive(self.airframe.mass, "mass")?;
-        positive(self.airframe.tau, "tau")?;
-        positive(self.airframe.a_max, "max-accel")?;
-        positive(self.airframe.v_max, "max-speed")?;
+        positive(self.airframe.att_tau, "att-tau")?;
         positive(self.airframe.radius, "radius")?;
         if self.start[2] <= self.airframe.radius {
             return Err(Error::Usage(format!(
@@ -217,9 +249,10 @@ impl Config {
                 "--pwm-pressed and --pwm-released must differ".into(),
             ));
         }
-        if !(self.ekf_settle.is_finite() && self.ekf_settle >= 0.0) {
-            return Err(Error::Usage("--ekf-settle must be >= 0".into()));
+        if !(self.boot_time.is_finite() && self.boot_time >= 0.0) {
+            return Err(Error::Usage("--boot-time must be >= 0".into()));
         }
+        self.parameters()?;
         positive(self.paint_rate, "paint-rate")?;
         positive(self.trace_rate, "trace-rate")?;
         Ok(())
@@ -356,7 +389,7 @@ pub struct Sim {
     pub valve: Valve,
     /// The paint on the wall.
     pub wall: Wall,
-    /// The autopilot: mode, arming, targets, streams.
+    /// The autopilot: a state machine of its own, in local NED.
     pub ap: Autopilot,
     /// The true trajectory at [`Config::trace_rate`].
     pub trace: Vec<TraceSample>,
@@ -364,10 +397,13 @@ pub struct Sim {
     pub crash: Option<Crash>,
     /// The wind of the last step, m/s.
     pub wind_now: V3,
+    /// MAVLink messages sent.
+    pub messages_out: u64,
     noise: Noise,
     wind: Wind,
     pos_sensor: Sensor<3>,
     lidar: Sensor<2>,
+    fix: Option<(f64, [f64; 3])>,
     outbox: Vec<MavMessage>,
     painting: bool,
     next_paint: f64,
@@ -380,11 +416,28 @@ pub struct Sim {
 }
 
 impl Sim {
-    /// A new world: the drone disarmed on the ground at [`Config::start`].
+    /// A new world: the drone disarmed on the ground at [`Config::start`], booting.
+    ///
+    /// A [`Config`] that [`Config::check`] refuses still builds (bad `--param` entries are
+    /// skipped); check it first.
     pub fn new(cfg: Config) -> Sim {
         let noise = Noise::new(cfg.seed);
         let (pr, ps, pl) = cfg.position_sensor;
         let (lr, ls, ll) = cfg.lidar;
+        let mut params = Params::new(1000.0 * cfg.battery_ah, cfg.battery_cells);
+        for p in &cfg.params {
+            let _ = params.set_from(p);
+        }
+        let ap = Autopilot::new(Setup {
+            seed: cfg.seed,
+            boot_time: cfg.boot_time,
+            unasked_streams: cfg.unasked_streams,
+            params,
+            start: cfg.frame.to_ned(cfg.start),
+            start_yaw: cfg.frame.heading_to_ned(cfg.start_yaw),
+            origin: cfg.origin,
+            dt: cfg.dt,
+        });
         Sim {
             t: 0.0,
             body: Body::at(cfg.start, cfg.start_yaw),
@@ -392,14 +445,16 @@ impl Sim {
             can: Can::new(cfg.paint_g, cfg.flow),
             valve: Valve::new(cfg.valve_latency.0, cfg.valve_latency.1),
             wall: Wall::default(),
-            ap: Autopilot::new(&cfg),
+            ap,
             trace: Vec::new(),
             crash: None,
             wind_now: cfg.wind,
+            messages_out: 0,
             noise,
             wind: Wind::new(cfg.wind, cfg.gust, cfg.gust_time),
             pos_sensor: Sensor::new(pr, [ps; 3], pl),
             lidar: Sensor::new(lr, [ls, 0.2f64.to_radians()], ll),
+            fix: None,
             outbox: Vec::new(),
             painting: false,
             next_paint: 0.0,
@@ -433,11 +488,55 @@ impl Sim {
         std::mem::take(&mut self.outbox)
     }
 
-    pub(crate) fn send(&mut self, msg: MavMessage) {
+    /// Moves the autopilot's messages to the link (lost during a link loss).
+    fn transmit(&mut self) {
+        let msgs = self.ap.take_outbox();
         if self.link_up() {
-            self.ap.messages_out += 1;
-            self.outbox.push(msg);
+            self.messages_out += msgs.len() as u64;
+            self.outbox.extend(msgs);
         }
+    }
+
+    /// What the autopilot's sensors read now, in its local NED frame.
+    fn inputs(&mut self) -> Inputs {
+        let f = self.cfg.frame;
+        let b = &self.body;
+        Inputs {
+            t: self.t,
+            attitude: [b.roll, b.pitch, f.heading_to_ned(b.yaw)],
+            yaw_rate: b.yaw_rate,
+            vel: f.vec_to_ned(b.vel),
+            fix: self.fix.take().map(|(t, p)| (t, f.to_ned(p))),
+            lidar: self.lidar.latest().map(|(_, [d, _])| d),
+            voltage: self.battery.voltage(),
+            current: self.battery.current,
+            used_mah: 1000.0 * self.battery.used_ah,
+            used_wh: self.battery.used_wh,
+            contact: b.on_ground,
+            thrust_ratio: b.thrust_ratio(),
+        }
+    }
+
+    /// The valve follows the spray servo's output: pressed at or past the midpoint of
+    /// released..pressed; no pulses (0) leave it released.
+    fn sync_valve(&mut self) {
+        let pwm = self.ap.servo[usize::from(self.cfg.spray_servo - 1)];
+        let (p, r) = (i32::from(self.cfg.pwm_pressed), i32::from(self.cfg.pwm_released));
+        let mid = (p + r) / 2;
+        let v = i32::from(pwm);
+        let pressed = pwm != 0 && if p >= r { v >= mid } else { v <= mid };
+        let t = self.t;
+        self.valve.command(pressed, t, &mut self.noise);
+    }
+
+    /// Handles one message from the ground station or companion (dropped during a link loss).
+    pub fn handle(&mut self, header: &mavlink::MavHeader, msg: &MavMessage) {
+        if !self.link_up() {
+            return;
+        }
+        self.ap.handle(header, msg);
+        self.sync_valve();
+        self.transmit();
     }
 
     /// Advances the world by one step of [`Config::dt`].
@@ -452,24 +551,26 @@ impl Sim {
             wind = physics::add(wind, [0.0, 0.0, -6.0]);
         }
         self.wind_now = wind;
-        let control = self.ap.control(self.t, &self.body);
+        let inputs = self.inputs();
+        let targets = self.ap.update(&inputs);
+        self.sync_valve();
+        let control = physics::Control {
+            roll: targets.roll,
+            pitch: targets.pitch,
+            yaw: self.cfg.frame.heading_from_ned(targets.yaw),
+            thrust: targets.thrust,
+        };
         let before = self.body.pos;
-        if self.ap.on_ground {
-            // Resting on the ground: the ground holds the drone; the wind cannot move it.
-            self.body.vel = [0.0; 3];
-            self.body.acc = [0.0; 3];
-            self.body.acc_cmd = [0.0; 3];
-            self.body.dist_est = [0.0; 3];
-        } else {
-            let af = self.cfg.airframe.clone();
-            let wash = physics::wall_wash(
-                self.body.pos[2],
-                af.radius,
-                self.cfg.wash_peak,
-                self.cfg.wash_length,
-            );
-            self.body.step(&af, &control, wind, wash, dt);
-            self.ground_contact();
+        let af = self.cfg.airframe.clone();
+        let wash = physics::wall_wash(
+            self.body.pos[2],
+            af.radius,
+            self.cfg.wash_peak,
+            self.cfg.wash_length,
+        );
+        let ground = self.cfg.start[1];
+        let impact = self.body.step(&af, &control, wind, wash, ground, dt);
+        if !self.body.on_ground {
             self.flight_time += dt;
         }
         self.t += dt;
@@ -480,13 +581,18 @@ impl Sim {
         self.sense();
         self.paint(dt);
         self.record_trace();
+        if let Some(v) = impact
+            && v > 3.0
+        {
+            self.crash_now(format!("hit the ground at {v:.1} m/s"));
+        }
         if self.body.pos[2] < self.cfg.airframe.radius && self.crash.is_none() {
             self.crash_now(format!(
                 "touched the wall (propellers {:.2} m from the centre, centre {:.2} m from the wall)",
                 self.cfg.airframe.radius, self.body.pos[2]
             ));
         }
-        autopilot::after_step(self);
+        self.transmit();
     }
 
     /// Runs steps until `t` reaches `until` (or the run ends).
@@ -501,32 +607,12 @@ impl Sim {
             t: self.t,
             pos: self.body.pos,
             speed: physics::norm(self.body.vel),
-            what,
+            what: what.clone(),
         });
         self.valve.command(false, self.t, &mut self.noise);
-        self.ap.on_crash(self.t);
-        let text = format!(
-            "Crash: {}",
-            self.crash.as_ref().map(|c| c.what.clone()).unwrap_or_default()
-        );
-        autopilot::statustext(
-            self,
-            crate::mav::dialect::MavSeverity::MAV_SEVERITY_EMERGENCY,
-            &text,
-        );
+        self.ap.crash(&what);
         self.body.vel = [0.0; 3];
-    }
-
-    fn ground_contact(&mut self) {
-        let ground = self.cfg.start[1];
-        if self.body.pos[1] < ground {
-            let vy = self.body.vel[1];
-            self.body.pos[1] = ground;
-            self.body.vel[1] = 0.0;
-            if vy < -3.0 {
-                self.crash_now(format!("hit the ground at {:.1} m/s", -vy));
-            }
-        }
+        self.transmit();
     }
 
     fn apply_faults(&mut self) {
@@ -535,7 +621,16 @@ impl Sim {
             if !self.faults_started[i] && self.t >= f.at {
                 self.faults_started[i] = true;
                 match f.kind {
-                    FaultKind::RcTakeover => autopilot::rc_takeover(self),
+                    FaultKind::RcTakeover => {
+                        // The pilot takes the sticks: throttle to mid (hold the height) and the
+                        // mode switch to LOITER, or ALT_HOLD without a position estimate.
+                        let ch = self.ap.params.get("FLTMODE_CH") as usize;
+                        let pos = if self.ap.position_ok() { 3 } else { 2 };
+                        if (1..=autopilot::rc::CHANNELS).contains(&ch) {
+                            self.ap.rc.radio[ch - 1] = autopilot::rc::position_pwm(pos);
+                        }
+                        self.ap.rc.radio[2] = autopilot::rc::MID;
+                    }
                     FaultKind::PaintOut => {
                         self.can.grams = 0.0;
                     }
@@ -552,12 +647,7 @@ impl Sim {
 
     fn power(&mut self, dt: f64) {
         let props = if self.ap.armed {
-            let ratio = if self.ap.on_ground {
-                0.15
-            } else {
-                self.body.thrust_ratio()
-            };
-            self.cfg.hover_power * ratio.powf(1.5)
+            self.cfg.hover_power * self.body.thrust_ratio().max(0.0).powf(1.5)
         } else {
             0.0
         };
@@ -570,17 +660,10 @@ impl Sim {
         let yaw = self.body.yaw;
         self.pos_sensor.update(self.t, on, || pos, &mut self.noise);
         self.lidar.update(self.t, true, || [pos[2], yaw], &mut self.noise);
-        let fresh = self.pos_sensor.take_fresh();
-        let sample = self.pos_sensor.latest();
-        let lidar_fresh = self.lidar.take_fresh();
-        let lidar = self.lidar.latest();
-        let vel = self.body.vel;
-        let (t, dt) = (self.t, self.cfg.dt);
-        self.ap
-            .estimate(t, dt, vel, if fresh { sample } else { None }, &mut self.noise);
-        if lidar_fresh {
-            self.ap.lidar = lidar;
+        if self.pos_sensor.take_fresh() {
+            self.fix = self.pos_sensor.latest();
         }
+        self.lidar.take_fresh();
     }
 
     fn paint(&mut self, dt: f64) {
@@ -637,17 +720,6 @@ impl Sim {
         });
     }
 
-    /// Draws from the simulator's seeded noise (for the autopilot's own draws).
-    pub(crate) fn noise(&mut self) -> &mut Noise {
-        &mut self.noise
-    }
-
-    /// Commands the valve now (from the spray servo's PWM).
-    pub(crate) fn command_valve(&mut self, open: bool) {
-        let t = self.t;
-        self.valve.command(open, t, &mut self.noise);
-    }
-
     /// The summary of the run so far.
     pub fn summary(&self) -> Summary {
         Summary {
@@ -664,7 +736,7 @@ impl Sim {
             battery_voltage: self.battery.voltage(),
             battery_used_mah: 1000.0 * self.battery.used_ah,
             messages_in: self.ap.messages_in,
-            messages_out: self.ap.messages_out,
+            messages_out: self.messages_out,
             statustexts: self.ap.texts.clone(),
         }
     }
@@ -704,7 +776,7 @@ mod tests {
             dt: 0.05,
             gust: 0.0,
             paint_g: 0.0,
-            ekf_settle: 0.0,
+            boot_time: 0.0,
             valve_latency: (0.0, 0.0),
             spray_servo: 16,
             start: [0.0, 0.0, 0.46],
@@ -755,12 +827,10 @@ mod tests {
                 "--gust-time must be a number > 0, not 0",
             ),
             (af(|a| a.mass = -1.0), "--mass must be a number > 0, not -1"),
-            (af(|a| a.tau = 0.0), "--tau must be a number > 0, not 0"),
             (
-                af(|a| a.a_max = f64::INFINITY),
-                "--max-accel must be a number > 0, not inf",
+                af(|a| a.att_tau = f64::INFINITY),
+                "--att-tau must be a number > 0, not inf",
             ),
-            (af(|a| a.v_max = 0.0), "--max-speed must be a number > 0, not 0"),
             (af(|a| a.radius = 0.0), "--radius must be a number > 0, not 0"),
             (
                 Config {
@@ -850,10 +920,24 @@ mod tests {
             ),
             (
                 Config {
-                    ekf_settle: -1.0,
+                    boot_time: -1.0,
                     ..d()
                 },
-                "--ekf-settle must be >= 0",
+                "--boot-time must be >= 0",
+            ),
+            (
+                Config {
+                    params: vec!["GUID_TIMEOUT".into()],
+                    ..d()
+                },
+                "--param GUID_TIMEOUT: expected NAME=VALUE",
+            ),
+            (
+                Config {
+                    params: vec!["NO_SUCH=1".into()],
+                    ..d()
+                },
+                "--param NO_SUCH=1: no parameter NO_SUCH (docs/ardupilot.md lists them)",
             ),
             (
                 Config {

@@ -1,14 +1,15 @@
-//! Rigid-body translation and yaw of the drone, wind and propeller wash.
+//! Rigid-body flight of the drone: attitude, thrust, wind, propeller wash and the ground.
 //!
 //! Vectors are in the wall frame `[x, y, d]`: `x` along the wall, `y` up, `d` out of the wall;
-//! metres, seconds. The autopilot's velocity loop is modelled, not its motors: the commanded
-//! acceleration is `(v_cmd - v) / tau` minus the loop's estimate of the disturbance, limited to
-//! `|a| <= a_max`. The disturbance (quadratic drag on the air-relative velocity, wall wash,
-//! anything external) acts on the true body, and the loop learns it only through a low-pass
-//! observer (time constant `observer_tau`), so a gust moves the drone off its command until the
-//! loop catches up: the vehicle does not track perfectly.
+//! metres, seconds. The autopilot (`super::autopilot`) flies the drone as ArduPilot does, by
+//! asking for an attitude and a thrust; here the airframe follows them after a delay and a lag,
+//! the thrust vector of the tilted body accelerates it, and quadratic drag on the air-relative
+//! velocity, the wall's wash and gravity act on it. Nothing here knows the target: a gust moves
+//! the drone until the autopilot's loops notice and correct, as on the real vehicle.
 //!
-//! Yaw follows its target through a first-order loop with a rate limit.
+//! Headings are in the wall frame, measured as NED yaw would be in flight.md's default frame
+//! (0 along `+x`, `+pi/2` along `+d`, `-pi/2` facing the wall); `crate::mav::frame::WallFrame`
+//! converts them to the autopilot's NED yaw.
 
 use super::rng::Noise;
 
@@ -54,24 +55,31 @@ pub fn wrap(a: f64) -> f64 {
     r
 }
 
-/// The airframe and its velocity loop (defaults: the seed coaxial hexacopter with a can).
+/// The airframe: mass, drag, and how fast attitude and thrust follow the autopilot.
+///
+/// The autopilot (ArduPilot's attitude controller) asks for a roll, a pitch, a yaw and a
+/// thrust; the airframe follows each after a transport delay (`delay`: the rate loop, the ESCs
+/// and the motors together), the attitude through a first-order lag of `att_tau` (ArduPilot's
+/// attitude controller with its ATC_INPUT_TC shaping: 0.1 s), the thrust through `motor_tau`. Defaults: the seed
+/// hexacopter, fitted so that the velocity and take-off responses match ArduPilot Copter's as
+/// measured in SITL (docs/ardupilot.md).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Airframe {
     /// Take-off mass, kg.
     pub mass: f64,
-    /// Velocity loop time constant, s.
-    pub tau: f64,
-    /// Acceleration limit of the velocity loop, m/s².
-    pub a_max: f64,
-    /// Speed limit on velocity commands, m/s.
-    pub v_max: f64,
     /// Quadratic drag coefficient `0.5 rho Cd A`, kg/m (force = `c |v| v`).
     pub drag: f64,
-    /// Time constant of the loop's disturbance observer, s.
-    pub observer_tau: f64,
-    /// Yaw loop time constant, s.
+    /// Attitude time constant, s.
+    pub att_tau: f64,
+    /// Delay from the autopilot's attitude and thrust targets to the airframe acting, s.
+    pub delay: f64,
+    /// Thrust (motor) time constant, s.
+    pub motor_tau: f64,
+    /// Most thrust, as a multiple of the weight.
+    pub max_thrust: f64,
+    /// Yaw time constant, s.
     pub yaw_tau: f64,
-    /// Yaw rate limit, rad/s.
+    /// Yaw rate limit of the airframe, rad/s.
     pub yaw_rate_max: f64,
     /// Radius of the airframe including propellers, m: the wall is hit when `d < radius`.
     pub radius: f64,
@@ -81,42 +89,71 @@ impl Default for Airframe {
     fn default() -> Self {
         Airframe {
             mass: 5.0,
-            tau: 0.25,
-            a_max: 4.0,
-            v_max: 5.0,
             drag: 0.25,
-            observer_tau: 1.0,
-            yaw_tau: 0.3,
-            yaw_rate_max: 90f64.to_radians(),
+            att_tau: 0.10,
+            delay: 0.08,
+            motor_tau: 0.04,
+            max_thrust: 2.0,
+            yaw_tau: 0.1,
+            yaw_rate_max: 200f64.to_radians(),
             radius: 0.45,
         }
     }
 }
 
-/// What the autopilot asks of the velocity loop this step.
+/// What the autopilot asks of the airframe this step (its attitude controller's targets).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Control {
-    /// Desired velocity, m/s (wall frame).
-    pub vel: V3,
-    /// When false, the loop does not act along `x` and `d` (STABILIZE with centred sticks:
-    /// the drone stays level and drifts with the wind); height is still held.
-    pub horizontal: bool,
-    /// Desired yaw (NED heading), rad; `None` holds the current heading.
-    pub yaw: Option<f64>,
-    /// Desired yaw rate, rad/s, used when `yaw` is `None`.
-    pub yaw_rate: f64,
+    /// Roll target, rad (right side down positive).
+    pub roll: f64,
+    /// Pitch target, rad (nose up positive).
+    pub pitch: f64,
+    /// Heading target in the wall frame (NED-like: 0 = along +x, -pi/2 = facing the wall), rad.
+    pub yaw: f64,
+    /// Thrust target as an acceleration along the body's up axis, m/s² (`G` hovers level).
+    pub thrust: f64,
 }
 
 impl Control {
-    /// Stay where you are, heading held.
-    pub fn hold() -> Control {
+    /// Motors stopped, level, heading `yaw`.
+    pub fn off(yaw: f64) -> Control {
         Control {
-            vel: [0.0; 3],
-            horizontal: true,
-            yaw: None,
-            yaw_rate: 0.0,
+            roll: 0.0,
+            pitch: 0.0,
+            yaw,
+            thrust: 0.0,
         }
     }
+}
+
+/// The specific thrust (`[x, y, d]`, m/s²) of `thrust` along the body's up axis at `roll`,
+/// `pitch` and wall heading `yaw`.
+pub fn thrust_vector(roll: f64, pitch: f64, yaw: f64, thrust: f64) -> V3 {
+    // Heading frame (forward, right, down): z_body = (cos r sin p, -sin r, cos r cos p) and the
+    // thrust is -thrust z_body.
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let fwd = -thrust * cr * sp;
+    let right = thrust * sr;
+    let down = -thrust * cr * cp;
+    let (s, c) = yaw.sin_cos();
+    [fwd * c - right * s, -down, fwd * s + right * c]
+}
+
+/// The roll, pitch and thrust (rad, rad, m/s²) that give specific force `f` (`[x, y, d]`)
+/// at wall heading `yaw`: the inverse of [`thrust_vector`].
+pub fn attitude_for(f: V3, yaw: f64) -> (f64, f64, f64) {
+    let (s, c) = yaw.sin_cos();
+    let fwd = f[0] * c + f[2] * s;
+    let right = -f[0] * s + f[2] * c;
+    let down = -f[1];
+    let t = norm(f);
+    if t <= 1e-9 {
+        return (0.0, 0.0, 0.0);
+    }
+    let roll = (right / t).clamp(-1.0, 1.0).asin();
+    let pitch = (-fwd).atan2(-down);
+    (roll, pitch, t)
 }
 
 /// The true state of the drone.
@@ -128,71 +165,125 @@ pub struct Body {
     pub vel: V3,
     /// Acceleration of the last step, m/s².
     pub acc: V3,
-    /// The loop's commanded acceleration of the last step (thrust minus gravity), m/s².
-    pub acc_cmd: V3,
-    /// The loop's disturbance estimate, m/s².
-    pub dist_est: V3,
-    /// Heading (NED yaw, 0 = along +x, -pi/2 = facing the wall), rad.
+    /// Roll, rad.
+    pub roll: f64,
+    /// Pitch, rad.
+    pub pitch: f64,
+    /// Heading in the wall frame (0 = along +x, -pi/2 = facing the wall), rad.
     pub yaw: f64,
     /// Yaw rate, rad/s.
     pub yaw_rate: f64,
+    /// Thrust along the body's up axis, m/s².
+    pub thrust: f64,
+    /// Resting on the ground (the landing gear carries the weight).
+    pub on_ground: bool,
+    delayed: std::collections::VecDeque<Control>,
 }
 
 impl Body {
-    /// At rest at `pos`, heading `yaw`.
+    /// At rest on the ground at `pos`, heading `yaw`.
     pub fn at(pos: V3, yaw: f64) -> Body {
         Body {
             pos,
             vel: [0.0; 3],
             acc: [0.0; 3],
-            acc_cmd: [0.0; 3],
-            dist_est: [0.0; 3],
+            roll: 0.0,
+            pitch: 0.0,
             yaw,
             yaw_rate: 0.0,
+            thrust: 0.0,
+            on_ground: true,
+            delayed: std::collections::VecDeque::new(),
         }
     }
 
-    /// Advances by `dt` under `control`, in `wind` (m/s) with an external acceleration `ext`.
-    pub fn step(&mut self, af: &Airframe, control: &Control, wind: V3, ext: V3, dt: f64) {
-        let v_cmd = clamp_norm(control.vel, af.v_max);
-        let mut a_cmd = sub(scale(sub(v_cmd, self.vel), 1.0 / af.tau), self.dist_est);
-        if !control.horizontal {
-            a_cmd[0] = 0.0;
-            a_cmd[2] = 0.0;
+    /// Advances by `dt` under `control`, in `wind` (m/s) with an external acceleration `ext`,
+    /// above the ground at height `ground`. Returns the vertical speed of a touchdown this
+    /// step (m/s, positive), if the drone touched down.
+    pub fn step(
+        &mut self,
+        af: &Airframe,
+        control: &Control,
+        wind: V3,
+        ext: V3,
+        ground: f64,
+        dt: f64,
+    ) -> Option<f64> {
+        // The transport delay: act on the command of `delay` seconds ago.
+        let n = (af.delay / dt).round() as usize;
+        if self.delayed.is_empty() {
+            // Before the first command: what the airframe does now.
+            let now = Control {
+                roll: self.roll,
+                pitch: self.pitch,
+                yaw: self.yaw,
+                thrust: self.thrust,
+            };
+            self.delayed.extend(std::iter::repeat_n(now, n));
         }
-        let a_cmd = clamp_norm(a_cmd, af.a_max);
+        self.delayed.push_back(*control);
+        while self.delayed.len() > n + 1 {
+            self.delayed.pop_front();
+        }
+        let c = self.delayed.front().copied().unwrap_or(*control);
+        let k_att = 1.0 - (-dt / af.att_tau.max(1e-6)).exp();
+        let k_mot = 1.0 - (-dt / af.motor_tau.max(1e-6)).exp();
+        let t_max = af.max_thrust * G;
+        self.thrust += (c.thrust.clamp(0.0, t_max) - self.thrust) * k_mot;
+        if self.on_ground {
+            // The landing gear keeps the airframe level.
+            self.roll = 0.0;
+            self.pitch = 0.0;
+        } else {
+            self.roll += (c.roll - self.roll) * k_att;
+            self.pitch += (c.pitch - self.pitch) * k_att;
+        }
+        let rate = wrap(c.yaw - self.yaw) / af.yaw_tau.max(1e-6);
+        self.yaw_rate = if self.on_ground && self.thrust < 0.5 * G {
+            0.0
+        } else {
+            rate.clamp(-af.yaw_rate_max, af.yaw_rate_max)
+        };
+        self.yaw = wrap(self.yaw + self.yaw_rate * dt);
+        let f = thrust_vector(self.roll, self.pitch, self.yaw, self.thrust);
         let air = sub(self.vel, wind);
         let a_drag = scale(air, -af.drag / af.mass * norm(air));
-        let a_dist = add(a_drag, ext);
-        let acc = add(a_cmd, a_dist);
+        let mut acc = add(add(f, [0.0, -G, 0.0]), add(a_drag, ext));
+        if self.on_ground {
+            if acc[1] <= 0.0 {
+                // Still resting: the ground holds it; the wind cannot slide it.
+                self.vel = [0.0; 3];
+                self.acc = [0.0; 3];
+                self.pos[1] = ground;
+                return None;
+            }
+            self.on_ground = false;
+            acc[0] = 0.0;
+            acc[2] = 0.0;
+        }
         // Semi-implicit Euler: position moves with the new velocity.
         self.vel = add(self.vel, scale(acc, dt));
         self.pos = add(self.pos, scale(self.vel, dt));
         self.acc = acc;
-        self.acc_cmd = a_cmd;
-        let k = (dt / af.observer_tau).min(1.0);
-        self.dist_est = add(self.dist_est, scale(sub(a_dist, self.dist_est), k));
-        let rate = match control.yaw {
-            Some(target) => wrap(target - self.yaw) / af.yaw_tau,
-            None => control.yaw_rate,
-        };
-        self.yaw_rate = rate.clamp(-af.yaw_rate_max, af.yaw_rate_max);
-        self.yaw = wrap(self.yaw + self.yaw_rate * dt);
+        if self.pos[1] < ground {
+            let impact = -self.vel[1];
+            self.pos[1] = ground;
+            self.vel = [0.0; 3];
+            self.acc = [0.0; 3];
+            self.on_ground = true;
+            return Some(impact);
+        }
+        None
     }
 
-    /// Roll and pitch (rad) that produce the commanded acceleration at this heading.
+    /// Roll and pitch, rad.
     pub fn roll_pitch(&self) -> (f64, f64) {
-        let (s, c) = self.yaw.sin_cos();
-        // NED: north = x, east = d.
-        let fwd = self.acc_cmd[0] * c + self.acc_cmd[2] * s;
-        let right = -self.acc_cmd[0] * s + self.acc_cmd[2] * c;
-        let up = G + self.acc_cmd[1];
-        ((right / up).atan(), -(fwd / up).atan())
+        (self.roll, self.pitch)
     }
 
     /// Thrust as a multiple of hover thrust.
     pub fn thrust_ratio(&self) -> f64 {
-        norm(add(self.acc_cmd, [0.0, G, 0.0])) / G
+        self.thrust / G
     }
 }
 
@@ -247,78 +338,122 @@ pub fn wall_wash(d: f64, radius: f64, peak: f64, length: f64) -> V3 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::FRAC_PI_2;
 
-    fn velocity_step(af: &Airframe, v: f64, t_end: f64, dt: f64) -> Vec<(f64, f64)> {
-        let mut b = Body::at([0.0, 5.0, 2.0], -std::f64::consts::FRAC_PI_2);
-        let c = Control {
-            vel: [v, 0.0, 0.0],
-            ..Control::hold()
-        };
-        let mut out = Vec::new();
-        let mut t = 0.0;
-        while t < t_end {
-            b.step(af, &c, [0.0; 3], [0.0; 3], dt);
-            t += dt;
-            out.push((t, b.vel[0]));
+    fn close(a: V3, b: V3) -> bool {
+        a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-9)
+    }
+
+    #[test]
+    fn attitude_for_inverts_the_thrust_vector() {
+        for yaw in [0.0, -FRAC_PI_2, 2.5] {
+            for f in [[1.0, G, 0.0], [0.0, G + 1.0, -2.0], [-3.0, G - 2.0, 1.5]] {
+                let (r, p, t) = attitude_for(f, yaw);
+                assert!(close(thrust_vector(r, p, yaw, t), f), "{f:?} at {yaw}");
+            }
         }
-        out
+        // Facing the wall (heading -pi/2), pitching nose down accelerates towards the wall (-d).
+        let f = thrust_vector(0.0, -0.1, -FRAC_PI_2, G);
+        assert!(f[2] < -0.9 && f[0].abs() < 1e-12, "{f:?}");
+        // Rolling right (positive) accelerates to the right of the nose: facing the wall, +x
+        // (the wall's x runs to the right as seen facing it).
+        let f = thrust_vector(0.1, 0.0, -FRAC_PI_2, G);
+        assert!(f[0] > 0.9 && f[2].abs() < 1e-12, "{f:?}");
     }
 
     #[test]
-    fn a_velocity_step_reaches_63_percent_in_about_tau() {
+    fn the_attitude_follows_its_target_after_the_delay_with_its_time_constant() {
         let af = Airframe::default();
-        let trace = velocity_step(&af, 0.5, 2.0, 0.001);
-        let t63 = trace.iter().find(|(_, v)| *v >= 0.632 * 0.5).unwrap().0;
-        assert!((t63 - af.tau).abs() < 0.05, "t63 = {t63}");
-        let end = trace.last().unwrap().1;
-        assert!((end - 0.5).abs() < 0.01, "settles at {end}");
+        let mut b = Body::at([0.0, 5.0, 2.0], 0.0);
+        b.on_ground = false;
+        b.thrust = G;
+        let c = Control {
+            roll: 0.2,
+            pitch: 0.0,
+            yaw: 0.0,
+            thrust: G,
+        };
+        let dt = 0.001;
+        let mut t = 0.0;
+        let mut t63 = None;
+        while t < 1.0 {
+            b.step(&af, &c, [0.0; 3], [0.0; 3], 0.0, dt);
+            t += dt;
+            if t < af.delay - 2.0 * dt {
+                assert_eq!(b.roll, 0.0, "nothing before the delay");
+            }
+            if t63.is_none() && b.roll >= 0.632 * 0.2 {
+                t63 = Some(t);
+            }
+        }
+        let t63 = t63.unwrap();
+        assert!((t63 - af.delay - af.att_tau).abs() < 0.01, "63% at {t63} s");
     }
 
     #[test]
-    fn large_steps_are_acceleration_limited() {
+    fn the_ground_holds_the_drone_until_the_thrust_lifts_it_and_catches_it() {
         let af = Airframe::default();
-        let trace = velocity_step(&af, 3.0, 0.2, 0.001);
-        // Limited to 4 m/s² the drone gains at most 0.8 m/s in 0.2 s.
-        let v = trace.last().unwrap().1;
-        assert!(v <= 4.0 * 0.2 + 1e-6 && v > 0.7, "v after 0.2 s = {v}");
+        let mut b = Body::at([0.0, 0.0, 2.0], 0.0);
+        let idle = Control {
+            thrust: 0.5 * G,
+            ..Control::off(0.0)
+        };
+        for _ in 0..1000 {
+            assert_eq!(b.step(&af, &idle, [3.0, 0.0, 0.0], [0.0; 3], 0.0, 0.005), None);
+        }
+        assert!(
+            b.on_ground && b.pos == [0.0, 0.0, 2.0],
+            "the wind does not slide it"
+        );
+        let lift = Control {
+            thrust: 1.2 * G,
+            ..Control::off(0.0)
+        };
+        for _ in 0..200 {
+            b.step(&af, &lift, [0.0; 3], [0.0; 3], 0.0, 0.005);
+        }
+        assert!(!b.on_ground && b.pos[1] > 0.5 && b.vel[1] > 1.0, "{:?}", b.pos);
+        let mut impact = None;
+        for _ in 0..2000 {
+            impact = impact.or(b.step(&af, &Control::off(0.0), [0.0; 3], [0.0; 3], 0.0, 0.005));
+        }
+        let v = impact.expect("it falls back");
+        assert!(
+            v > 3.0 && b.on_ground && b.pos[1] == 0.0,
+            "touched down at {v} m/s"
+        );
     }
 
     #[test]
     fn yaw_is_rate_limited_and_wraps() {
-        let af = Airframe::default();
-        let mut b = Body::at([0.0; 3], 0.0);
-        let c = Control {
-            yaw: Some(std::f64::consts::PI * 0.99),
-            ..Control::hold()
+        let af = Airframe {
+            delay: 0.0,
+            ..Airframe::default()
         };
-        b.step(&af, &c, [0.0; 3], [0.0; 3], 0.1);
+        let mut b = Body::at([0.0, 5.0, 0.0], 0.0);
+        b.on_ground = false;
+        b.thrust = G;
+        let c = Control {
+            yaw: std::f64::consts::PI * 0.99,
+            thrust: G,
+            ..Control::off(0.0)
+        };
+        b.step(&af, &c, [0.0; 3], [0.0; 3], 0.0, 0.1);
         assert!((b.yaw - af.yaw_rate_max * 0.1).abs() < 1e-9);
-        let mut b = Body::at([0.0; 3], 3.0);
+        let mut b = Body::at([0.0, 5.0, 0.0], 3.0);
+        b.on_ground = false;
+        b.thrust = G;
         let c = Control {
-            yaw: Some(-3.0),
-            ..Control::hold()
+            yaw: -3.0,
+            thrust: G,
+            ..Control::off(0.0)
         };
-        b.step(&af, &c, [0.0; 3], [0.0; 3], 0.01);
+        b.step(&af, &c, [0.0; 3], [0.0; 3], 0.0, 0.01);
         assert!(
             b.yaw > 3.0 || b.yaw < -3.0,
             "turns the short way across pi: {}",
             b.yaw
         );
-    }
-
-    #[test]
-    fn steady_wind_is_learned_by_the_loop() {
-        let af = Airframe::default();
-        let mut b = Body::at([0.0, 5.0, 2.0], 0.0);
-        for _ in 0..20_000 {
-            b.step(&af, &Control::hold(), [3.0, 0.0, 0.0], [0.0; 3], 0.001);
-        }
-        assert!(
-            b.vel[0].abs() < 0.01,
-            "holds still in a steady wind: {}",
-            b.vel[0]
-        );
-        assert!(b.pos[0] > 0.05, "but was blown downwind first: {}", b.pos[0]);
     }
 
     #[test]
@@ -338,14 +473,5 @@ mod tests {
         let near = wall_wash(0.5, 0.45, 0.6, 0.25)[2];
         let far = wall_wash(2.0, 0.45, 0.6, 0.25)[2];
         assert!(near > 0.4 && far < 0.01 && far > 0.0);
-    }
-
-    #[test]
-    fn tilt_matches_the_commanded_acceleration() {
-        let mut b = Body::at([0.0; 3], 0.0);
-        b.acc_cmd = [G, 0.0, 0.0]; // forward at heading 0: pitch nose down 45 degrees
-        let (roll, pitch) = b.roll_pitch();
-        assert!(roll.abs() < 1e-9 && (pitch + std::f64::consts::FRAC_PI_4).abs() < 1e-9);
-        assert!((b.thrust_ratio() - 2f64.sqrt()).abs() < 1e-9);
     }
 }

@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 pub struct RunOptions {
     /// Simulated seconds per wall second.
     pub speedup: f64,
-    /// Stop after this much simulated time, s.
+    /// Stop after this much simulated time from the start of the run (after any `--uptime`), s.
     pub duration: Option<f64>,
     /// Stop once the drone has flown and is disarmed again (1.5 s later, after a heartbeat).
     pub exit_on_disarm: bool,
@@ -76,10 +76,10 @@ pub fn run(sim: &mut Sim, link: &Link, opts: &RunOptions, stop: &AtomicBool) -> 
             sim.handle(&h, &m);
         }
         let due = t0 + start.elapsed().as_secs_f64() * opts.speedup;
-        let end = opts.duration.map_or(due, |d| due.min(d));
+        let end = opts.duration.map_or(due, |d| due.min(t0 + d));
         while sim.t + sim.cfg.dt <= end + 1e-9 && !sim.finished() {
             sim.step();
-            flew |= sim.ap.armed && !sim.ap.on_ground;
+            flew |= sim.ap.armed && !sim.ap.landed;
             if flew && !sim.ap.armed && opts.exit_on_disarm {
                 // Run on long enough for a heartbeat to tell the client.
                 let at = *disarmed_at.get_or_insert(sim.t);
@@ -94,7 +94,7 @@ pub fn run(sim: &mut Sim, link: &Link, opts: &RunOptions, stop: &AtomicBool) -> 
         if sim.finished() {
             return Ok(Stop::Crash);
         }
-        if opts.duration.is_some_and(|d| sim.t + sim.cfg.dt > d + 1e-9) {
+        if opts.duration.is_some_and(|d| sim.t + sim.cfg.dt > t0 + d + 1e-9) {
             return Ok(Stop::Duration);
         }
         std::thread::sleep(Duration::from_millis(1));

@@ -116,7 +116,7 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
         sequence: 0,
     };
     let mut sim = Sim::new(Config {
-        ekf_settle: 0.5,
+        boot_time: 0.5,
         start: [0.0, 0.0, 0.8],
         ..Config::default()
     });

@@ -86,16 +86,27 @@ impl Gcs {
         self.cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt])
     }
 
-    /// Waits for the EKF, GUIDED, arms, takes off to `alt` m and settles.
+    /// Asks for message `id` every `secs` seconds (ArduPilot sends nothing unasked).
+    fn stream(&mut self, id: u32, secs: f64) {
+        assert_eq!(
+            self.cmd(
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                [id as f32, (secs * 1e6) as f32, 0.0, 0.0, 0.0, 0.0, 0.0]
+            ),
+            Some(MavResult::MAV_RESULT_ACCEPTED)
+        );
+    }
+
+    /// Waits for the boot, GUIDED, arms, takes off to `alt` m and settles.
     fn airborne(&mut self, alt: f32) {
-        self.run(self.sim.cfg.ekf_settle + 0.1);
+        self.run(self.sim.cfg.boot_time + 0.1 - self.sim.t);
         assert_eq!(
             self.set_mode(copter::GUIDED),
             Some(MavResult::MAV_RESULT_ACCEPTED)
         );
         assert_eq!(self.arm(), Some(MavResult::MAV_RESULT_ACCEPTED));
         assert_eq!(self.takeoff(alt), Some(MavResult::MAV_RESULT_ACCEPTED));
-        self.run(8.0);
+        self.run(10.0);
         let y = self.sim.body.pos[1] - self.sim.cfg.start[1];
         assert!((y - f64::from(alt)).abs() < 0.1, "took off to {y} m");
     }
@@ -147,65 +158,51 @@ fn position(p: [f64; 3]) -> MavMessage {
     })
 }
 
+/// A short boot (2 s): the sim's own tests of other things need not wait the 45 s of ArduPilot's
+/// (which `boot_takes_45_s_...` pins).
 fn calm() -> Config {
     Config {
-        ekf_settle: 1.0,
+        boot_time: 2.0,
         // 0.8 m from the wall: the nozzle (0.3 m ahead) sprays from 0.5 m.
         start: [0.0, 0.0, 0.8],
         ..Config::default()
     }
 }
 
-#[test]
-fn with_no_wind_a_velocity_step_reaches_63_percent_in_about_tau() {
-    let mut g = Gcs::new(calm());
-    g.airborne(3.0);
-    let t0 = g.sim.t;
-    let mut t63 = None;
-    g.run_with(2.0, 0.05, |g| {
-        g.send(velocity([0.5, 0.0, 0.0], typemask::VELOCITY, 0.0));
-    });
-    for s in g.sim.trace.iter().filter(|s| s.t >= t0) {
-        if t63.is_none() && s.vel[0] >= 0.632 * 0.5 {
-            t63 = Some(s.t - t0);
-        }
-    }
-    let t63 = t63.expect("the drone speeds up");
-    let tau = g.sim.cfg.airframe.tau;
-    // The trace is sampled at 20 Hz, so allow one sample either side.
-    assert!((t63 - tau).abs() <= 0.06, "63% after {t63} s, tau {tau} s");
-    let v = g.sim.body.vel[0];
-    assert!((v - 0.5).abs() < 0.02, "settles at the command: {v}");
-}
-
-fn drift_under(gust: f64, seed: u64) -> f64 {
+/// The trajectory of 20 s at 0.5 m/s along the wall (facing it) under `gust`.
+fn fly_along(gust: f64, seed: u64) -> Vec<[f64; 3]> {
     let mut g = Gcs::new(Config { gust, seed, ..calm() });
     g.airborne(3.0);
-    let p0 = g.sim.body.pos;
-    let t0 = g.sim.t;
-    let mut worst: f64 = 0.0;
+    let mut track = Vec::new();
     g.run_with(20.0, 0.05, |g| {
-        g.send(velocity([0.5, 0.0, 0.0], typemask::VELOCITY, 0.0));
-        let dt = g.sim.t - t0;
-        let p = g.sim.body.pos;
-        // Distance from where perfect tracking would be (allowing the 0.25 s lag at the start).
-        let ideal = [p0[0] + 0.5 * (dt - 0.25).max(0.0), p0[1], p0[2]];
-        if dt > 1.0 {
-            let e =
-                ((p[0] - ideal[0]).powi(2) + (p[1] - ideal[1]).powi(2) + (p[2] - ideal[2]).powi(2)).sqrt();
-            worst = worst.max(e);
-        }
+        g.send(velocity(
+            [0.5, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ));
+        track.push(g.sim.body.pos);
     });
-    worst
+    track
 }
 
 #[test]
 fn under_gusts_a_constant_velocity_command_drifts() {
-    let still = drift_under(0.0, 3);
-    let gusty = drift_under(1.5, 3);
-    assert!(still < 0.03, "no wind: within {still} m of the ideal line");
-    assert!(gusty > 0.1, "gusts push the drone {gusty} m off the ideal line");
-    assert!(gusty > 5.0 * still);
+    let still = fly_along(0.0, 3);
+    let gusty = fly_along(1.5, 3);
+    // In calm air the line is straight: height and standoff held to a few millimetres.
+    let off_line = still
+        .iter()
+        .skip(40)
+        .map(|p| (p[1] - still[0][1]).abs().max((p[2] - still[0][2]).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(off_line < 0.01, "calm: {off_line} m off the line");
+    let drift = still
+        .iter()
+        .zip(&gusty)
+        .map(|(a, b)| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
+        .fold(0.0f64, f64::max);
+    assert!(drift > 0.1, "gusts push the drone {drift} m off the calm track");
+    assert!(drift < 1.0, "but the loops bring it back: {drift} m");
 }
 
 #[test]
@@ -273,29 +270,31 @@ fn battery_and_paint_run_down_at_the_stated_rates() {
 #[test]
 fn arming_and_takeoff_are_refused_as_ardupilot_refuses_them() {
     let mut g = Gcs::new(Config {
-        ekf_settle: 3.0,
+        boot_time: 45.0,
         ..Config::default()
     });
-    g.run(0.5);
-    // Before the EKF is ready: no GUIDED, no arming.
-    assert_eq!(g.set_mode(copter::GUIDED), Some(MavResult::MAV_RESULT_FAILED));
+    g.run(5.0);
+    // Before the EKF is ready GUIDED is accepted, as on ArduPilot, and arming says why not.
+    assert_eq!(g.set_mode(copter::GUIDED), Some(MavResult::MAV_RESULT_ACCEPTED));
     assert_eq!(g.arm(), Some(MavResult::MAV_RESULT_FAILED));
     assert!(
-        g.texts()
-            .iter()
-            .any(|t| t.contains("PreArm: Need Position Estimate")),
+        g.texts().iter().any(|t| t.starts_with("Arm: ")),
         "{:?}",
         g.texts()
     );
-    g.run(3.0);
+    g.run(41.0);
     // Takeoff outside GUIDED, or disarmed: FAILED.
+    assert_eq!(
+        g.set_mode(copter::STABILIZE),
+        Some(MavResult::MAV_RESULT_ACCEPTED)
+    );
     assert_eq!(g.takeoff(2.0), Some(MavResult::MAV_RESULT_FAILED));
     assert_eq!(g.set_mode(copter::GUIDED), Some(MavResult::MAV_RESULT_ACCEPTED));
     assert_eq!(g.takeoff(2.0), Some(MavResult::MAV_RESULT_FAILED));
     assert_eq!(g.set_mode(copter::AUTO), Some(MavResult::MAV_RESULT_FAILED));
     assert_eq!(g.arm(), Some(MavResult::MAV_RESULT_ACCEPTED));
     assert_eq!(g.takeoff(2.0), Some(MavResult::MAV_RESULT_ACCEPTED));
-    g.run(1.0);
+    g.run(4.0);
     // Disarming in flight is refused; unknown commands are unsupported.
     assert_eq!(
         g.cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0; 7]),
@@ -309,6 +308,11 @@ fn arming_and_takeoff_are_refused_as_ardupilot_refuses_them() {
         Some(MavResult::MAV_RESULT_FAILED),
         "servo 3 drives a motor"
     );
+    assert!(
+        g.texts()
+            .iter()
+            .any(|t| t == "ServoRelayEvent: Channel 3 is already in use")
+    );
     assert_eq!(
         g.cmd(MavCmd::MAV_CMD_DO_DIGICAM_CONTROL, [0.0; 7]),
         Some(MavResult::MAV_RESULT_UNSUPPORTED)
@@ -316,10 +320,10 @@ fn arming_and_takeoff_are_refused_as_ardupilot_refuses_them() {
     // A low battery refuses to arm.
     let mut g = Gcs::new(calm());
     g.sim.battery.used_ah = 0.85 * g.sim.battery.capacity_ah;
-    g.run(1.5);
+    g.run(2.5);
     assert_eq!(g.set_mode(copter::GUIDED), Some(MavResult::MAV_RESULT_ACCEPTED));
     assert_eq!(g.arm(), Some(MavResult::MAV_RESULT_FAILED));
-    assert!(g.texts().iter().any(|t| t.contains("Battery")));
+    assert!(g.texts().iter().any(|t| t.starts_with("Arm: Battery 1 below")));
 }
 
 #[test]
@@ -365,12 +369,12 @@ fn type_masks_are_read_as_ardupilot_reads_them() {
     };
     g.run_with(1.0, 0.05, |g| g.send(accel(0.5)));
     let v = g.sim.body.vel[0];
-    assert!((0.35..0.55).contains(&v), "accelerated to {v} m/s");
+    assert!((0.35..0.65).contains(&v), "accelerated to {v} m/s");
     // What ArduPilot cannot use stops the drone at once (no 3 s wait), silently: a mask that
     // ignores everything, an unsupported frame, a NaN velocity.
     let texts = g.texts().len();
     let moving = |g: &mut Gcs| {
-        g.run_with(2.0, 0.05, |g| {
+        g.run_with(3.0, 0.05, |g| {
             g.send(velocity([0.5, 0.0, 0.0], typemask::VELOCITY, 0.0))
         });
         assert!((g.sim.body.vel[0] - 0.5).abs() < 0.03);
@@ -390,10 +394,10 @@ fn type_masks_are_read_as_ardupilot_reads_them() {
     ] {
         moving(&mut g);
         g.send(bad);
-        g.run(1.5);
+        g.run(2.0);
         assert!(
             g.sim.body.vel[0].abs() < 0.05,
-            "{what}: stops within 1.5 s, v = {}",
+            "{what}: stops within 2 s, v = {}",
             g.sim.body.vel[0]
         );
     }
@@ -473,31 +477,57 @@ fn mode_changes_and_heartbeats_look_like_ardupilot() {
 fn a_velocity_target_that_is_not_renewed_for_3_s_stops_the_drone() {
     let mut g = Gcs::new(calm());
     g.airborne(3.0);
-    g.send(velocity([0.6, 0.0, 0.0], typemask::VELOCITY, 0.0));
-    g.run(2.5);
+    g.run_with(3.0, 0.05, |g| {
+        g.send(velocity(
+            [0.4, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ))
+    });
+    g.run(2.9);
     assert!(
-        (g.sim.body.vel[0] - 0.6).abs() < 0.03,
-        "still flying the old target"
+        (g.sim.body.vel[0] - 0.4).abs() < 0.03,
+        "still flying the old target: {}",
+        g.sim.body.vel[0]
     );
     g.run(2.0);
     assert!(
         g.sim.body.vel[0].abs() < 0.05,
-        "stopped after the timeout: {}",
+        "stopped after GUID_TIMEOUT: {}",
         g.sim.body.vel[0]
     );
     let x = g.sim.body.pos[0];
     g.run(3.0);
     assert!((g.sim.body.pos[0] - x).abs() < 0.05, "and holds");
+    // GUID_TIMEOUT acts: at 1 s the same target stops sooner.
+    let mut g = Gcs::new(Config {
+        params: vec!["GUID_TIMEOUT=1".into()],
+        ..calm()
+    });
+    g.airborne(3.0);
+    g.run_with(3.0, 0.05, |g| {
+        g.send(velocity(
+            [0.4, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ))
+    });
+    g.run(2.8);
+    assert!(
+        g.sim.body.vel[0].abs() < 0.05,
+        "GUID_TIMEOUT=1: {}",
+        g.sim.body.vel[0]
+    );
 }
 
 #[test]
 fn rc_takeover_switches_to_loiter_and_guided_setpoints_stop_working() {
     let mut cfg = calm();
-    cfg.faults = vec![Fault::parse("rc-takeover@12").unwrap()];
+    cfg.faults = vec![Fault::parse("rc-takeover@16").unwrap()];
     let mut g = Gcs::new(cfg);
     g.airborne(3.0);
-    assert!(g.sim.t < 12.0);
-    g.run_with(12.0 - g.sim.t + 3.0, 0.05, |g| {
+    assert!(g.sim.t < 16.0);
+    g.run_with(16.0 - g.sim.t + 3.0, 0.05, |g| {
         g.send(velocity([0.4, 0.0, 0.0], typemask::VELOCITY, 0.0))
     });
     assert_eq!(g.sim.ap.mode, copter::LOITER);
@@ -511,9 +541,9 @@ fn rc_takeover_switches_to_loiter_and_guided_setpoints_stop_working() {
             })
             .next_back()
     };
-    assert_eq!(mode_at(11.9), Some(copter::GUIDED));
+    assert_eq!(mode_at(15.9), Some(copter::GUIDED));
     assert_eq!(
-        mode_at(13.1),
+        mode_at(17.1),
         Some(copter::LOITER),
         "the heartbeat tells within a second"
     );
@@ -526,23 +556,25 @@ fn rc_takeover_switches_to_loiter_and_guided_setpoints_stop_working() {
 #[test]
 fn link_loss_silences_the_link_and_the_guided_timeout_stops_the_drone() {
     let mut cfg = calm();
-    cfg.faults = vec![Fault::parse("link-loss@12:6").unwrap()];
+    cfg.faults = vec![Fault::parse("link-loss@16:6").unwrap()];
     let mut g = Gcs::new(cfg);
     g.airborne(3.0);
-    g.run_with(20.0 - g.sim.t, 0.05, |g| {
+    g.run_with(26.0 - g.sim.t, 0.05, |g| {
         g.send(velocity([0.4, 0.0, 0.0], typemask::VELOCITY, 0.0))
     });
     assert_eq!(
-        g.count(12.01, 18.0, |_| true),
+        g.count(16.01, 22.0, |_| true),
         0,
         "nothing is sent during the loss"
     );
-    assert!(g.count(18.0, 20.0, |m| matches!(m, MavMessage::HEARTBEAT(_))) >= 1);
-    // The setpoints stopped arriving at 12 s: the drone stopped by 15.5 s and flew on after 18 s.
+    assert!(g.count(22.0, 26.0, |m| matches!(m, MavMessage::HEARTBEAT(_))) >= 1);
+    // The setpoints stopped arriving at 16 s: kept for GUID_TIMEOUT (3 s), then the drone stops,
+    // and flies on after the link returns at 22 s.
     let v_at = |t: f64| g.sim.trace.iter().find(|s| s.t >= t).unwrap().vel[0];
-    assert!((v_at(11.5) - 0.4).abs() < 0.03);
-    assert!(v_at(16.0).abs() < 0.05, "stopped: {}", v_at(16.0));
-    assert!((v_at(19.5) - 0.4).abs() < 0.05, "resumed: {}", v_at(19.5));
+    assert!((v_at(15.5) - 0.4).abs() < 0.03, "{}", v_at(15.5));
+    assert!((v_at(18.8) - 0.4).abs() < 0.03, "kept: {}", v_at(18.8));
+    assert!(v_at(21.0).abs() < 0.05, "stopped: {}", v_at(21.0));
+    assert!((v_at(25.5) - 0.4).abs() < 0.05, "resumed: {}", v_at(25.5));
 }
 
 #[test]
@@ -550,6 +582,7 @@ fn position_loss_stops_local_position_and_the_ekf_failsafe_lands() {
     let mut cfg = calm();
     cfg.faults = vec![Fault::parse("position-loss@12:10").unwrap()];
     let mut g = Gcs::new(cfg);
+    g.stream(32, 0.1);
     g.airborne(3.0);
     g.run(20.0 - g.sim.t);
     let pos = |m: &MavMessage| matches!(m, MavMessage::LOCAL_POSITION_NED(_));
@@ -563,10 +596,10 @@ fn position_loss_stops_local_position_and_the_ekf_failsafe_lands() {
 #[test]
 fn battery_sag_drops_the_voltage_and_triggers_the_failsafe() {
     let mut cfg = calm();
-    cfg.faults = vec![Fault::parse("battery-sag@12").unwrap()];
+    cfg.faults = vec![Fault::parse("battery-sag@16").unwrap()];
     let mut g = Gcs::new(cfg);
     g.airborne(3.0);
-    g.run(11.9 - g.sim.t);
+    g.run(15.9 - g.sim.t);
     let v0 = g.sim.battery.voltage();
     g.run(0.5);
     let v1 = g.sim.battery.voltage();
@@ -641,17 +674,10 @@ fn the_same_seed_gives_the_same_flight_and_another_seed_does_not() {
 #[test]
 fn message_intervals_and_data_streams_set_the_rates() {
     let mut g = Gcs::new(calm());
-    g.run(2.0);
+    g.run(3.0);
     let pos = |m: &MavMessage| matches!(m, MavMessage::LOCAL_POSITION_NED(_));
-    let n = g.count(1.0, 2.0, pos);
-    assert!((9..=11).contains(&n), "default 10 Hz, got {n}");
-    assert_eq!(
-        g.cmd(
-            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
-            [32.0, 20_000.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        Some(MavResult::MAV_RESULT_ACCEPTED)
-    );
+    assert_eq!(g.count(0.0, 3.0, pos), 0, "nothing unasked");
+    g.stream(32, 0.02);
     let t = g.sim.t;
     g.run(2.0);
     let n = g.count(t + 0.5, t + 1.5, pos);
@@ -685,15 +711,20 @@ fn message_intervals_and_data_streams_set_the_rates() {
         Some(MavResult::MAV_RESULT_FAILED)
     );
     #[allow(deprecated)]
-    g.send(MavMessage::REQUEST_DATA_STREAM(
-        dialect::REQUEST_DATA_STREAM_DATA {
-            req_message_rate: 0,
+    let stream = |id, rate, start| {
+        MavMessage::REQUEST_DATA_STREAM(dialect::REQUEST_DATA_STREAM_DATA {
+            req_message_rate: rate,
             target_system: 1,
             target_component: 1,
-            req_stream_id: dialect::MavDataStream::MAV_DATA_STREAM_ALL,
-            start_stop: 0,
-        },
-    ));
+            req_stream_id: id,
+            start_stop: start,
+        })
+    };
+    #[allow(deprecated)]
+    g.send(stream(dialect::MavDataStream::MAV_DATA_STREAM_EXTRA3, 5, 1));
+    g.run(1.0);
+    #[allow(deprecated)]
+    g.send(stream(dialect::MavDataStream::MAV_DATA_STREAM_ALL, 0, 0));
     let t = g.sim.t;
     g.run(2.0);
     assert_eq!(g.count(t + 0.01, t + 2.0, pos), 0, "streams stopped");
@@ -709,7 +740,7 @@ fn message_intervals_and_data_streams_set_the_rates() {
             MavMessage::DISTANCE_SENSOR(d) => Some(d.current_distance),
             _ => None,
         })
-        .unwrap();
+        .expect("EXTRA3 carried DISTANCE_SENSOR");
     let d = (g.sim.cfg.start[2] * 100.0).round() as u16;
     assert!(
         dist.abs_diff(d) <= 1,
@@ -814,6 +845,19 @@ impl Client {
         }
     }
 
+    /// Asks for LOCAL_POSITION_NED and SERVO_OUTPUT_RAW at 10 Hz (nothing comes unasked).
+    fn request_streams(&mut self) {
+        for id in [32.0, 36.0] {
+            assert_eq!(
+                self.command(
+                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                    [id, 100_000.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+                ),
+                MavResult::MAV_RESULT_ACCEPTED
+            );
+        }
+    }
+
     fn armed(&self) -> bool {
         self.heartbeat.as_ref().is_some_and(|h| {
             h.base_mode
@@ -832,12 +876,12 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
     let (mut child, addr, _err) = spawn_sim(&[
         "--listen",
         "udpin:127.0.0.1:0",
-        "--ekf-settle",
-        "0.5",
+        "--uptime",
+        "46",
         "--speedup",
         "2",
         "--duration",
-        "120",
+        "200",
         "--exit-on-disarm",
         "--start",
         "0,0,0.8",
@@ -863,6 +907,7 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
     };
     assert_eq!(hb.mavtype, dialect::MavType::MAV_TYPE_HEXAROTOR);
     assert_eq!(hb.autopilot, dialect::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
+    c.request_streams();
     c.wait(10.0, "a position", |m| {
         matches!(m, MavMessage::LOCAL_POSITION_NED(_))
     });
@@ -906,7 +951,11 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
     // A velocity leg along the wall: 0.5 m/s for 2 wall seconds = 4 simulated seconds.
     let leg = Instant::now();
     while leg.elapsed() < Duration::from_secs(2) {
-        c.link.send(&velocity([0.5, 0.0, 0.0], typemask::VELOCITY, 0.0));
+        c.link.send(&velocity(
+            [0.5, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ));
         let until = Instant::now() + Duration::from_millis(50);
         while Instant::now() < until {
             if let Some((_, m)) = c.link.recv_timeout(Duration::from_millis(10)) {
@@ -996,8 +1045,8 @@ fn the_binary_serves_tcp_and_writes_its_outputs_on_sigterm() {
     let (child, addr, mut err) = spawn_sim(&[
         "--listen",
         "tcpin:127.0.0.1:0",
-        "--ekf-settle",
-        "0.2",
+        "--uptime",
+        "46",
         "--summary-json",
         summary.to_str().unwrap(),
     ]);
@@ -1006,6 +1055,7 @@ fn the_binary_serves_tcp_and_writes_its_outputs_on_sigterm() {
     c.wait(10.0, "a heartbeat over TCP", |m| {
         matches!(m, MavMessage::HEARTBEAT(_))
     });
+    c.request_streams();
     c.wait(10.0, "a position", |m| {
         matches!(m, MavMessage::LOCAL_POSITION_NED(_))
     });
@@ -1044,6 +1094,10 @@ fn the_binary_refuses_remote_addresses_and_bad_flags() {
         &["--fault", "wobble@3"][..],
         &["--color", "red"][..],
         &["--start", "0,0,0.2"][..],
+        &["--param", "NO_SUCH_PARAM=1"][..],
+        &["--param", "GUID_TIMEOUT"][..],
+        &["--uptime", "-1"][..],
+        &["--wall-origin", "1,2"][..],
         // Checked before the run, not after it: a bad output folder, resolution or plan.
         &["--paint-log", "/nonexistent-muralist-dir/paint.jsonl"][..],
         &["--wall-png", "wall.png", "--px-per-m", "0"][..],
@@ -1069,14 +1123,14 @@ fn a_pymavlink_ground_station_flies_the_binary() {
     let (child, addr, _err) = spawn_sim(&[
         "--listen",
         "udpin:127.0.0.1:0",
-        "--ekf-settle",
-        "0.5",
+        "--uptime",
+        "46",
         "--speedup",
         "2",
         "--start",
         "0,0,0.8",
         "--duration",
-        "300",
+        "400",
     ]);
     let out_addr = addr.replacen("udpin:", "udpout:", 1);
     let script = common::root().join("tests/pymavlink_gcs.py");
@@ -1146,4 +1200,60 @@ fn the_binary_stops_at_its_duration_and_writes_the_trace() {
         "{}",
         common::stderr(&out)
     );
+}
+
+#[test]
+fn a_mavproxy_ground_station_flies_the_binary() {
+    let Ok(python) = std::env::var("MURALIST_TEST_PYTHON") else {
+        common::skip("MURALIST_TEST_PYTHON is unset (make test installs MAVProxy and sets it)");
+        return;
+    };
+    let mavproxy = std::path::Path::new(&python).with_file_name("mavproxy.py");
+    assert!(
+        mavproxy.exists(),
+        "{} is missing: pip install -r tests/requirements.txt",
+        mavproxy.display()
+    );
+    let state = tempfile::tempdir().unwrap();
+    let (child, addr, _err) = spawn_sim(&[
+        "--listen",
+        "udpin:127.0.0.1:0",
+        "--uptime",
+        "46",
+        "--speedup",
+        "4",
+        "--duration",
+        "600",
+        "--exit-on-disarm",
+    ]);
+    let out_addr = addr.replacen("udpin:", "udpout:", 1);
+    let script = common::root().join("tests/mavproxy_gcs.py");
+    let mut gcs = std::process::Command::new(&python)
+        .arg(&script)
+        .arg(&mavproxy)
+        .arg(&out_addr)
+        .arg(state.path())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap_or_else(|e| panic!("cannot run {python}: {e}"));
+    let end = Instant::now() + Duration::from_secs(120);
+    let status = loop {
+        if let Some(s) = gcs.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > end {
+            let _ = gcs.kill();
+            panic!("the MAVProxy ground station did not finish in 120 s");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    let out = gcs.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        status.success() && stdout.starts_with("OK"),
+        "MAVProxy: {stdout}{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    drop(child);
 }
