@@ -184,9 +184,10 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
         "{:?}",
         p.cross_track
     );
-    // The valve opened 0.1-0.2 s after the command while the drone was accelerating.
+    // The valve opened 0.1-0.2 s after the command, as the drone (hovering at the path's start
+    // within the positioning noise) began to move.
     assert!(
-        p.start_offset.unwrap() >= 0.0 && p.start_offset.unwrap() < 0.1,
+        p.start_offset.unwrap() > -0.02 && p.start_offset.unwrap() < 0.1,
         "{:?}",
         p.start_offset
     );
