@@ -102,6 +102,11 @@ pub const DEFAULT_MIN_GAP: f64 = 0.005;
 pub const DEFAULT_MIN_LENGTH: f64 = 0.02;
 /// Default outline stroke width, metres (a thin cap).
 pub const DEFAULT_OUTLINE_WIDTH: f64 = 0.02;
+/// Default width of the thin cap that paints what the wide cap's lines leave uncovered, metres
+/// (the same thin cap as `svg2paths --thin-cap`).
+pub const DEFAULT_DETAIL_WIDTH: f64 = 0.04;
+/// Default painted share of a region under which it is warned about.
+pub const DEFAULT_MIN_COVERAGE: f64 = 0.95;
 
 /// Most scanlines over one region: beyond this the spacing is surely a unit mistake.
 const MAX_LINES: f64 = 5.0e6;
@@ -144,6 +149,17 @@ pub struct Options {
     /// Width of the outline stroke, metres.
     #[arg(long, value_name = "M", default_value_t = DEFAULT_OUTLINE_WIDTH, value_parser = args::positive_metres)]
     pub outline_width: f64,
+    /// Width the thin cap paints, metres: what the wide-cap lines leave of a region (detail
+    /// narrower than the wide cap) is filled with thin-cap lines this wide.
+    #[arg(long = "thin-cap", value_name = "M", default_value_t = DEFAULT_DETAIL_WIDTH, value_parser = args::positive_metres)]
+    pub detail_width: f64,
+    /// Leave what the wide cap cannot paint unpainted (no thin-cap detail lines).
+    #[arg(long)]
+    pub no_detail: bool,
+    /// Warn about regions whose painted share of their area (wide and detail lines together) is
+    /// under this fraction.
+    #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_MIN_COVERAGE, value_parser = args::non_negative)]
+    pub min_coverage: f64,
 }
 
 impl Default for Options {
@@ -250,6 +266,19 @@ impl Options {
         non_negative(self.band(), "band")?;
         non_negative(self.thin(), "--thin")?;
         positive(self.outline_width, "--outline-width")?;
+        positive(self.detail_width, "--thin-cap")?;
+        if self.cap_width / self.detail_width > 100.0 {
+            return Err(Error::Usage(format!(
+                "--thin-cap {} m is more than 100 times finer than the {} m wide cap",
+                self.detail_width, self.cap_width
+            )));
+        }
+        if !(self.min_coverage.is_finite() && (0.0..=1.0).contains(&self.min_coverage)) {
+            return Err(Error::Usage(format!(
+                "--min-coverage must be a fraction in [0, 1], found {}",
+                self.min_coverage
+            )));
+        }
         Ok(())
     }
 }
@@ -279,9 +308,15 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
     let mut ids: HashSet<String> = doc.paths.iter().map(|p| p.id.clone()).collect();
     let mut new_paths = Vec::new();
     report.start("filling regions", doc.regions.len() as u64);
+    let mut low: Vec<(String, f64)> = Vec::new();
     for (i, region) in doc.regions.iter().enumerate() {
         let at = format!("regions[{i}]");
-        let (paths, w) = fill_region(region, opts, &at)?;
+        let (mut paths, w) = fill_region(region, opts, &at)?;
+        let (detail, coverage) = detail_lines(region, &paths, opts);
+        paths.extend(detail);
+        if coverage < opts.min_coverage {
+            low.push((region.id.clone(), coverage));
+        }
         for p in &paths {
             if !ids.insert(p.id.clone()) {
                 return Err(Error::invalid(
@@ -306,6 +341,24 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
         report.advance(1);
     }
     report.finish();
+    if !low.is_empty() {
+        low.sort_by(|a, b| a.1.total_cmp(&b.1));
+        let first: Vec<String> = low
+            .iter()
+            .take(5)
+            .map(|(id, c)| format!("{id} {:.1}%", c * 100.0))
+            .collect();
+        report.warn(Warning::new(
+            "",
+            format!(
+                "{} region(s) painted under {:.0}% of their area (detail finer than the caps, sharp corners): {}{}",
+                low.len(),
+                opts.min_coverage * 100.0,
+                first.join(", "),
+                if low.len() > 5 { ", ..." } else { "" }
+            ),
+        ));
+    }
     if !doc.flights.is_empty() {
         report.warn(Warning::new(
             "flights",
@@ -389,6 +442,7 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
         p.points = p.points.iter().map(|q| [clean(q[0]), clean(q[1])]).collect();
         // The region's SVG `source` and unknown fields (a crew's notes) live on in its lines.
         p.source = region.source.clone();
+        p.layer = region.layer;
         p.extra = region.extra.clone();
         out.push(p);
     }
@@ -407,11 +461,102 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
             );
             p.closed = true;
             p.source = region.source.clone();
+            p.layer = region.layer;
+            p.layer = region.layer;
             p.extra = region.extra.clone();
             out.push(p);
         }
     }
     Ok((out, warnings))
+}
+
+/// What a line paints on the wall, as polygons: its points widened by half its width with round
+/// ends and joins (the disc footprint [`crate::render::raster`] and the simulator draw).
+pub fn footprint(p: &Path) -> Vec<Vec<Point>> {
+    const SIDES: usize = 16;
+    let r = p.width / 2.0;
+    let mut out = Vec::new();
+    for w in p.points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let Some(d) = crate::geom::direction(a, b) else {
+            continue;
+        };
+        let base = d[1].atan2(d[0]) - std::f64::consts::FRAC_PI_2;
+        let mut c = Vec::with_capacity(SIDES + 2);
+        // A capsule, counter-clockwise: the half circle round `b`, then the one round `a`.
+        for (centre, from) in [(b, base), (a, base + std::f64::consts::PI)] {
+            for k in 0..=SIDES / 2 {
+                let t = from + std::f64::consts::PI * k as f64 / (SIDES / 2) as f64;
+                c.push([centre[0] + r * t.cos(), centre[1] + r * t.sin()]);
+            }
+        }
+        out.push(c);
+    }
+    out
+}
+
+/// The union of the lines' footprints.
+fn painted(lines: &[Path]) -> crate::plan::scene::Shapes {
+    use i_overlay::core::fill_rule::FillRule as IFill;
+    use i_overlay::float::simplify::SimplifyShape;
+    let contours: Vec<Vec<Point>> = lines.iter().flat_map(footprint).collect();
+    if contours.is_empty() {
+        return Vec::new();
+    }
+    contours.simplify_shape(IFill::NonZero)
+}
+
+/// The thin-cap lines that paint what the wide-cap `lines` leave of the region (a fine fill of
+/// the uncovered part, `opts.detail` wide, ids `r3.d0`, `r3.d1`, ...), and the share of the
+/// region that all of them together paint.
+pub fn detail_lines(region: &Region, lines: &[Path], opts: &Options) -> (Vec<Path>, f64) {
+    use crate::plan::scene;
+    let shape = scene::from_rings(&region.rings, region.fill_rule == FillRule::Evenodd);
+    let total = scene::area(&shape);
+    if total <= 0.0 {
+        return (Vec::new(), 1.0);
+    }
+    let wide = painted(lines);
+    let mut out = Vec::new();
+    if !opts.no_detail {
+        let w = opts.detail_width;
+        let left = scene::difference(&shape, &wide);
+        if scene::area(&left) > (w * w) / 4.0 {
+            let mut sub = Region::new(
+                region.id.clone(),
+                region.color,
+                FillRule::Evenodd,
+                left.into_iter().flatten().collect(),
+            );
+            sub.source = region.source.clone();
+            sub.layer = region.layer;
+            sub.extra = region.extra.clone();
+            let thin = Options {
+                cap_width: w,
+                spacing: None,
+                inset: None,
+                thin: None,
+                band: None,
+                outline: false,
+                no_detail: true,
+                ..opts.clone()
+            };
+            if let Ok((paths, _)) = fill_region(&sub, &thin, "") {
+                for (n, mut p) in paths.into_iter().enumerate() {
+                    p.id = format!("{}.d{n}", region.id);
+                    p.cap = Cap::Thin;
+                    out.push(p);
+                }
+            }
+        }
+    }
+    let all = if out.is_empty() {
+        wide
+    } else {
+        scene::union(&wide, &painted(&out))
+    };
+    let covered = scene::area(&scene::intersection(&shape, &all));
+    (out, (covered / total).min(1.0))
 }
 
 /// Rounds away float noise below a nanometre, so that axis-aligned results stay exact.

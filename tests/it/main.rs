@@ -16,3 +16,4 @@ mod sim;
 mod sort_paths;
 mod split_corners;
 mod svg2paths;
+mod wall;
