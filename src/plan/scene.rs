@@ -115,6 +115,7 @@ pub fn area(s: &Shapes) -> f64 {
         })
         .sum::<f64>()
         .max(0.0)
+        .abs()
 }
 
 /// Normalises rings under a fill rule into disjoint shapes.

@@ -89,7 +89,7 @@ fn measure(svg: &str, m_per_unit: f64) -> Measured {
     Measured {
         agreement,
         paint_ratio: used / need,
-        hidden_m: hidden.iter().map(|h| h.1).sum::<f64>() + 0.0,
+        hidden_m: hidden.iter().map(|h| h.1).sum::<f64>().abs(),
         hidden,
     }
 }
