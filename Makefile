@@ -40,14 +40,14 @@ test: lint $(VENV_TEST)/ready
 demo: build
 	$(MAKE) -C examples BIN=$(BIN) demo
 
-# Peer tools (vpype) for side-by-side benchmarks.
+# Peer tools (vpype, OpenCV) for side-by-side benchmarks.
 $(VENV_BENCH)/ready: benches/requirements.txt
 	$(PYTHON) -m venv $(VENV_BENCH)
 	$(VENV_BENCH)/bin/pip install --quiet --disable-pip-version-check -r benches/requirements.txt
 	touch $@
 
 bench: build $(VENV_BENCH)/ready
-	VPYPE=$(CURDIR)/$(VENV_BENCH)/bin/vpype $(CARGO) bench
+	VPYPE=$(CURDIR)/$(VENV_BENCH)/bin/vpype MURALIST_BENCH_PYTHON=$(CURDIR)/$(VENV_BENCH)/bin/python $(CARGO) bench
 
 clean:
 	$(CARGO) clean

@@ -10,7 +10,8 @@
 //! - [`plan`]: one algorithm per module: [`plan::svg`] (svg2paths), [`plan::corners`]
 //!   (split-corners), and the later planning steps.
 //! - [`render`]: the operator's preview and the rasteriser that tests measure coverage with.
-//! - [`vision`], [`lidar`], [`fixlink`]: localization (ground camera, LiDAR wall fit, signed fixes).
+//! - [`vision`], [`lidar`], [`fixlink`], [`fusion`]: localization (ground camera, LiDAR wall fit,
+//!   signed fixes, their fusion into the pose `fly` flies on).
 //! - [`cli`]: the only code that talks to the terminal; [`error`]: the error type and exit codes.
 
 pub mod args;
@@ -19,6 +20,7 @@ pub mod cli;
 pub mod doc;
 pub mod error;
 pub mod fixlink;
+pub mod fusion;
 pub mod geom;
 pub mod lidar;
 pub mod mav;

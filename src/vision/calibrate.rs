@@ -148,17 +148,24 @@ pub fn calibrate_detections(
         }
     }
     if used.len() < MIN_MARKERS {
-        let ids: Vec<String> = used.iter().map(|(m, _)| m.id.to_string()).collect();
+        let ids = |v: Vec<u16>| {
+            if v.is_empty() {
+                "none".to_string()
+            } else {
+                v.iter().map(u16::to_string).collect::<Vec<_>>().join(", ")
+            }
+        };
+        let found_ids = ids(used.iter().map(|(m, _)| m.id).collect());
+        let missing = ids(listed
+            .iter()
+            .filter(|m| !used.iter().any(|(u, _)| u.id == m.id))
+            .map(|m| m.id)
+            .collect());
         return Err(Error::invalid(
             "",
             format!(
-                "too few markers: {} of the listed markers found in the photo ({}); calibration needs at least {MIN_MARKERS}",
-                used.len(),
-                if ids.is_empty() {
-                    "none".to_string()
-                } else {
-                    ids.join(", ")
-                }
+                "too few markers: {} of the listed markers found in the photo ({found_ids}; not found: {missing}); calibration needs at least {MIN_MARKERS}",
+                used.len()
             ),
         ));
     }

@@ -11,6 +11,7 @@ pub mod calibrate;
 pub mod camera;
 pub mod gray;
 pub mod leds;
+pub mod overlay;
 pub mod pnp;
 pub mod render;
 pub mod track;

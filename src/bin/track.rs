@@ -1,0 +1,348 @@
+//! `track`: the ground station's IR-LED tracker. Replays (or follows) a folder of frames and
+//! prints one fix a line; live, signs each fix and sends it to `fly` over UDP and a serial radio.
+//! See docs/tools/track.md.
+
+use clap::Parser;
+use muralist::cli;
+use muralist::error::{Error, Warning};
+use muralist::fixlink::{self, Key, Kind, Signer, Verifier};
+use muralist::mav::Address;
+use muralist::vision::calibrate::CameraFile;
+use muralist::vision::gray::Gray;
+use muralist::vision::track::{Pattern, Tracker, TrackerConfig};
+use std::io::Write;
+use std::net::UdpSocket;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+#[derive(Parser, Debug)]
+#[command(
+    version,
+    about = "Track the drone's three IR LEDs in camera frames: one fix a line (JSON: t, x, y, quality) \
+             on stdout, and signed fixes to fly over UDP and a serial radio",
+    after_help = "Examples:\n  track --camera camera.json --frames rec/ --standoff 0.45 > fixes.jsonl\n  \
+                  track --camera camera.json --frames /run/cam --watch 5 --send 127.0.0.1:14600 --key fix.key\n\n\
+                  Frames are PNG or PGM files named in time order; a PGM's `# t=SECONDS` comment is its \
+                  capture time, otherwise frame i is at i / --fps. Live capture from a V4L2 device is not \
+                  built in: a capture program (or `sim --sensors real`) fills a folder and --watch follows it."
+)]
+struct Args {
+    /// The calibrated camera (camera.json from `calibrate`).
+    #[arg(long, value_name = "FILE")]
+    camera: PathBuf,
+    /// Folder of frames (PNG or PGM), named in time order.
+    #[arg(long, value_name = "DIR")]
+    frames: PathBuf,
+    /// The drone's distance from the wall, metres (until fly sends its measurement).
+    #[arg(long, value_name = "M", default_value_t = 0.4)]
+    standoff: f64,
+    /// Frame rate for frames without a capture time, Hz.
+    #[arg(long, value_name = "HZ", default_value_t = 60.0)]
+    fps: f64,
+    /// Grey level (0-255) at or above which a pixel is an LED candidate.
+    #[arg(long, value_name = "N", default_value_t = 160)]
+    threshold: u8,
+    /// Distance between neighbouring LEDs, metres.
+    #[arg(long, value_name = "M", default_value_t = 0.15)]
+    spacing: f64,
+    /// The middle LED's offset from the drone's reference point, X,Y,D metres (wall frame, the
+    /// drone facing the wall); a fix is the reference point.
+    #[arg(long, value_name = "X,Y,D", value_parser = parse_triple, default_value = "0,0,0")]
+    led_offset: [f64; 3],
+    /// Margin of the region of interest around the last fix, pixels.
+    #[arg(long, value_name = "PX", default_value_t = 40.0)]
+    roi_margin: f64,
+    /// The LEDs flash on alternate frames: track on each frame minus the previous one.
+    #[arg(long)]
+    differencing: bool,
+    /// Grey level of a difference frame at or above which a pixel is a candidate.
+    #[arg(long, value_name = "N", default_value_t = 40)]
+    diff_threshold: u8,
+    /// Follow the folder as frames arrive; stop after this many seconds without a new one.
+    #[arg(long, value_name = "S")]
+    watch: Option<f64>,
+    /// Send signed fixes to fly at this UDP address, HOST:PORT.
+    #[arg(long, value_name = "HOST:PORT")]
+    send: Option<String>,
+    /// Also send signed fixes to the backup radio on this serial port.
+    #[arg(long, value_name = "DEVICE")]
+    serial: Option<String>,
+    /// Speed of the serial port, baud.
+    #[arg(long, value_name = "BAUD", default_value_t = 115_200)]
+    serial_baud: u32,
+    /// The shared key file (at least 32 bytes, raw or hex) that signs the fixes.
+    #[arg(long, value_name = "FILE")]
+    key: Option<PathBuf>,
+    /// Allow --send to a non-loopback address.
+    #[arg(long)]
+    allow_remote: bool,
+}
+
+fn parse_triple(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<&str> = s.split(',').collect();
+    if v.len() != 3 {
+        return Err(format!("expected three numbers X,Y,D, got '{s}'"));
+    }
+    let mut out = [0.0; 3];
+    for (o, t) in out.iter_mut().zip(&v) {
+        *o = t
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("'{t}' is not a number"))?;
+    }
+    Ok(out)
+}
+
+/// Frame files of a folder, sorted by name (hidden files, such as a writer's temporaries, left out).
+fn list_frames(dir: &Path) -> muralist::Result<Vec<PathBuf>> {
+    let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => Error::Usage(format!("--frames {}: no such folder", dir.display())),
+        _ => Error::io(dir, e),
+    })?;
+    let mut v: Vec<PathBuf> = rd
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .filter(|p| {
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+            let ext = p
+                .extension()
+                .and_then(|e| e.to_str())
+                .unwrap_or("")
+                .to_ascii_lowercase();
+            !name.starts_with('.') && (ext == "png" || ext == "pgm")
+        })
+        .collect();
+    v.sort();
+    Ok(v)
+}
+
+struct Links {
+    signer: Signer,
+    verifier: Verifier,
+    udp: Option<(UdpSocket, std::net::SocketAddr)>,
+    serial: Option<Box<dyn serialport::SerialPort>>,
+    sent: u64,
+    send_errors: u64,
+}
+
+fn main() -> ExitCode {
+    cli::main("track", |cli| {
+        let args = Args::parse();
+        for (flag, v) in [
+            ("standoff", args.standoff),
+            ("fps", args.fps),
+            ("spacing", args.spacing),
+            ("roi-margin", args.roi_margin),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(Error::Usage(format!("--{flag} must be a number > 0, not {v}")));
+            }
+        }
+        if args.watch.is_some_and(|w| !(w.is_finite() && w > 0.0)) {
+            return Err(Error::Usage("--watch must be a number of seconds > 0".into()));
+        }
+        let cam_name = args.camera.display().to_string();
+        let text = String::from_utf8(cli.read_bytes(&args.camera)?)
+            .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&cam_name))?;
+        let camera = CameraFile::from_json(&text)
+            .map_err(|e| e.in_file(&cam_name))?
+            .camera();
+        let mut links = if args.send.is_some() || args.serial.is_some() {
+            let key_path = args.key.as_ref().ok_or_else(|| {
+                Error::Usage("--send and --serial need --key FILE (the shared secret)".into())
+            })?;
+            let (key, warning) = Key::from_file(key_path)?;
+            if let Some(w) = warning {
+                cli.warn(&w);
+            }
+            let udp = match &args.send {
+                Some(a) => {
+                    let addr = Address::parse(&format!("udpout:{a}"))?;
+                    addr.check_loopback(args.allow_remote)?;
+                    let dest = addr.socket_addr()?;
+                    let bind = if dest.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" };
+                    let sock = UdpSocket::bind(bind)
+                        .map_err(|e| Error::Runtime(format!("cannot open a UDP socket: {e}")))?;
+                    sock.set_nonblocking(true)
+                        .map_err(|e| Error::Runtime(format!("UDP socket: {e}")))?;
+                    Some((sock, dest))
+                }
+                None => None,
+            };
+            let serial = match &args.serial {
+                Some(dev) => Some(muralist::lidar::driver::open_port(dev, args.serial_baud)?),
+                None => None,
+            };
+            Some(Links {
+                signer: Signer::new(key.clone()),
+                verifier: Verifier::new(key, 0.5),
+                udp,
+                serial,
+                sent: 0,
+                send_errors: 0,
+            })
+        } else {
+            None
+        };
+        let cfg = TrackerConfig {
+            threshold: args.threshold,
+            diff_threshold: args.diff_threshold,
+            pattern: Pattern {
+                spacing: args.spacing,
+                ..Pattern::default()
+            },
+            standoff: args.standoff,
+            led_offset: args.led_offset,
+            roi_margin: args.roi_margin,
+            differencing: args.differencing,
+            ..TrackerConfig::default()
+        };
+        let mut tracker = Tracker::new(camera, cfg);
+        let stop = Arc::new(AtomicBool::new(false));
+        {
+            let stop = stop.clone();
+            let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
+        }
+        let mut out = std::io::stdout().lock();
+        let mut bad = 0u64;
+        let mut index = 0u64;
+        let mut last: Option<PathBuf> = None;
+        let mut idle_since = Instant::now();
+        let mut any = false;
+        loop {
+            let frames = list_frames(&args.frames)?;
+            let new: Vec<PathBuf> = frames
+                .into_iter()
+                .filter(|p| last.as_ref().is_none_or(|l| p > l))
+                .collect();
+            if new.is_empty() {
+                match args.watch {
+                    None => break,
+                    Some(w) => {
+                        if stop.load(Ordering::Relaxed) || idle_since.elapsed().as_secs_f64() > w {
+                            break;
+                        }
+                        if let Some(l) = links.as_mut() {
+                            receive_standoff(l, &mut tracker);
+                        }
+                        std::thread::sleep(Duration::from_millis(2));
+                        continue;
+                    }
+                }
+            }
+            idle_since = Instant::now();
+            for p in new {
+                if stop.load(Ordering::Relaxed) {
+                    break;
+                }
+                any = true;
+                last = Some(p.clone());
+                let i = index;
+                index += 1;
+                let (img, t) = match Gray::read(&p) {
+                    Ok(v) => v,
+                    Err(e) => {
+                        bad += 1;
+                        if bad <= 5 {
+                            cli.warn(&Warning::new("", format!("{e}: frame skipped")));
+                        }
+                        continue;
+                    }
+                };
+                let t = t.unwrap_or(i as f64 / args.fps);
+                if let Some(l) = links.as_mut() {
+                    receive_standoff(l, &mut tracker);
+                }
+                match tracker.process(&img, t) {
+                    Ok(Some(found)) => {
+                        let f = found.fix;
+                        let line = serde_json::to_string(&f).expect("a fix serialises");
+                        writeln!(out, "{line}").map_err(|e| Error::io(Path::new("<stdout>"), e))?;
+                        if let Some(l) = links.as_mut() {
+                            let frame = l.signer.sign(Kind::Fix, f.t, f.x, f.y, f.quality as f32);
+                            send(l, &frame);
+                        }
+                    }
+                    Ok(None) => {}
+                    Err(e) => {
+                        bad += 1;
+                        if bad <= 5 {
+                            cli.warn(&Warning::new(
+                                p.display().to_string(),
+                                format!("{e}: frame skipped"),
+                            ));
+                        }
+                    }
+                }
+            }
+            if args.watch.is_none() || stop.load(Ordering::Relaxed) {
+                break;
+            }
+        }
+        if !any {
+            return Err(match args.watch {
+                Some(w) => Error::Runtime(format!(
+                    "{}: no frames arrived in {w} s (is the camera delivering?)",
+                    args.frames.display()
+                )),
+                None => Error::invalid("", "no PNG or PGM frames in the folder")
+                    .in_file(&args.frames.display().to_string()),
+            });
+        }
+        if bad > 5 {
+            cli.warn(&Warning::new(
+                "",
+                format!("{} more bad frames not named", bad - 5),
+            ));
+        }
+        let s = tracker.stats;
+        cli.note(format_args!(
+            "{} frames: {} fixes ({} in the region of interest), {} without the pattern, {} bad frames, {} full-frame searches",
+            s.frames + bad - s.bad_frames,
+            s.fixes,
+            s.roi_fixes,
+            s.no_fix,
+            bad,
+            s.full_frames
+        ));
+        if let Some(l) = &links {
+            cli.note(format_args!(
+                "{} signed fixes sent ({} send errors); standoff {:.3} m",
+                l.sent, l.send_errors, tracker.cfg.standoff
+            ));
+        }
+        Ok(())
+    })
+}
+
+fn send(l: &mut Links, frame: &[u8]) {
+    if let Some((sock, dest)) = &l.udp {
+        match sock.send_to(frame, dest) {
+            Ok(_) => l.sent += 1,
+            Err(_) => l.send_errors += 1,
+        }
+    }
+    if let Some(port) = l.serial.as_mut() {
+        if port.write_all(frame).is_err() {
+            l.send_errors += 1;
+        }
+    }
+}
+
+/// Takes the standoff fly reports (signed, on the UDP socket) into the tracker.
+fn receive_standoff(l: &mut Links, tracker: &mut Tracker) {
+    let Some((sock, _)) = &l.udp else { return };
+    let mut buf = [0u8; 256];
+    while let Ok((n, _)) = sock.recv_from(&mut buf) {
+        if let Ok(m) = l.verifier.verify(&buf[..n], fixlink::now())
+            && m.kind == Kind::Standoff
+        {
+            tracker.set_standoff(m.x);
+        }
+    }
+}
