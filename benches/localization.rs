@@ -39,13 +39,23 @@ fn camera() -> Camera {
 }
 
 fn python() -> Option<String> {
-    std::env::var("MURALIST_BENCH_PYTHON").ok().filter(|p| !p.is_empty())
+    std::env::var("MURALIST_BENCH_PYTHON")
+        .ok()
+        .filter(|p| !p.is_empty())
 }
 
 fn run_py(py: &str, script: &str, args: &[&str]) -> serde_json::Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches").join(script);
-    let out = std::process::Command::new(py).arg(path).args(args).output().expect("python runs");
-    assert!(out.status.success(), "{script}: {}", String::from_utf8_lossy(&out.stderr));
+    let out = std::process::Command::new(py)
+        .arg(path)
+        .args(args)
+        .output()
+        .expect("python runs");
+    assert!(
+        out.status.success(),
+        "{script}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     serde_json::from_slice(&out.stdout).expect("the script prints JSON")
 }
 
@@ -66,7 +76,15 @@ fn leds(dir: &Path, py: Option<&str>) {
             reflection: Some(0.3),
             ..IrScene::default()
         };
-        let img = render::ir_frame(&cam, &scene, Degrade { blur: 0.6, noise: 2.5, seed: 100 + i });
+        let img = render::ir_frame(
+            &cam,
+            &scene,
+            Degrade {
+                blur: 0.6,
+                noise: 2.5,
+                seed: 100 + i,
+            },
+        );
         let px: Vec<[f64; 2]> = render::led_pixels(&cam, &scene).into_iter().flatten().collect();
         std::fs::write(dir.join(format!("ir{i:03}.pgm")), img.to_pgm(None)).unwrap();
         truth.push(px);
@@ -105,14 +123,19 @@ fn leds(dir: &Path, py: Option<&str>) {
     for (img, t) in imgs.iter().zip(&truth) {
         let blobs = det.detect(&img.data, img.width, Roi::full(1280, 1024)).to_vec();
         for p in t {
-            let e = blobs.iter().map(|b| (b.x - p[0]).hypot(b.y - p[1])).fold(f64::MAX, f64::min);
+            let e = blobs
+                .iter()
+                .map(|b| (b.x - p[0]).hypot(b.y - p[1]))
+                .fold(f64::MAX, f64::min);
             errs.push(e);
         }
     }
     let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
     let max = errs.iter().copied().fold(0.0, f64::max);
     println!("LED detection, 1280x1024, {frames} frames x {reps} repetitions, threshold {threshold}:");
-    println!("  muralist full frame   {full_ms:.4} ms/frame   ROI ({margin} px margin) {roi_ms:.4} ms/frame   centroid error RMS {rms:.4} px, max {max:.4} px");
+    println!(
+        "  muralist full frame   {full_ms:.4} ms/frame   ROI ({margin} px margin) {roi_ms:.4} ms/frame   centroid error RMS {rms:.4} px, max {max:.4} px"
+    );
     if let Some(py) = py {
         let truth_file = dir.join("truth.json");
         std::fs::write(&truth_file, serde_json::to_string(&truth).unwrap()).unwrap();
@@ -122,7 +145,13 @@ fn leds(dir: &Path, py: Option<&str>) {
         let v = run_py(
             py,
             "opencv_leds.py",
-            &[dir.to_str().unwrap(), &threshold.to_string(), truth_file.to_str().unwrap(), roi_file.to_str().unwrap(), "50"],
+            &[
+                dir.to_str().unwrap(),
+                &threshold.to_string(),
+                truth_file.to_str().unwrap(),
+                roi_file.to_str().unwrap(),
+                "50",
+            ],
         );
         let (cf, cr) = (v["full_ms"].as_f64().unwrap(), v["roi_ms"].as_f64().unwrap());
         println!(
@@ -131,7 +160,11 @@ fn leds(dir: &Path, py: Option<&str>) {
             v["rms_px"].as_f64().unwrap(),
             v["max_px"].as_f64().unwrap()
         );
-        println!("  time ratio muralist/OpenCV: full {:.3}x, ROI {:.3}x", full_ms / cf, roi_ms / cr);
+        println!(
+            "  time ratio muralist/OpenCV: full {:.3}x, ROI {:.3}x",
+            full_ms / cf,
+            roi_ms / cr
+        );
     }
 }
 
@@ -140,11 +173,30 @@ fn markers(dir: &Path, py: Option<&str>) {
         k: camera().k,
         pose: Pose::looking([3.0, 1.2, 6.0], [0.6, 0.8, -6.0]),
     };
-    let m: Vec<WallMarker> = [(0u16, 0.5, 0.5), (11, 6.5, 0.6), (22, 0.6, 4.4), (33, 6.4, 4.5), (44, 3.5, 2.5), (5, 2.0, 3.5)]
-        .iter()
-        .map(|&(id, x, y)| WallMarker { id, centre: [x, y], size: 0.3 })
-        .collect();
-    let img = render::marker_photo(&cam, &m, Degrade { blur: 0.8, noise: 2.0, seed: 9 });
+    let m: Vec<WallMarker> = [
+        (0u16, 0.5, 0.5),
+        (11, 6.5, 0.6),
+        (22, 0.6, 4.4),
+        (33, 6.4, 4.5),
+        (44, 3.5, 2.5),
+        (5, 2.0, 3.5),
+    ]
+    .iter()
+    .map(|&(id, x, y)| WallMarker {
+        id,
+        centre: [x, y],
+        size: 0.3,
+    })
+    .collect();
+    let img = render::marker_photo(
+        &cam,
+        &m,
+        Degrade {
+            blur: 0.8,
+            noise: 2.0,
+            seed: 9,
+        },
+    );
     let photo = dir.join("markers.png");
     std::fs::write(&photo, img.to_png().unwrap()).unwrap();
     let mtxt = dir.join("markers.txt");
@@ -164,7 +216,11 @@ fn markers(dir: &Path, py: Option<&str>) {
     let t0 = Instant::now();
     let mut cal = None;
     for _ in 0..reps {
-        cal = Some(muralist::vision::calibrate::calibrate_detections(&found, &cam.k, &m).unwrap().0);
+        cal = Some(
+            muralist::vision::calibrate::calibrate_detections(&found, &cam.k, &m)
+                .unwrap()
+                .0,
+        );
     }
     let pose_ms = t0.elapsed().as_secs_f64() / reps as f64 * 1e3;
     let cal = cal.unwrap();
@@ -185,16 +241,30 @@ fn markers(dir: &Path, py: Option<&str>) {
         ((ss / n.max(1) as f64).sqrt(), worst, n / 4)
     };
     let (rms, worst, n) = corner_err(&|id| found.iter().find(|d| d.id == id).map(|d| d.corners));
-    let d3 = |a: [f64; 3], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+    let d3 = |a: [f64; 3], b: [f64; 3]| {
+        ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt()
+    };
     let pos_err = d3(cal.camera.pose.position(), cam.pose.position());
     let ang_err = cal.camera.pose.angle_to(&cam.pose).to_degrees();
-    println!("ArUco DICT_4X4_50 + pose, 1280x1024 photo, {} markers, camera 6 m out:", m.len());
+    println!(
+        "ArUco DICT_4X4_50 + pose, 1280x1024 photo, {} markers, camera 6 m out:",
+        m.len()
+    );
     println!(
         "  muralist detect {det_ms:.2} ms, pose {pose_ms:.3} ms; {n} found; corner error RMS {rms:.3} px, max {worst:.3} px; camera position error {:.2} mm, rotation {ang_err:.4} deg",
         pos_err * 1000.0
     );
     if let Some(py) = py {
-        let v = run_py(py, "opencv_markers.py", &[photo.to_str().unwrap(), intr.to_str().unwrap(), mtxt.to_str().unwrap(), &reps.to_string()]);
+        let v = run_py(
+            py,
+            "opencv_markers.py",
+            &[
+                photo.to_str().unwrap(),
+                intr.to_str().unwrap(),
+                mtxt.to_str().unwrap(),
+                &reps.to_string(),
+            ],
+        );
         let get = |id: u16| -> Option<[[f64; 2]; 4]> {
             let a = v["markers"][id.to_string()].as_array()?;
             let mut c = [[0.0; 2]; 4];
@@ -204,8 +274,18 @@ fn markers(dir: &Path, py: Option<&str>) {
             Some(c)
         };
         let (crms, cworst, cn) = corner_err(&get);
-        let rv: Vec<f64> = v["rvec"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
-        let tv: Vec<f64> = v["tvec"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+        let rv: Vec<f64> = v["rvec"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let tv: Vec<f64> = v["tvec"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
         let cvp = Pose::from_rvec([rv[0], rv[1], rv[2]], [tv[0], tv[1], tv[2]]);
         let cdet = v["detect_ms"].as_f64().unwrap();
         let cpose = v["pnp_ms"].as_f64().unwrap();
@@ -226,8 +306,17 @@ fn markers(dir: &Path, py: Option<&str>) {
 
 fn wall(dir: &Path, py: Option<&str>) {
     let wall = BrickWall {
-        windows: vec![Window { x0: 1.0, x1: 1.8, y0: 0.0, y1: 10.0 }],
-        person: Some(Person { x: -0.6, d: 0.5, radius: 0.25 }),
+        windows: vec![Window {
+            x0: 1.0,
+            x1: 1.8,
+            y0: 0.0,
+            y1: 10.0,
+        }],
+        person: Some(Person {
+            x: -0.6,
+            d: 0.5,
+            radius: 0.25,
+        }),
         ..BrickWall::default()
     };
     let mut noise = Noise::new(21);
@@ -269,11 +358,19 @@ fn wall(dir: &Path, py: Option<&str>) {
     let errs: Vec<(f64, f64)> = fits
         .iter()
         .zip(&truth)
-        .map(|(f, t)| f.map_or((f64::INFINITY, f64::INFINITY), |f| (f.distance - t.0, f.yaw - t.1)))
+        .map(|(f, t)| {
+            f.map_or((f64::INFINITY, f64::INFINITY), |f| {
+                (f.distance - t.0, f.yaw - t.1)
+            })
+        })
         .collect();
     let (dr, dm, yr, ym) = stats(&errs);
-    println!("Wall fit, {scans_n} X4 revolutions (720 samples, +-60 deg sector) of a brick wall with joints, a window, a person, 5% clutter:");
-    println!("  muralist {us:.1} us/scan; distance error RMS {dr:.3} mm, max {dm:.3} mm; yaw error RMS {yr:.4} deg, max {ym:.4} deg");
+    println!(
+        "Wall fit, {scans_n} X4 revolutions (720 samples, +-60 deg sector) of a brick wall with joints, a window, a person, 5% clutter:"
+    );
+    println!(
+        "  muralist {us:.1} us/scan; distance error RMS {dr:.3} mm, max {dm:.3} mm; yaw error RMS {yr:.4} deg, max {ym:.4} deg"
+    );
     if let Some(py) = py {
         // The same forward-sector points for OpenCV's fitLine.
         let sector = p.sector.to_degrees();
@@ -284,7 +381,8 @@ fn wall(dir: &Path, py: Option<&str>) {
                     .filter(|q| q.range >= p.min_range && q.range <= p.max_range)
                     .filter_map(|q| {
                         let a = if q.angle > 180.0 { q.angle - 360.0 } else { q.angle };
-                        (a.abs() <= sector).then(|| [q.range * a.to_radians().cos(), q.range * a.to_radians().sin()])
+                        (a.abs() <= sector)
+                            .then(|| [q.range * a.to_radians().cos(), q.range * a.to_radians().sin()])
                     })
                     .collect()
             })
@@ -300,7 +398,9 @@ fn wall(dir: &Path, py: Option<&str>) {
             .collect();
         let (cdr, cdm, cyr, cym) = stats(&errs);
         let cus = v["us_per_scan"].as_f64().unwrap();
-        println!("  OpenCV fitLine (DIST_HUBER) {cus:.1} us/scan; distance error RMS {cdr:.3} mm, max {cdm:.3} mm; yaw error RMS {cyr:.4} deg, max {cym:.4} deg");
+        println!(
+            "  OpenCV fitLine (DIST_HUBER) {cus:.1} us/scan; distance error RMS {cdr:.3} mm, max {cdm:.3} mm; yaw error RMS {cyr:.4} deg, max {cym:.4} deg"
+        );
         println!("  time ratio muralist/OpenCV: {:.2}x", us / cus);
     }
 }

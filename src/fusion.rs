@@ -140,11 +140,22 @@ impl Fusion {
         let e = self.est?;
         if t >= e.t {
             let dt = (t - e.t).min(0.5);
-            return Some([e.pos[0] + e.vel[0] * dt, e.pos[1] + e.vel[1] * dt, e.pos[2] + e.vel[2] * dt]);
+            return Some([
+                e.pos[0] + e.vel[0] * dt,
+                e.pos[1] + e.vel[1] * dt,
+                e.pos[2] + e.vel[2] * dt,
+            ]);
         }
         let i = self.history.iter().position(|h| h.0 >= t)?;
         if i == 0 {
-            return (self.history[0].0 - t < 1e-9).then_some(self.history[0].1);
+            // Before the history: only while the history is younger than its length (just
+            // after the first fix), carried back with the velocity.
+            let (t0, p0) = self.history[0];
+            let young = e.t - t0 < self.p.history;
+            return (young && t0 - t <= self.p.history).then(|| {
+                let dt = t0 - t;
+                [p0[0] - e.vel[0] * dt, p0[1] - e.vel[1] * dt, p0[2] - e.vel[2] * dt]
+            });
         }
         let (a, b) = (self.history[i - 1], self.history[i]);
         let f = (t - a.0) / (b.0 - a.0).max(1e-12);
@@ -156,21 +167,22 @@ impl Fusion {
     }
 
     fn correct(&mut self, delta: [f64; 3]) {
-        if let Some(e) = self.est.as_mut() {
-            for i in 0..3 {
-                e.pos[i] += delta[i];
+        let add = |p: &mut [f64; 3]| {
+            for (a, d) in p.iter_mut().zip(delta) {
+                *a += d;
             }
+        };
+        if let Some(e) = self.est.as_mut() {
+            add(&mut e.pos);
         }
         for h in self.history.iter_mut() {
-            for i in 0..3 {
-                h.1[i] += delta[i];
-            }
+            add(&mut h.1);
         }
     }
 
     /// A camera fix of the reference point `(x, y)` taken at `t_m`, received at `now`.
     pub fn camera(&mut self, now: f64, t_m: f64, x: f64, y: f64, quality: f64) {
-        if !(quality >= self.p.min_quality) || ![t_m, x, y].iter().all(|v| v.is_finite()) {
+        if quality.is_nan() || quality < self.p.min_quality || ![t_m, x, y].iter().all(|v| v.is_finite()) {
             self.camera_ignored += 1;
             return;
         }
@@ -220,7 +232,11 @@ impl Fusion {
         let Some(then) = self.past(t_m) else { return };
         let first = self.est.is_some_and(|e| e.lidar_t.is_none());
         let e_d = distance - then[2];
-        let k = if first || e_d.abs() > self.p.reset_jump { 1.0 } else { self.p.lidar_gain };
+        let k = if first || e_d.abs() > self.p.reset_jump {
+            1.0
+        } else {
+            self.p.lidar_gain
+        };
         self.correct([0.0, 0.0, k * e_d]);
         if let Some(e) = self.est.as_mut() {
             e.yaw = Some(match e.yaw {
@@ -306,13 +322,21 @@ impl Links {
             Link::Wifi if !wifi_fresh && backup_fresh => {
                 self.active = Link::Backup;
                 self.switches += 1;
-                let age = self.last_wifi.map_or("none yet".to_string(), |t| format!("{:.2} s old", now - t));
-                Some((Link::Backup, format!("Wi-Fi fixes stale ({age}): using the backup radio")))
+                let age = self
+                    .last_wifi
+                    .map_or("none yet".to_string(), |t| format!("{:.2} s old", now - t));
+                Some((
+                    Link::Backup,
+                    format!("Wi-Fi fixes stale ({age}): using the backup radio"),
+                ))
             }
             Link::Backup if wifi_fresh && self.wifi_back_since.is_some_and(|s| now - s >= self.recover) => {
                 self.active = Link::Wifi;
                 self.switches += 1;
-                Some((Link::Wifi, format!("Wi-Fi fixes back for {:.1} s: using Wi-Fi", self.recover)))
+                Some((
+                    Link::Wifi,
+                    format!("Wi-Fi fixes back for {:.1} s: using Wi-Fi", self.recover),
+                ))
             }
             _ => None,
         }
@@ -356,7 +380,10 @@ mod tests {
             }
         }
         assert!(worst_late < 1e-3, "compensated error {worst_late} m");
-        assert!(worst_naive > 0.03, "the late fix itself is {worst_naive} m behind");
+        assert!(
+            worst_naive > 0.03,
+            "the late fix itself is {worst_naive} m behind"
+        );
     }
 
     #[test]
@@ -376,7 +403,10 @@ mod tests {
         let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
         assert!(rms < 0.004, "rms {rms}");
         f.camera(10.0, 9.96, 5.0, 1.0, 1.0);
-        assert!((f.estimate(10.0).unwrap().pos[0] - 5.0).abs() < 1e-9, "a 2 m jump resets");
+        assert!(
+            (f.estimate(10.0).unwrap().pos[0] - 5.0).abs() < 1e-9,
+            "a 2 m jump resets"
+        );
         assert_eq!(f.resets, 1);
         f.camera(10.0, 9.0, 5.0, 1.0, 1.0);
         f.camera(10.0, 9.99, 5.0, 1.0, 0.05);

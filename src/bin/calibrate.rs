@@ -37,7 +37,7 @@ struct Args {
 
 fn main() -> ExitCode {
     cli::main("calibrate", |cli| {
-        let args = Args::parse();
+        let args: Args = cli.parse()?;
         let read_text = |p: &PathBuf| -> muralist::Result<String> {
             let name = p.display().to_string();
             String::from_utf8(cli.read_bytes(p)?)

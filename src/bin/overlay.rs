@@ -34,7 +34,7 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     paint_log: Option<PathBuf>,
     /// Only paths with these indices, `A..B` (B excluded).
-    #[arg(long, value_name = "A..B", value_parser = parse_range)]
+    #[arg(long, value_name = "A..B", value_parser = muralist::args::range)]
     paths: Option<std::ops::Range<usize>>,
     /// Arc length between ticks along each path, metres (0: none).
     #[arg(long, value_name = "M", default_value_t = 0.5)]
@@ -50,27 +50,9 @@ struct Args {
     output: PathBuf,
 }
 
-fn parse_range(s: &str) -> Result<std::ops::Range<usize>, String> {
-    let (a, b) = s
-        .split_once("..")
-        .ok_or_else(|| format!("expected A..B, got '{s}'"))?;
-    let a: usize = a
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{a}' is not a path index"))?;
-    let b: usize = b
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{b}' is not a path index"))?;
-    if a >= b {
-        return Err(format!("{a}..{b} is empty"));
-    }
-    Ok(a..b)
-}
-
 fn main() -> ExitCode {
     cli::main("overlay", |cli| {
-        let args = Args::parse();
+        let args: Args = cli.parse()?;
         let cam_name = args.camera.display().to_string();
         let text = String::from_utf8(cli.read_bytes(&args.camera)?)
             .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&cam_name))?;
@@ -83,7 +65,7 @@ fn main() -> ExitCode {
                 let name = p.display().to_string();
                 let text = String::from_utf8(cli.read_bytes(p)?)
                     .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))?;
-                muralist::sim::paint::read_log(&text).map_err(|e| e.in_file(&name))?
+                muralist::doc::paint_log::read_log(&text).map_err(|e| e.in_file(&name))?
             }
             None => Vec::new(),
         };

@@ -14,8 +14,7 @@ use std::io::Write;
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 #[derive(Parser, Debug)]
@@ -37,23 +36,23 @@ struct Args {
     #[arg(long, value_name = "DIR")]
     frames: PathBuf,
     /// The drone's distance from the wall, metres (until fly sends its measurement).
-    #[arg(long, value_name = "M", default_value_t = 0.4)]
+    #[arg(long, value_name = "M", default_value = "0.4", value_parser = muralist::args::positive_metres)]
     standoff: f64,
     /// Frame rate for frames without a capture time, Hz.
-    #[arg(long, value_name = "HZ", default_value_t = 60.0)]
+    #[arg(long, value_name = "HZ", default_value = "60", value_parser = muralist::args::positive)]
     fps: f64,
     /// Grey level (0-255) at or above which a pixel is an LED candidate.
     #[arg(long, value_name = "N", default_value_t = 160)]
     threshold: u8,
     /// Distance between neighbouring LEDs, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.15)]
+    #[arg(long, value_name = "M", default_value = "0.15", value_parser = muralist::args::positive_metres)]
     spacing: f64,
     /// The middle LED's offset from the drone's reference point, X,Y,D metres (wall frame, the
     /// drone facing the wall); a fix is the reference point.
-    #[arg(long, value_name = "X,Y,D", value_parser = parse_triple, default_value = "0,0,0")]
+    #[arg(long, value_name = "X,Y,D", value_parser = muralist::args::numbers::<3>, default_value = "0,0,0")]
     led_offset: [f64; 3],
     /// Margin of the region of interest around the last fix, pixels.
-    #[arg(long, value_name = "PX", default_value_t = 40.0)]
+    #[arg(long, value_name = "PX", default_value = "40", value_parser = muralist::args::positive)]
     roi_margin: f64,
     /// The LEDs flash on alternate frames: track on each frame minus the previous one.
     #[arg(long)]
@@ -62,7 +61,7 @@ struct Args {
     #[arg(long, value_name = "N", default_value_t = 40)]
     diff_threshold: u8,
     /// Follow the folder as frames arrive; stop after this many seconds without a new one.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = muralist::args::seconds)]
     watch: Option<f64>,
     /// Send signed fixes to fly at this UDP address, HOST:PORT.
     #[arg(long, value_name = "HOST:PORT")]
@@ -79,23 +78,6 @@ struct Args {
     /// Allow --send to a non-loopback address.
     #[arg(long)]
     allow_remote: bool,
-}
-
-fn parse_triple(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<&str> = s.split(',').collect();
-    if v.len() != 3 {
-        return Err(format!("expected three numbers X,Y,D, got '{s}'"));
-    }
-    let mut out = [0.0; 3];
-    for (o, t) in out.iter_mut().zip(&v) {
-        *o = t
-            .trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| format!("'{t}' is not a number"))?;
-    }
-    Ok(out)
 }
 
 /// Frame files of a folder, sorted by name (hidden files, such as a writer's temporaries, left out).
@@ -132,7 +114,7 @@ struct Links {
 
 fn main() -> ExitCode {
     cli::main("track", |cli| {
-        let args = Args::parse();
+        let args: Args = cli.parse()?;
         for (flag, v) in [
             ("standoff", args.standoff),
             ("fps", args.fps),
@@ -203,11 +185,7 @@ fn main() -> ExitCode {
             ..TrackerConfig::default()
         };
         let mut tracker = Tracker::new(camera, cfg);
-        let stop = Arc::new(AtomicBool::new(false));
-        {
-            let stop = stop.clone();
-            let _ = ctrlc::set_handler(move || stop.store(true, Ordering::Relaxed));
-        }
+        let stop = cli.stop_flag();
         let mut out = std::io::stdout().lock();
         let mut bad = 0u64;
         let mut index = 0u64;
@@ -327,10 +305,10 @@ fn send(l: &mut Links, frame: &[u8]) {
             Err(_) => l.send_errors += 1,
         }
     }
-    if let Some(port) = l.serial.as_mut() {
-        if port.write_all(frame).is_err() {
-            l.send_errors += 1;
-        }
+    if let Some(port) = l.serial.as_mut()
+        && port.write_all(frame).is_err()
+    {
+        l.send_errors += 1;
     }
 }
 

@@ -10,9 +10,9 @@
 //! does): without fonts they are left out, with a warning.
 
 use super::camera::Camera;
+use crate::doc::paint_log::PaintSample;
 use crate::doc::{Document, Point};
 use crate::error::{Error, Result, Warning};
-use crate::sim::paint::PaintSample;
 use std::fmt::Write as _;
 use std::ops::Range;
 

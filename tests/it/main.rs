@@ -16,4 +16,5 @@ mod sim;
 mod sort_paths;
 mod split_corners;
 mod svg2paths;
+mod vision;
 mod wall;

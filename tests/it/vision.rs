@@ -2,7 +2,7 @@
 //! photos and frames with known truth, and muralist's marker corners and pose against OpenCV's
 //! (`aruco` + `solvePnP` from opencv-python-headless in the test environment).
 
-mod common;
+use crate::common;
 
 use muralist::vision::calibrate::{self, CameraFile};
 use muralist::vision::camera::{Camera, Intrinsics, Pose};
@@ -108,17 +108,11 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-/// The test environment's Python with OpenCV, or `None` (skip) outside CI.
+/// The test environment's Python with OpenCV, or `None` after [`common::skip`] (which fails
+/// under CI).
 fn opencv_python() -> Option<String> {
-    let ci = std::env::var_os("CI").is_some();
     let Ok(py) = std::env::var("MURALIST_TEST_PYTHON") else {
-        assert!(
-            !ci,
-            "MURALIST_TEST_PYTHON is unset under CI: make test installs OpenCV and sets it"
-        );
-        eprintln!(
-            "skipping: MURALIST_TEST_PYTHON is unset (make test installs opencv-python-headless and sets it)"
-        );
+        common::skip("MURALIST_TEST_PYTHON is unset (make test installs opencv-python-headless and sets it)");
         return None;
     };
     let ok = std::process::Command::new(&py)
@@ -126,8 +120,7 @@ fn opencv_python() -> Option<String> {
         .output()
         .is_ok_and(|o| o.status.success());
     if !ok {
-        assert!(!ci, "{py} cannot import OpenCV's aruco under CI");
-        eprintln!("skipping: {py} has no OpenCV");
+        common::skip(&format!("{py} cannot import OpenCV's aruco"));
         return None;
     }
     Some(py)
