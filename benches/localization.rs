@@ -66,6 +66,7 @@ fn leds(dir: &Path, py: Option<&str>) {
     let mut imgs = Vec::new();
     let mut truth = Vec::new();
     let mut noise = Noise::new(3);
+    let mut clear = Vec::new();
     for i in 0..frames {
         let (x, y) = (noise.between(2.0, 7.0), noise.between(1.5, 6.0));
         let scene = IrScene {
@@ -86,6 +87,7 @@ fn leds(dir: &Path, py: Option<&str>) {
             },
         );
         let px: Vec<[f64; 2]> = render::led_pixels(&cam, &scene).into_iter().flatten().collect();
+        clear.extend(render::clearance(&cam, &scene));
         std::fs::write(dir.join(format!("ir{i:03}.pgm")), img.to_pgm(None)).unwrap();
         truth.push(px);
         imgs.push(img);
@@ -107,15 +109,20 @@ fn leds(dir: &Path, py: Option<&str>) {
         .collect();
     let mut det = Detector::new(threshold);
     let reps = 200;
+    // The median over repetitions of the time per frame of one pass over all frames: robust to
+    // the other jobs sharing this machine.
     let time = |det: &mut Detector, roi: &dyn Fn(usize) -> Roi| {
-        let t0 = Instant::now();
+        let mut passes = Vec::with_capacity(reps);
         let mut n = 0usize;
         for _ in 0..reps {
+            let t0 = Instant::now();
             for (i, img) in imgs.iter().enumerate() {
                 n += det.detect(&img.data, img.width, roi(i)).len();
             }
+            passes.push(t0.elapsed().as_secs_f64() / imgs.len() as f64 * 1e3);
         }
-        (t0.elapsed().as_secs_f64() / (reps * imgs.len()) as f64 * 1e3, n)
+        passes.sort_by(f64::total_cmp);
+        (passes[reps / 2], n)
     };
     let (full_ms, _) = time(&mut det, &|_| Roi::full(1280, 1024));
     let (roi_ms, _) = time(&mut det, &|i| rois[i]);
@@ -130,11 +137,33 @@ fn leds(dir: &Path, py: Option<&str>) {
             errs.push(e);
         }
     }
-    let rms = (errs.iter().map(|e| e * e).sum::<f64>() / errs.len() as f64).sqrt();
-    let max = errs.iter().copied().fold(0.0, f64::max);
-    println!("LED detection, 1280x1024, {frames} frames x {reps} repetitions, threshold {threshold}:");
+    // Centroid error of the LEDs with no other light (glint, reflection) within 8 px, and of all.
+    let isolated: Vec<bool> = clear.iter().map(|&c| c >= 8.0).collect();
+    let stats = |errs: &[f64]| {
+        let pick: Vec<f64> = errs
+            .iter()
+            .zip(&isolated)
+            .filter(|(_, k)| **k)
+            .map(|(e, _)| *e)
+            .collect();
+        let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt();
+        let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        format!(
+            "centroid error, {} isolated LEDs: RMS {:.4} px, max {:.4} px; all {}: RMS {:.4} px, max {:.4} px",
+            pick.len(),
+            rms(&pick),
+            max(&pick),
+            errs.len(),
+            rms(errs),
+            max(errs)
+        )
+    };
     println!(
-        "  muralist full frame   {full_ms:.4} ms/frame   ROI ({margin} px margin) {roi_ms:.4} ms/frame   centroid error RMS {rms:.4} px, max {max:.4} px"
+        "LED detection, 1280x1024, {frames} frames x {reps} repetitions (median per frame), threshold {threshold}:"
+    );
+    println!(
+        "  muralist full frame {full_ms:.4} ms/frame, ROI ({margin} px margin) {roi_ms:.4} ms/frame; {}",
+        stats(&errs)
     );
     if let Some(py) = py {
         let truth_file = dir.join("truth.json");
@@ -154,11 +183,16 @@ fn leds(dir: &Path, py: Option<&str>) {
             ],
         );
         let (cf, cr) = (v["full_ms"].as_f64().unwrap(), v["roi_ms"].as_f64().unwrap());
+        let cv_errs: Vec<f64> = v["errors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e.as_f64().unwrap())
+            .collect();
         println!(
-            "  OpenCV {} full frame   {cf:.4} ms/frame   ROI {cr:.4} ms/frame   centroid error RMS {:.4} px, max {:.4} px (binary centroids)",
+            "  OpenCV {} full frame {cf:.4} ms/frame, ROI {cr:.4} ms/frame; {} (binary centroids)",
             v["version"].as_str().unwrap_or("?"),
-            v["rms_px"].as_f64().unwrap(),
-            v["max_px"].as_f64().unwrap()
+            stats(&cv_errs)
         );
         println!(
             "  time ratio muralist/OpenCV: full {:.3}x, ROI {:.3}x",
@@ -366,7 +400,8 @@ fn wall(dir: &Path, py: Option<&str>) {
         .collect();
     let (dr, dm, yr, ym) = stats(&errs);
     println!(
-        "Wall fit, {scans_n} X4 revolutions (720 samples, +-60 deg sector) of a brick wall with joints, a window, a person, 5% clutter:"
+        "Wall fit, {scans_n} X4 revolutions (720 samples, +-{:.0} deg sector) of a brick wall with joints, a window, a person, 5% clutter:",
+        p.sector.to_degrees()
     );
     println!(
         "  muralist {us:.1} us/scan; distance error RMS {dr:.3} mm, max {dm:.3} mm; yaw error RMS {yr:.4} deg, max {ym:.4} deg"
@@ -411,7 +446,16 @@ fn main() {
     if py.is_none() {
         println!("MURALIST_BENCH_PYTHON unset: OpenCV's figures are left out (make bench sets it)");
     }
-    leds(dir.path(), py.as_deref());
-    markers(dir.path(), py.as_deref());
-    wall(dir.path(), py.as_deref());
+    // LOC_BENCH=leds|markers|wall runs one part.
+    let only = std::env::var("LOC_BENCH").unwrap_or_default();
+    let run = |name: &str| only.is_empty() || only == name;
+    if run("leds") {
+        leds(dir.path(), py.as_deref());
+    }
+    if run("markers") {
+        markers(dir.path(), py.as_deref());
+    }
+    if run("wall") {
+        wall(dir.path(), py.as_deref());
+    }
 }

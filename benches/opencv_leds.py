@@ -1,6 +1,7 @@
 """OpenCV's threshold + connected components on IR frames, timed per frame, for the localization
 benchmark. Usage: opencv_leds.py DIR THRESHOLD TRUTH.json ROIS.json REPS
-Prints JSON: full_ms and roi_ms per frame (one thread), binary-centroid error against the truth."""
+Prints JSON: full_ms and roi_ms per frame (median of the passes, one thread), and each true
+LED's distance to the nearest binary centroid (errors, rms_px, max_px)."""
 import glob
 import json
 import sys
@@ -23,16 +24,18 @@ def main():
         _, b = cv2.threshold(img, thr - 1, 255, cv2.THRESH_BINARY)
         return cv2.connectedComponentsWithStats(b, connectivity=8)
 
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        for f in frames:
-            detect(f)
-    full = (time.perf_counter() - t0) / (reps * len(frames)) * 1e3
-    t0 = time.perf_counter()
-    for _ in range(reps):
-        for f, (x0, y0, x1, y1) in zip(frames, rois):
-            detect(f[y0:y1, x0:x1])
-    roi = (time.perf_counter() - t0) / (reps * len(frames)) * 1e3
+    # The median over repetitions of the time per frame of a pass over all frames.
+    def timed(crop):
+        passes = []
+        for _ in range(reps):
+            t0 = time.perf_counter()
+            for f, r in zip(frames, rois):
+                detect(crop(f, r))
+            passes.append((time.perf_counter() - t0) / len(frames) * 1e3)
+        return float(np.median(passes))
+
+    full = timed(lambda f, r: f)
+    roi = timed(lambda f, r: f[r[1]:r[3], r[0]:r[2]])
     errs = []
     for f, t in zip(frames, truth):
         n, _, _, cents = detect(f)
@@ -41,6 +44,7 @@ def main():
             errs.append(float(np.min(np.hypot(c[:, 0] - p[0], c[:, 1] - p[1]))))
     errs = np.array(errs)
     print(json.dumps({
+        "errors": errs.tolist(),
         "version": cv2.__version__,
         "full_ms": full,
         "roi_ms": roi,

@@ -154,7 +154,11 @@ impl Fusion {
             let young = e.t - t0 < self.p.history;
             return (young && t0 - t <= self.p.history).then(|| {
                 let dt = t0 - t;
-                [p0[0] - e.vel[0] * dt, p0[1] - e.vel[1] * dt, p0[2] - e.vel[2] * dt]
+                [
+                    p0[0] - e.vel[0] * dt,
+                    p0[1] - e.vel[1] * dt,
+                    p0[2] - e.vel[2] * dt,
+                ]
             });
         }
         let (a, b) = (self.history[i - 1], self.history[i]);

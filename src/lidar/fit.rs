@@ -1,8 +1,9 @@
 //! The wall from one LiDAR revolution: RANSAC for the line, then a least-squares refit.
 //!
-//! Only samples in the forward sector (|angle| <= [`FitParams::sector`]) and range gate are
-//! used. RANSAC draws pairs of points at least 10 cm apart and keeps the line with the most
-//! points within [`FitParams::inlier`]; the inliers are refitted by total least squares, the
+//! Only samples in the forward sector (|angle| <= [`FitParams::sector`], 80 degrees: close to
+//! the wall a wide sector gives the line a long baseline, which is what makes the yaw good to
+//! a few hundredths of a degree) and range gate are used. RANSAC draws pairs of points at least
+//! 10 cm apart and keeps the line with the most points within [`FitParams::inlier`]; the inliers are refitted by total least squares, the
 //! inliers re-selected around the refit and refitted once more. Brick joints, window recesses,
 //! a person on the lift and stray returns are all points off that line, so they do not pull it.
 //!
@@ -34,7 +35,7 @@ pub struct FitParams {
 impl Default for FitParams {
     fn default() -> Self {
         FitParams {
-            sector: 60f64.to_radians(),
+            sector: 80f64.to_radians(),
             min_range: 0.05,
             max_range: 4.0,
             inlier: 0.006,

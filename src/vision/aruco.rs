@@ -95,8 +95,8 @@ pub fn detect(img: &Gray, k: Option<&Intrinsics>, p: &Params) -> Vec<Detection> 
     let max_side = p.max_side_fraction * w.min(h) as f64;
     for &win in &p.windows {
         let r = (win / 2).max(1);
-        let mask = threshold(img, &integral, r, p.c);
-        for comp in components(&mask, w, h) {
+        let runs = dark_runs(img, &integral, r, p.c);
+        for comp in components(&runs, w, h) {
             let Some(q) = quad_of(&comp) else { continue };
             let sides: Vec<f64> = (0..4).map(|i| dist(q[i], q[(i + 1) % 4])).collect();
             let (smin, smax) = sides
@@ -105,23 +105,23 @@ pub fn detect(img: &Gray, k: Option<&Intrinsics>, p: &Params) -> Vec<Detection> 
             if smin < p.min_side || smax > max_side || smax > 4.0 * smin {
                 continue;
             }
-            let Some(refined) = refine_quad(img, k, q) else {
+            // Decode at the rough corners first (cells are read in their middle half, so a
+            // pixel of error does not matter): most dark quadrilaterals are not markers.
+            let Some((mut det, contrast)) = decode(img, q) else {
                 continue;
             };
-            let Some((det, contrast)) = decode(img, refined) else {
-                continue;
-            };
-            // The same marker found at another window size: keep the better contrast.
+            // The same marker found at another window size refines to the same corners.
             let c = det.centre();
-            if let Some(prev) = found
-                .iter_mut()
-                .find(|(d, _)| d.id == det.id && dist(d.centre(), c) < 0.25 * smin)
+            if found
+                .iter()
+                .any(|(d, _)| d.id == det.id && dist(d.centre(), c) < 0.25 * smin)
             {
-                if contrast > prev.1 {
-                    *prev = (det, contrast);
-                }
                 continue;
             }
+            let Some(refined) = refine_quad(img, k, det.corners) else {
+                continue;
+            };
+            det.corners = refined;
             found.push((det, contrast));
         }
     }
@@ -147,23 +147,44 @@ fn integral_image(img: &Gray) -> Vec<u64> {
     s
 }
 
-/// Dark mask: pixel < mean of its (2r+1)^2 window (clipped at the edges) - c.
-fn threshold(img: &Gray, s: &[u64], r: usize, c: f64) -> Vec<bool> {
+/// Runs `(y, x0, x1)` of dark pixels, row by row: a pixel is dark when it is below the mean of
+/// its (2r+1)^2 window (clipped at the edges) minus `c`, tested in integers as
+/// `(pixel + c) * n < sum`.
+fn dark_runs(img: &Gray, s: &[u64], r: usize, c: f64) -> Vec<(usize, usize, usize)> {
     let (w, h) = (img.width, img.height);
-    let mut m = vec![false; w * h];
+    let c = c.max(0.0).round() as u64;
+    let stride = w + 1;
+    let mut runs = Vec::new();
     for y in 0..h {
         let y0 = y.saturating_sub(r);
         let y1 = (y + r + 1).min(h);
-        for x in 0..w {
+        let (top, bot) = (
+            &s[y0 * stride..(y0 + 1) * stride],
+            &s[y1 * stride..(y1 + 1) * stride],
+        );
+        let px = &img.data[y * w..(y + 1) * w];
+        let rows = (y1 - y0) as u64;
+        let mut open: Option<usize> = None;
+        for (x, &p) in px.iter().enumerate() {
             let x0 = x.saturating_sub(r);
             let x1 = (x + r + 1).min(w);
-            let sum =
-                s[y1 * (w + 1) + x1] + s[y0 * (w + 1) + x0] - s[y0 * (w + 1) + x1] - s[y1 * (w + 1) + x0];
-            let n = ((y1 - y0) * (x1 - x0)) as f64;
-            m[y * w + x] = f64::from(img.data[y * w + x]) < sum as f64 / n - c;
+            let sum = bot[x1] + top[x0] - top[x1] - bot[x0];
+            let n = rows * (x1 - x0) as u64;
+            let dark = (u64::from(p) + c) * n < sum;
+            match (dark, open) {
+                (true, None) => open = Some(x),
+                (false, Some(x0)) => {
+                    runs.push((y, x0, x - 1));
+                    open = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some(x0) = open {
+            runs.push((y, x0, w - 1));
         }
     }
-    m
+    runs
 }
 
 /// A dark region: for each row it spans, the leftmost and rightmost pixel.
@@ -172,57 +193,84 @@ struct Component {
     touches_edge: bool,
 }
 
-/// 8-connected dark regions (flood fill), each as its rows' extremes.
-fn components(mask: &[bool], w: usize, h: usize) -> Vec<Component> {
-    let mut seen = vec![false; w * h];
-    let mut out = Vec::new();
-    let mut stack = Vec::new();
-    let mut rows: std::collections::BTreeMap<usize, (usize, usize)> = std::collections::BTreeMap::new();
-    for start in 0..w * h {
-        if !mask[start] || seen[start] {
-            continue;
+/// 8-connected dark regions, each as its rows' extremes: the runs (in row order) joined to the
+/// touching runs of the row above by union-find.
+fn components(runs: &[(usize, usize, usize)], w: usize, h: usize) -> Vec<Component> {
+    let mut parent: Vec<usize> = (0..runs.len()).collect();
+    fn find(p: &mut [usize], mut i: usize) -> usize {
+        while p[i] != i {
+            p[i] = p[p[i]];
+            i = p[i];
         }
-        seen[start] = true;
-        stack.push(start);
-        rows.clear();
-        let mut area = 0usize;
-        let mut edge = false;
-        while let Some(i) = stack.pop() {
-            area += 1;
-            let (x, y) = (i % w, i / w);
-            if x == 0 || y == 0 || x == w - 1 || y == h - 1 {
-                edge = true;
-            }
-            let e = rows.entry(y).or_insert((x, x));
-            e.0 = e.0.min(x);
-            e.1 = e.1.max(x);
-            for dy in [-1isize, 0, 1] {
-                let yy = y as isize + dy;
-                if yy < 0 || yy >= h as isize {
-                    continue;
-                }
-                for dx in [-1isize, 0, 1] {
-                    let xx = x as isize + dx;
-                    if xx < 0 || xx >= w as isize {
-                        continue;
-                    }
-                    let j = yy as usize * w + xx as usize;
-                    if mask[j] && !seen[j] {
-                        seen[j] = true;
-                        stack.push(j);
-                    }
-                }
-            }
-        }
-        if area < 40 || rows.len() < 8 {
-            continue;
-        }
-        out.push(Component {
-            extremes: rows.iter().map(|(&y, &(a, b))| (y, a, b)).collect(),
-            touches_edge: edge,
-        });
+        i
     }
-    out
+    let mut prev = 0..0;
+    let mut start = 0;
+    while start < runs.len() {
+        let y = runs[start].0;
+        let mut end = start;
+        while end < runs.len() && runs[end].0 == y {
+            end += 1;
+        }
+        let cur = start..end;
+        if prev.start < prev.end && runs[prev.start].0 + 1 != y {
+            prev = 0..0;
+        }
+        let (mut i, mut j) = (cur.start, prev.start);
+        while i < cur.end && j < prev.end {
+            let (a, b) = (runs[i], runs[j]);
+            if b.2 + 1 < a.1 {
+                j += 1;
+            } else if a.2 + 1 < b.1 {
+                i += 1;
+            } else {
+                let (ra, rb) = (find(&mut parent, i), find(&mut parent, j));
+                if ra != rb {
+                    parent[ra.max(rb)] = ra.min(rb);
+                }
+                if a.2 < b.2 {
+                    i += 1;
+                } else {
+                    j += 1;
+                }
+            }
+        }
+        prev = cur;
+        start = end;
+    }
+    // Each component's rows, in row order (runs come in row order).
+    let mut slot = vec![usize::MAX; runs.len()];
+    let mut comps: Vec<(Component, usize)> = Vec::new();
+    for (i, &(y, x0, x1)) in runs.iter().enumerate() {
+        let r = find(&mut parent, i);
+        if slot[r] == usize::MAX {
+            slot[r] = comps.len();
+            comps.push((
+                Component {
+                    extremes: Vec::new(),
+                    touches_edge: false,
+                },
+                0,
+            ));
+        }
+        let (c, area) = &mut comps[slot[r]];
+        *area += x1 - x0 + 1;
+        if x0 == 0 || x1 == w - 1 || y == 0 || y == h - 1 {
+            c.touches_edge = true;
+        }
+        match c.extremes.last_mut() {
+            Some(e) if e.0 == y => {
+                e.1 = e.1.min(x0);
+                e.2 = e.2.max(x1);
+            }
+            _ => c.extremes.push((y, x0, x1)),
+        }
+    }
+    comps
+        .into_iter()
+        .filter(|(c, area)| *area >= 40 && c.extremes.len() >= 8)
+        .map(|(c, _)| c)
+        .collect()
 }
 
 fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {

@@ -1,8 +1,8 @@
 //! Bright-blob detection for the IR LEDs: threshold, grouping of bright pixels, and
 //! intensity-weighted centroids, in one pass over the frame or a region of interest.
 //!
-//! The frame is scanned row by row in 64-byte chunks; a chunk whose brightest pixel is below the
-//! threshold (nearly all of an IR-filtered frame) costs one vectorised max. Bright pixels form
+//! The frame is scanned row by row in 64-byte chunks; a chunk with no pixel at the threshold
+//! (nearly all of an IR-filtered frame) costs eight word-wide (SWAR) tests. Bright pixels form
 //! horizontal runs, and runs that touch (8-connected) across neighbouring rows are joined by
 //! union-find, so a blob's pixels are visited once. Each pixel above the threshold `T` weighs
 //! `I - T + 1` in the centroid, which keeps the weights of a blob's symmetric rim symmetric and
@@ -132,10 +132,24 @@ impl Detector {
             return &self.blobs;
         }
         let mut prev = 0..0usize;
-        for y in roi.y0..roi.y1 {
+        // Full-width regions are contiguous: blocks of rows are tested with one vectorised max
+        // (few horizontal reductions, a streaming read), and a dark block is skipped whole.
+        let contiguous = roi.x0 == 0 && roi.x1 == width;
+        const BLOCK: usize = 8;
+        let mut y = roi.y0;
+        while y < roi.y1 {
+            if contiguous && y.is_multiple_of(BLOCK) && y + BLOCK <= roi.y1 {
+                let block = &img[y * width..(y + BLOCK) * width];
+                if block.iter().fold(0u8, |a, &b| a.max(b)) < t {
+                    prev = self.runs.len()..self.runs.len();
+                    y += BLOCK;
+                    continue;
+                }
+            }
             let row = &img[y * width + roi.x0..y * width + roi.x1];
             let start = self.runs.len();
-            if row_max(row) >= t {
+            // Most rows hold nothing bright: one vectorised max over the row says so.
+            if row.iter().fold(0u8, |a, &b| a.max(b)) >= t {
                 scan_row(row, t, y as u32, roi.x0 as u32, &mut self.runs);
             }
             let cur = start..self.runs.len();
@@ -164,6 +178,7 @@ impl Detector {
                 self.saturated = true;
                 break;
             }
+            y += 1;
         }
         // Gather each component's sums.
         self.slot.clear();
@@ -205,20 +220,37 @@ impl Detector {
     }
 }
 
-/// The brightest pixel of a row (vectorises to byte-wise max instructions).
-#[inline]
-fn row_max(row: &[u8]) -> u8 {
-    let mut m = 0u8;
-    let mut chunks = row.chunks_exact(CHUNK);
-    for c in &mut chunks {
-        m = m.max(chunk_max(c));
+const LO: u64 = 0x0101_0101_0101_0101;
+const HI: u64 = 0x8080_8080_8080_8080;
+
+/// True when any byte of the word is `>= t` (SWAR: eight pixels in a few integer operations).
+/// For `t > 128`: a byte qualifies when its top bit is set and its low 7 bits plus `256 - t`
+/// reach 128, added lane by lane without carries. For `t <= 128`: the classic "has a byte
+/// greater than `t - 1`" test, exact as an "any" test (a carry between lanes only comes from a
+/// byte that qualifies already).
+#[inline(always)]
+fn word_hot(x: u64, t: u8) -> u64 {
+    if t > 128 {
+        let add = LO * (256 - u64::from(t));
+        ((x & !HI) + add) & (x & HI)
+    } else {
+        let n = u64::from(t.max(1) - 1);
+        (x.wrapping_add(LO * (127 - n)) | x) & HI
     }
-    chunks.remainder().iter().fold(m, |a, &b| a.max(b))
 }
 
-#[inline]
-fn chunk_max(c: &[u8]) -> u8 {
-    c.iter().fold(0u8, |a, &b| a.max(b))
+/// True when any pixel of the chunk is `>= t`.
+#[inline(always)]
+fn chunk_hot(c: &[u8], t: u8) -> bool {
+    if t == 0 {
+        return !c.is_empty();
+    }
+    let mut words = c.chunks_exact(8);
+    let mut acc = 0u64;
+    for w in &mut words {
+        acc |= word_hot(u64::from_le_bytes(w.try_into().expect("8 bytes")), t);
+    }
+    acc != 0 || words.remainder().iter().any(|&p| p >= t)
 }
 
 /// Appends the runs of bright pixels of one row.
@@ -226,7 +258,7 @@ fn scan_row(row: &[u8], t: u8, y: u32, x_base: u32, runs: &mut Vec<Run>) {
     let mut open: Option<Run> = None;
     for (ci, chunk) in row.chunks(CHUNK).enumerate() {
         let base = (ci * CHUNK) as u32 + x_base;
-        if chunk_max(chunk) < t {
+        if !chunk_hot(chunk, t) {
             if let Some(r) = open.take() {
                 runs.push(r);
             }
@@ -375,6 +407,24 @@ mod tests {
         d.max_runs = 100;
         d.detect(&img, w, Roi::full(w, h));
         assert!(d.saturated());
+    }
+
+    #[test]
+    fn the_word_test_agrees_with_a_byte_by_byte_test_for_every_threshold() {
+        let mut n = crate::sim::rng::Noise::new(2);
+        for t in 0..=255u8 {
+            for _ in 0..300 {
+                let bytes: [u8; 8] = std::array::from_fn(|_| {
+                    (n.uniform() * 256.0) as u8 / if n.uniform() < 0.5 { 1 } else { 3 }
+                });
+                let want = bytes.iter().any(|&b| b >= t);
+                assert_eq!(chunk_hot(&bytes, t), want, "t {t} bytes {bytes:?}");
+            }
+            for b in [t, t.saturating_sub(1)] {
+                let bytes = [0, 0, 0, b, 0, 0, 0, 0];
+                assert_eq!(chunk_hot(&bytes, t), b >= t, "t {t} byte {b}");
+            }
+        }
     }
 
     #[test]

@@ -283,6 +283,38 @@ pub fn led_pixels(cam: &Camera, s: &IrScene) -> Vec<Option<[f64; 2]>> {
     s.leds.iter().map(|p| cam.project(*p)).collect()
 }
 
+/// The glints of a scene in a `w` x `h` frame: centre (pixels), sigma (pixels), peak.
+pub fn glints(w: usize, h: usize, s: &IrScene) -> Vec<([f64; 2], f64, f64)> {
+    let mut g = Noise::new(s.glint_seed);
+    (0..s.glints)
+        .map(|_| {
+            let c = [g.between(0.0, w as f64), g.between(0.0, h as f64)];
+            let sigma = g.between(0.5, 1.4);
+            (c, sigma, g.between(150.0, 450.0))
+        })
+        .collect()
+}
+
+/// Where other light (glints, the LEDs' reflection) falls near the LEDs: for each LED, the
+/// distance in pixels from its pixel to the nearest other light source of the scene.
+pub fn clearance(cam: &Camera, s: &IrScene) -> Vec<f64> {
+    let (w, h) = (cam.k.width as usize, cam.k.height as usize);
+    let mut others: Vec<[f64; 2]> = glints(w, h, s).into_iter().map(|g| g.0).collect();
+    if s.reflection.is_some() {
+        others.extend(s.leds.iter().filter_map(|p| cam.project([p[0], p[1], -p[2]])));
+    }
+    led_pixels(cam, s)
+        .iter()
+        .map(|p| match p {
+            Some(p) => others
+                .iter()
+                .map(|o| (o[0] - p[0]).hypot(o[1] - p[1]))
+                .fold(f64::INFINITY, f64::min),
+            None => 0.0,
+        })
+        .collect()
+}
+
 /// Renders one IR frame.
 pub fn ir_frame(cam: &Camera, s: &IrScene, deg: Degrade) -> Gray {
     let (w, h) = (cam.k.width as usize, cam.k.height as usize);
@@ -293,11 +325,7 @@ pub fn ir_frame(cam: &Camera, s: &IrScene, deg: Degrade) -> Gray {
             *v = (s.background + s.sun * x as f64 / w as f64) as f32;
         }
     }
-    let mut g = Noise::new(s.glint_seed);
-    for _ in 0..s.glints {
-        let c = [g.between(0.0, w as f64), g.between(0.0, h as f64)];
-        let sigma = g.between(0.5, 1.4);
-        let peak = g.between(150.0, 450.0);
+    for (c, sigma, peak) in glints(w, h, s) {
         add_spot(&mut img, w, h, c, sigma, peak);
     }
     if s.on {
