@@ -221,13 +221,44 @@ impl Cli {
             .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))
     }
 
-    /// Reads and validates the input document; errors name the file.
+    /// Reads and validates the input document; errors name the file. Flights that no longer
+    /// fit the paths are dropped with a warning (see [`crate::doc::flights`]).
     pub fn read_document(&self, io: &InOut) -> Result<Document> {
         self.read_document_at(&io.input)
     }
 
-    /// Reads and validates a document from a file or stdin (`-`).
+    /// Reads and validates a document from a file or stdin (`-`), dropping stale flights with a
+    /// warning (see [`crate::doc::flights`]).
     pub fn read_document_at(&self, path: &Path) -> Result<Document> {
+        let (doc, stale) = self.read_document_lenient_at(path)?;
+        if let Some(s) = stale {
+            let name = input_name(path);
+            let mut w = s.warning();
+            w.at = if w.at.is_empty() {
+                name
+            } else {
+                format!("{name}: {}", w.at)
+            };
+            // One warning per document read: printed at once, not grouped.
+            self.terminal.print(&format!("{}: warning: {w}", self.tool));
+        }
+        Ok(doc)
+    }
+
+    /// Reads a document and returns the stale flights it dropped, if any, without a warning (for
+    /// a tool that reports them itself, as `inspect`).
+    pub fn read_document_lenient_at(
+        &self,
+        path: &Path,
+    ) -> Result<(Document, Option<doc::flights::StaleFlights>)> {
+        let name = input_name(path);
+        let text = self.read_text(path)?;
+        doc::read_str_lenient(&text).map_err(|e| e.in_file(&name))
+    }
+
+    /// Reads a document and refuses it when its flights no longer fit the paths (exit 2), for a
+    /// tool that flies them.
+    pub fn read_document_strict_at(&self, path: &Path) -> Result<Document> {
         let name = input_name(path);
         let text = self.read_text(path)?;
         doc::read_str(&text).map_err(|e| e.in_file(&name))

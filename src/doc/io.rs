@@ -1,5 +1,7 @@
 //! Reading and writing path documents as JSON.
 
+use super::flights::StaleFlights;
+use super::validate::validate_contents;
 use super::{Document, FORMAT, VERSION, validate};
 use crate::error::{Error, Result};
 use serde_json::Value;
@@ -8,6 +10,22 @@ use serde_json::Value;
 ///
 /// Errors name the JSON location (`paths[3].points[1]`) or, for broken JSON, the line and column.
 pub fn read_str(text: &str) -> Result<Document> {
+    let doc = parse(text)?;
+    validate(&doc)?;
+    Ok(doc)
+}
+
+/// Parses and validates a document, but drops flights that no longer fit its paths (see
+/// [`super::flights`]) instead of refusing it, and returns them with the reason.
+pub fn read_str_lenient(text: &str) -> Result<(Document, Option<StaleFlights>)> {
+    let mut doc = parse(text)?;
+    validate_contents(&doc)?;
+    let stale = super::flights::drop_stale(&mut doc);
+    Ok((doc, stale))
+}
+
+/// Parses a document: syntax, header and types, not the rules of [`validate`].
+fn parse(text: &str) -> Result<Document> {
     if text.trim().is_empty() {
         return Err(Error::invalid(
             "",
@@ -37,7 +55,6 @@ pub fn read_str(text: &str) -> Result<Document> {
         let at = e.path().to_string();
         Error::invalid(if at == "." { String::new() } else { at }, e.into_inner())
     })?;
-    validate(&doc)?;
     Ok(doc)
 }
 

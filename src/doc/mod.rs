@@ -4,11 +4,12 @@
 //! an `extra` map that is written back unchanged, so a later tool still sees what an earlier one
 //! added. [`read`](read()) parses and validates; [`write`](write()) serialises.
 
+pub mod flights;
 mod io;
 pub mod paint_log;
 mod validate;
 
-pub use io::{read, read_str, write, write_string};
+pub use io::{read, read_str, read_str_lenient, write, write_string};
 pub use validate::{MAX_COORD, validate};
 
 use serde::{Deserialize, Serialize};

@@ -11,8 +11,15 @@ pub const MAX_COORD: f64 = 1.0e5;
 /// Distance under which two points count as the same, metres.
 const SAME_POINT: f64 = 1e-6;
 
-/// Validates a parsed document.
+/// Validates a parsed document, its flights included: flights that no longer fit the paths
+/// (see [`super::flights`]) are an error.
 pub fn validate(doc: &Document) -> Result<()> {
+    validate_contents(doc)?;
+    super::flights::check(doc)
+}
+
+/// Validates everything but whether the flights fit the paths (their own fields are checked).
+pub(crate) fn validate_contents(doc: &Document) -> Result<()> {
     let mut ids: HashMap<&str, String> = HashMap::new();
     for (i, p) in doc.paths.iter().enumerate() {
         let at = format!("paths[{i}]");
@@ -104,23 +111,7 @@ pub fn validate(doc: &Document) -> Result<()> {
             }
         }
     }
-    let mut last_end = 0;
     for (i, f) in doc.flights.iter().enumerate() {
-        let [a, b] = f.paths;
-        let at = format!("flights[{i}].paths");
-        if a >= b || b > doc.paths.len() {
-            return Err(Error::invalid(
-                at,
-                format!(
-                    "[{a}, {b}) is not a non-empty range within the {} paths",
-                    doc.paths.len()
-                ),
-            ));
-        }
-        if a < last_end {
-            return Err(Error::invalid(at, "overlaps the previous flight"));
-        }
-        last_end = b;
         let at = format!("flights[{i}]");
         non_negative(f.paint_g, &format!("{at}.paint_g"), "paint_g", "grams")?;
         non_negative(f.time_s, &format!("{at}.time_s"), "time_s", "seconds")?;

@@ -24,6 +24,7 @@ pub mod erase;
 pub mod extend;
 pub mod infill;
 pub mod scene;
+pub mod select;
 pub mod sort;
 pub mod spray;
 pub mod svg;

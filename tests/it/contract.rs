@@ -48,6 +48,12 @@ fn tools() -> Vec<Tool> {
             writes_document: true,
         },
         Tool {
+            name: "select",
+            exe: env!("CARGO_BIN_EXE_select"),
+            args: &[],
+            writes_document: true,
+        },
+        Tool {
             name: "preview",
             exe: env!("CARGO_BIN_EXE_preview"),
             args: &[],

@@ -12,6 +12,7 @@ mod plan_spray;
 mod preview;
 mod schema;
 mod score;
+mod select;
 mod sim;
 mod sort_paths;
 mod split_corners;

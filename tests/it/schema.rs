@@ -124,8 +124,11 @@ fn full() -> Value {
              "points": [[1.0, 4.0], [2.0, 4.0]],
              "repaints": {"path": "p9", "index": 9, "from": 0.4, "to": 0.95}}
         ],
-        "flights": [{"paths": [0, 4], "color": "#aa2200", "paint_g": 12.5, "time_s": 300.0,
-                     "can": 1, "fresh_can": true, "limit": "last"}]
+        "flights": [{"paths": [0, 1], "color": "#aa2200", "paint_g": 12.5, "time_s": 300.0,
+                     "can": 1, "fresh_can": true, "limit": "colour"},
+                    {"paths": [1, 3], "color": "#f2efe9", "paint_g": 3.0, "time_s": 100.0},
+                    {"paths": [3, 4], "color": "#aa2200", "paint_g": 1.0, "time_s": 60.0,
+                     "can": 1, "fresh_can": false, "limit": "last"}]
     })
 }
 
