@@ -17,11 +17,12 @@ sections: $(SECTIONS)
 $(SECTIONS):
 	$(MAKE) -C $@ OUT=$(OUT)/$@
 
-# The artist's proof: the whole wall straight from the SVG, before it is cut into sections.
+# The artist's proof: the whole wall straight from the SVG, before it is cut into sections, in
+# true colour as it will be painted (preview --proof).
 $(OUT)/harbour/proof.png: harbour/art.svg $(BIN)/svg2paths $(BIN)/preview
 	mkdir -p $(OUT)/harbour
 	$(BIN)/svg2paths --font-dir fonts --width 12 --origin 1,1 --wall 14,8 --background '#f2efe9' $< \
-	  | $(BIN)/preview --no-labels --png $@ -o $(OUT)/harbour/proof.svg
+	  | $(BIN)/preview --proof --png $@
 
 # Flying the demo: once `fly` exists, `make -C examples fly` flies each section's plan in turn
 # (against the simulator when FLY_ARGS points fly at it; `sim` is in target/release).

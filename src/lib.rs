@@ -22,6 +22,7 @@ pub mod error;
 pub mod fixlink;
 pub mod fusion;
 pub mod geom;
+pub mod inspect;
 pub mod lidar;
 pub mod mav;
 pub mod plan;

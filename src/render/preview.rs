@@ -39,6 +39,7 @@ use crate::error::{Error, Result, Warning};
 use rstar::primitives::Rectangle;
 use rstar::{AABB, RTree};
 use std::fmt::Write as _;
+use std::ops::Range;
 
 /// Default scale, pixels per metre: a 30 m wall gives a ~3000 px image.
 pub const PX_PER_M: f64 = 100.0;
@@ -52,6 +53,12 @@ pub const MAX_AREA_PX: f64 = 64.0e6;
 pub const TRAVEL: &str = "#e6c200";
 /// Colour of lead-ins and lead-outs.
 pub const LEAD: &str = "#ff7f00";
+/// Colour of the dashed edge drawn around eraser patches.
+pub const ERASE_EDGE: &str = "#303030";
+/// Colour of the minimum-height line.
+pub const MIN_HEIGHT: &str = "#e00070";
+/// Colour of paths outside `--flight` / `--paths`.
+pub const OUT_OF_FOCUS: &str = "#d0d0d0";
 /// Share of a path's colour for the first path (the last has all of it).
 const FIRST_SATURATION: f64 = 0.3;
 /// Font families asked for, in order.
@@ -62,10 +69,17 @@ const FONT_FAMILY: &str = "DejaVu Sans, Liberation Sans, Arial, Helvetica, sans-
 pub struct Options {
     /// Pixels per metre.
     pub px_per_m: f64,
-    /// Draw path indices.
+    /// Draw path indices (flight starts are labelled even without).
     pub labels: bool,
     /// Label font size, pixels.
     pub label_px: f64,
+    /// Draw the metre grid and the minimum-height line.
+    pub grid: bool,
+    /// Height above ground of the minimum-height line, metres (as `extend-paths --min-height`).
+    pub min_height: f64,
+    /// Only these path indices are drawn in full (the rest pale grey, for context); all when
+    /// `None`. Labels keep the indices of the whole document.
+    pub focus: Option<Range<usize>>,
 }
 
 impl Default for Options {
@@ -74,6 +88,9 @@ impl Default for Options {
             px_per_m: PX_PER_M,
             labels: true,
             label_px: LABEL_PX,
+            grid: true,
+            min_height: crate::plan::extend::DEFAULT_MIN_HEIGHT,
+            focus: None,
         }
     }
 }
@@ -164,6 +181,44 @@ fn pale(c: Color, f: f64) -> Color {
 
 /// Draws `doc` as an SVG preview.
 pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
+    svg_over(doc, &[], opts)
+}
+
+/// One entry of the legend: a swatch (a line in a colour, dashed or not) and a text, or a text.
+struct Key {
+    swatch: Option<(String, Option<&'static str>)>,
+    text: String,
+}
+
+/// Estimated width of `text` at font size `fs`, pixels (generous: 0.62 em a character).
+fn text_px(text: &str, fs: f64) -> f64 {
+    0.62 * fs * text.chars().count() as f64
+}
+
+/// Lays the legend's keys out in lines no wider than `width` px: (line, x) of each key, and the
+/// number of lines. A key wider than the line gets a line of its own.
+fn legend_layout(keys: &[Key], fs: f64, width: f64) -> (Vec<(usize, f64)>, usize) {
+    let mut out = Vec::with_capacity(keys.len());
+    let (mut line, mut x) = (0, 4.0);
+    for k in keys {
+        let w = key_px(k, fs);
+        if x > 4.0 && x + w > width - 4.0 {
+            line += 1;
+            x = 4.0;
+        }
+        out.push((line, x));
+        x += w + fs;
+    }
+    (out, line + 1)
+}
+
+fn key_px(k: &Key, fs: f64) -> f64 {
+    k.swatch.as_ref().map_or(0.0, |_| 2.0 * fs + 4.0) + text_px(&k.text, fs)
+}
+
+/// Draws `doc` as an SVG preview over `under` (documents drawn first, pale and without labels:
+/// the plan an eraser patch covers).
+pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<Preview> {
     if !(opts.px_per_m.is_finite() && opts.px_per_m > 0.0) {
         return Err(Error::Usage("--px-per-m: must be a positive number".into()));
     }
@@ -179,21 +234,31 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
         ));
     }
     let mut warnings = Vec::new();
-    let wall = doc.wall.as_ref().and_then(|w| match (w.width, w.height) {
-        (Some(ww), Some(hh)) if ww > 0.0 && hh > 0.0 => Some((ww, hh, w.background)),
-        _ => None,
+    let focused = |i: usize| opts.focus.as_ref().is_none_or(|r| r.contains(&i));
+    let wall_box =
+        crate::inspect::wall_rect(doc).or_else(|| under.iter().find_map(|d| crate::inspect::wall_rect(d)));
+    let background = doc.wall.as_ref().and_then(|w| w.background).or_else(|| {
+        under
+            .iter()
+            .find_map(|d| d.wall.as_ref().and_then(|w| w.background))
     });
+    let origin = doc.wall.as_ref().map_or(0.0, |w| w.origin_height);
     let leads = doc
         .paths
         .iter()
         .flat_map(|p| p.lead_in.iter().chain(p.lead_out.iter()).flatten());
-    let wall_pts = wall.map(|(ww, hh, _)| [[0.0, 0.0], [ww, hh]]);
+    let wall_pts = wall_box.map(|w| [[w[0], w[1]], [w[2], w[3]]]);
     let mut bounds = crate::doc::bounds_of(
         doc.paths
             .iter()
             .flat_map(|p| p.points.iter())
             .chain(doc.regions.iter().flat_map(|r| r.rings.iter().flatten()))
             .chain(leads)
+            .chain(
+                under
+                    .iter()
+                    .flat_map(|d| d.paths.iter().flat_map(|p| p.points.iter())),
+            )
             .chain(wall_pts.iter().flatten()),
     )
     .unwrap_or_else(|| {
@@ -209,24 +274,82 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
     }
     let (wm, hm) = (bounds[2] - bounds[0], bounds[3] - bounds[1]);
     let margin_m = 0.03 * wm.max(hm);
-    let legend_px = (opts.label_px * 1.8).ceil();
-    let label_room = 3.0 * opts.label_px;
+    let fs = opts.label_px;
+    let label_room = 3.0 * fs;
+    let n = doc.paths.len();
+    let flight_of = |i: usize| doc.flights.iter().position(|f| f.paths[0] <= i && i < f.paths[1]);
+
+    // The legend's keys, laid out once the width is known.
+    let mut keys = vec![
+        Key {
+            swatch: Some((TRAVEL.to_string(), None)),
+            text: "travel".into(),
+        },
+        Key {
+            swatch: Some((LEAD.to_string(), None)),
+            text: "lead-in/out".into(),
+        },
+    ];
+    if doc.paths.iter().any(|p| p.role == Role::Erase) {
+        keys.push(Key {
+            swatch: Some((ERASE_EDGE.to_string(), Some("4 2"))),
+            text: "eraser patch edge".into(),
+        });
+    }
+    if opts.grid {
+        keys.push(Key {
+            swatch: Some((MIN_HEIGHT.to_string(), Some("6 3"))),
+            text: format!("min height {} m", crate::inspect::fmt_num(opts.min_height, 2)),
+        });
+    }
+    keys.push(Key {
+        swatch: None,
+        text: format!("{n} paths, {} regions", doc.regions.len()),
+    });
+    if !under.is_empty() {
+        keys.push(Key {
+            swatch: None,
+            text: "faded: the plan underneath".into(),
+        });
+    }
+    if opts.focus.is_some() {
+        keys.push(Key {
+            swatch: None,
+            text: "grey: paths not shown".into(),
+        });
+    }
+    keys.push(Key {
+        swatch: None,
+        text: "number: path index at its start".into(),
+    });
+    if !doc.flights.is_empty() {
+        keys.push(Key {
+            swatch: None,
+            text: "(F3): first path of flight 3".into(),
+        });
+    }
+    keys.push(Key {
+        swatch: None,
+        text: "pale to full colour: drawn early to late".into(),
+    });
+    let widest_key = keys.iter().map(|k| key_px(k, fs)).fold(0.0, f64::max) + 8.0;
+    let line_px = (fs * 1.4).ceil();
+
     let mut k = opts.px_per_m;
     let size = |k: f64| {
         let margin = margin_m * k + label_room;
-        (
-            (wm * k + 2.0 * margin).ceil(),
-            (hm * k + 2.0 * margin + legend_px).ceil(),
-            margin,
-        )
+        let w = (wm * k + 2.0 * margin).ceil().max(widest_key.ceil());
+        let (_, lines) = legend_layout(&keys, fs, w);
+        let legend_px = lines as f64 * line_px + (fs * 0.6).ceil();
+        (w, (hm * k + 2.0 * margin + legend_px).ceil(), margin, legend_px)
     };
-    let (mut w, mut h, _) = size(k);
+    let (mut w, mut h, _, _) = size(k);
     if w > MAX_SIDE_PX || h > MAX_SIDE_PX || w * h > MAX_AREA_PX {
         let shrink = (MAX_SIDE_PX / w)
             .min(MAX_SIDE_PX / h)
             .min((MAX_AREA_PX / (w * h)).sqrt());
         k *= shrink * 0.98;
-        (w, h, _) = size(k);
+        (w, h, _, _) = size(k);
         warnings.push(Warning::new(
             "",
             format!(
@@ -235,7 +358,7 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
             ),
         ));
     }
-    let (_, _, margin) = size(k);
+    let (_, _, margin, legend_px) = size(k);
     let view = View {
         min_x: bounds[0],
         max_y: bounds[3],
@@ -264,19 +387,100 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
         "<rect width=\"{width}\" height=\"{height}\" fill=\"#ffffff\"/>"
     );
 
-    // Wall.
-    if let Some((ww, hh, bg)) = wall {
-        let a = view.px([0.0, hh]);
+    // Wall: x from 0 to its width, y from the ground to its top (see inspect::wall_rect).
+    if let Some(wb) = wall_box {
+        let a = view.px([wb[0], wb[3]]);
         s.push_str("<rect id=\"wall\" x=\"");
         num(&mut s, a[0]);
         s.push_str("\" y=\"");
         num(&mut s, a[1]);
         s.push_str("\" width=\"");
-        num(&mut s, ww * k);
+        num(&mut s, (wb[2] - wb[0]) * k);
         s.push_str("\" height=\"");
-        num(&mut s, hh * k);
-        let fill = bg.map_or("none".to_string(), |c| c.to_string());
+        num(&mut s, (wb[3] - wb[1]) * k);
+        let fill = background.map_or("none".to_string(), |c| c.to_string());
         let _ = writeln!(s, "\" fill=\"{fill}\" stroke=\"#808080\" stroke-width=\"1.5\"/>");
+    }
+
+    // The metre grid, under everything painted, with its numbers along the bottom and left.
+    let grid_area = wall_box.unwrap_or(bounds);
+    if opts.grid {
+        let step = crate::render::proof::grid_step(k);
+        let (xs, ys) = crate::render::proof::grid_lines(grid_area, step);
+        let mut d = String::new();
+        for &x in &xs {
+            polyline(&mut d, &view, &[[x, grid_area[1]], [x, grid_area[3]]], false);
+        }
+        for &y in &ys {
+            polyline(&mut d, &view, &[[grid_area[0], y], [grid_area[2], y]], false);
+        }
+        let _ = writeln!(
+            s,
+            "<path id=\"grid\" fill=\"none\" stroke=\"#000000\" stroke-opacity=\"0.15\" stroke-width=\"1\" d=\"{d}\"/>"
+        );
+        let gs = (fs * 0.75).round();
+        let _ = writeln!(
+            s,
+            "<g id=\"grid-labels\" font-family=\"{FONT_FAMILY}\" font-size=\"{gs}\" fill=\"#606060\">"
+        );
+        let bottom = view.px([0.0, grid_area[1]])[1] + gs + 2.0;
+        for &x in &xs {
+            let p = view.px([x, 0.0]);
+            let t = crate::inspect::fmt_num(x, 0);
+            s.push_str("<text x=\"");
+            num(&mut s, p[0] - text_px(&t, gs) / 2.0);
+            s.push_str("\" y=\"");
+            num(&mut s, bottom);
+            let _ = writeln!(s, "\">{t}</text>");
+        }
+        let left = view.px([grid_area[0], 0.0])[0] - 3.0;
+        for &y in &ys {
+            let p = view.px([0.0, y]);
+            let t = crate::inspect::fmt_num(y, 0);
+            s.push_str("<text x=\"");
+            num(&mut s, left - text_px(&t, gs));
+            s.push_str("\" y=\"");
+            num(&mut s, p[1] + gs * 0.35);
+            let _ = writeln!(s, "\">{t}</text>");
+        }
+        s.push_str("</g>\n");
+    }
+
+    // The minimum-height line, under the paint: the drone flies nowhere below it.
+    if opts.grid {
+        let y = opts.min_height - origin;
+        let a = view.px([grid_area[0], y]);
+        let b = view.px([grid_area[2], y]);
+        let _ = write!(
+            s,
+            "<path id=\"min-height\" fill=\"none\" stroke=\"{MIN_HEIGHT}\" stroke-width=\"1.5\" stroke-dasharray=\"6 3\" d=\"M"
+        );
+        num(&mut s, a[0]);
+        s.push(' ');
+        num(&mut s, a[1]);
+        s.push('H');
+        num(&mut s, b[0]);
+        s.push_str("\"/>\n");
+    }
+
+    // The plans underneath, faded, without leads, travel or labels.
+    for d in under {
+        s.push_str("<g class=\"under\" opacity=\"0.45\" fill=\"none\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n");
+        for r in &d.regions {
+            let _ = write!(s, "<path fill=\"{}\" stroke=\"none\" d=\"", r.color);
+            for ring in &r.rings {
+                polyline(&mut s, &view, ring, true);
+            }
+            s.push_str("\"/>\n");
+        }
+        for p in &d.paths {
+            let _ = write!(s, "<path stroke=\"{}\" stroke-width=\"", p.color);
+            num(&mut s, (p.width * k).max(0.8));
+            s.push_str("\" d=\"");
+            polyline(&mut s, &view, &p.points, false);
+            s.push_str("\"/>\n");
+        }
+        s.push_str("</g>\n");
     }
 
     // Regions.
@@ -302,7 +506,7 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
 
     // Leads, under the paths: only what sticks out beyond the paint shows.
     let mut d = String::new();
-    for p in &doc.paths {
+    for (_, p) in doc.paths.iter().enumerate().filter(|(i, _)| focused(*i)) {
         for lead in p.lead_in.iter().chain(p.lead_out.iter()) {
             polyline(&mut d, &view, lead, false);
         }
@@ -314,8 +518,8 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
         );
     }
 
-    // Paths, pale to full in drawing order.
-    let n = doc.paths.len();
+    // Paths, pale to full in drawing order; those out of focus grey. Eraser patches in their
+    // colour inside a dark dashed edge, so they show over the wall and over the art they hide.
     s.push_str("<g id=\"paths\" fill=\"none\" stroke-linecap=\"round\" stroke-linejoin=\"round\">\n");
     for (i, p) in doc.paths.iter().enumerate() {
         let f = if n > 1 {
@@ -323,25 +527,44 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
         } else {
             1.0
         };
-        let _ = write!(s, "<path stroke=\"{}\" stroke-width=\"", pale(p.color, f));
-        num(&mut s, (p.width * k).max(0.8));
-        s.push('"');
-        if p.cap == Cap::Wide {
-            s.push_str(" stroke-linecap=\"butt\"");
+        let width = (p.width * k).max(0.8);
+        let cap = if p.cap == Cap::Wide {
+            " stroke-linecap=\"butt\""
+        } else {
+            ""
+        };
+        let in_focus = focused(i);
+        if p.role == Role::Erase && in_focus {
+            let _ = write!(
+                s,
+                "<path class=\"erase-edge\" stroke=\"{ERASE_EDGE}\" stroke-dasharray=\"4 2\" stroke-width=\""
+            );
+            num(&mut s, width + 3.0);
+            let _ = write!(s, "\"{cap} d=\"");
+            polyline(&mut s, &view, &p.points, false);
+            s.push_str("\"/>\n");
         }
-        if p.role == Role::Erase {
-            s.push_str(" stroke-dasharray=\"4 2\"");
-        }
-        s.push_str(" d=\"");
+        let colour = if !in_focus {
+            OUT_OF_FOCUS.to_string()
+        } else if p.role == Role::Erase {
+            p.color.to_string()
+        } else {
+            pale(p.color, f).to_string()
+        };
+        let _ = write!(s, "<path stroke=\"{colour}\" stroke-width=\"");
+        num(&mut s, width);
+        let _ = write!(s, "\"{cap} d=\"");
         polyline(&mut s, &view, &p.points, false);
         s.push_str("\"/>\n");
     }
     s.push_str("</g>\n");
 
-    // Travel, not across flights.
-    let flight_of = |i: usize| doc.flights.iter().position(|f| f.paths[0] <= i && i < f.paths[1]);
+    // Travel between paths in focus, not across flights.
     let mut d = String::new();
     for (i, w2) in doc.paths.windows(2).enumerate() {
+        if !(focused(i) && focused(i + 1)) {
+            continue;
+        }
         if !doc.flights.is_empty() && flight_of(i) != flight_of(i + 1) {
             continue;
         }
@@ -368,11 +591,12 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
 
     // Start dots and labels.
     let (mut labels, mut skipped) = (0, 0);
-    if n > 0 {
+    let shown: Vec<usize> = (0..n).filter(|&i| focused(i)).collect();
+    if !shown.is_empty() {
         // Dots as tiny round-capped strokes: 4 px across, a dozen bytes each.
         let mut d = String::new();
-        for p in &doc.paths {
-            let [x, y] = view.px(p.start());
+        for &i in &shown {
+            let [x, y] = view.px(doc.paths[i].start());
             d.push('M');
             num(&mut d, x);
             d.push(' ');
@@ -385,16 +609,20 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
              stroke-linecap=\"round\" d=\"{d}\"/>"
         );
     }
-    if opts.labels && n > 0 {
+    let flight_start = |i: usize| doc.flights.iter().position(|f| f.paths[0] == i);
+    let any_flight_start = shown.iter().any(|&i| flight_start(i).is_some());
+    if (opts.labels || any_flight_start) && !shown.is_empty() {
         let _ = writeln!(
             s,
             "<g id=\"labels\" font-family=\"{FONT_FAMILY}\" font-size=\"{}\" fill=\"#101010\" \
              stroke=\"#ffffff\" stroke-width=\"3\" stroke-linejoin=\"round\" paint-order=\"stroke\">",
             opts.label_px
         );
-        let mut order: Vec<(u8, usize)> = (0..n)
-            .map(|i| {
-                let rank = if doc.flights.iter().any(|f| f.paths[0] == i) {
+        let mut order: Vec<(u8, usize)> = shown
+            .iter()
+            .filter(|&&i| opts.labels || flight_start(i).is_some())
+            .map(|&i| {
+                let rank = if flight_start(i).is_some() {
                     0
                 } else if i.is_multiple_of(100) {
                     1
@@ -410,14 +638,21 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
             .collect();
         order.sort_unstable();
         let mut placed: RTree<Rectangle<[f64; 2]>> = RTree::new();
-        let fs = opts.label_px;
+        let legend_bottom = legend_px;
         let mut text = String::new();
         let mut bodies: Vec<(usize, String)> = Vec::new();
-        for (_, i) in order {
+        for (rank, i) in order {
             let [x, y] = view.px(doc.paths[i].start());
             text.clear();
-            let _ = write!(text, "{i}");
-            let tw = 0.62 * fs * text.len() as f64 + 2.0;
+            match flight_start(i) {
+                Some(f) => {
+                    let _ = write!(text, "{i} (F{})", f + 1);
+                }
+                None => {
+                    let _ = write!(text, "{i}");
+                }
+            }
+            let tw = text_px(&text, fs) + 2.0;
             // Baseline-left corners of the four places around the start dot.
             let spots = [
                 (x + 3.0, y - 3.0),
@@ -425,22 +660,38 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
                 (x + 3.0, y + 3.0 + fs * 0.8),
                 (x - 3.0 - tw, y + 3.0 + fs * 0.8),
             ];
-            let spot = spots.into_iter().find_map(|(bx, by)| {
-                let b = AABB::from_corners([bx - 1.0, by - fs * 0.8 - 1.0], [bx + tw, by + fs * 0.25]);
-                let inside = b.lower()[0] >= 0.0
-                    && b.lower()[1] >= legend_px
-                    && b.upper()[0] <= w
-                    && b.upper()[1] <= h;
-                (inside && placed.locate_in_envelope_intersecting(&b).next().is_none()).then_some((bx, by, b))
+            let boxed = |(bx, by): (f64, f64)| {
+                AABB::from_corners([bx - 1.0, by - fs * 0.8 - 1.0], [bx + tw, by + fs * 0.25])
+            };
+            let inside = |b: &AABB<[f64; 2]>| {
+                b.lower()[0] >= 0.0 && b.lower()[1] >= legend_bottom && b.upper()[0] <= w && b.upper()[1] <= h
+            };
+            let free = spots.into_iter().find_map(|spot| {
+                let b = boxed(spot);
+                (inside(&b) && placed.locate_in_envelope_intersecting(&b).next().is_none())
+                    .then_some((spot, b))
+            });
+            // A flight's first path is always labelled: where it fits, else over the others.
+            let spot = free.or_else(|| {
+                (rank == 0).then(|| {
+                    let (bx, by) = spots
+                        .into_iter()
+                        .find(|sp| inside(&boxed(*sp)))
+                        .unwrap_or((x.clamp(0.0, (w - tw).max(0.0)), y.clamp(legend_bottom + fs, h)));
+                    ((bx, by), boxed((bx, by)))
+                })
             });
             match spot {
-                Some((bx, by, b)) => {
+                Some(((bx, by), b)) => {
                     placed.insert(Rectangle::from_aabb(b));
                     let mut t = String::from("<text x=\"");
                     num(&mut t, bx);
                     t.push_str("\" y=\"");
                     num(&mut t, by);
-                    let _ = writeln!(t, "\">{i}</text>");
+                    if rank == 0 {
+                        t.push_str("\" font-weight=\"bold");
+                    }
+                    let _ = writeln!(t, "\">{text}</text>");
                     bodies.push((i, t));
                     labels += 1;
                 }
@@ -454,31 +705,38 @@ pub fn svg(doc: &Document, opts: &Options) -> Result<Preview> {
         s.push_str("</g>\n");
     }
 
-    // Legend: the key first (fixed widths), then the counts.
-    let fs = opts.label_px;
-    let (y, ly) = ((fs * 1.2).round(), (fs * 0.8).round());
+    // Legend: keys flowed into lines that fit the image.
+    let (at, _) = legend_layout(&keys, fs, w);
     let _ = writeln!(
         s,
-        "<g id=\"legend\" font-family=\"{FONT_FAMILY}\" font-size=\"{fs}\" fill=\"#202020\">\
-         <line x1=\"4\" y1=\"{ly}\" x2=\"{x1}\" y2=\"{ly}\" stroke=\"{TRAVEL}\" stroke-width=\"2\"/>\
-         <text x=\"{x2}\" y=\"{y}\">travel</text>\
-         <line x1=\"{x3}\" y1=\"{ly}\" x2=\"{x4}\" y2=\"{ly}\" stroke=\"{LEAD}\" stroke-width=\"2\"/>\
-         <text x=\"{x5}\" y=\"{y}\">lead-in/out</text>\
-         <text x=\"{x6}\" y=\"{y}\">{n} paths, {nr} regions; number: path index at its start; \
-         pale to full colour: drawn early to late</text></g>",
-        x1 = 4.0 + 2.0 * fs,
-        x2 = 6.0 + 2.0 * fs,
-        x3 = 10.0 + 6.0 * fs,
-        x4 = 10.0 + 8.0 * fs,
-        x5 = 12.0 + 8.0 * fs,
-        x6 = 18.0 + 15.0 * fs,
-        nr = doc.regions.len(),
+        "<g id=\"legend\" font-family=\"{FONT_FAMILY}\" font-size=\"{fs}\" fill=\"#202020\">"
     );
+    for (key, (line, x)) in keys.iter().zip(at) {
+        let base = ((line as f64 + 1.0) * line_px).round();
+        let mid = (base - fs * 0.35).round();
+        let mut tx = x;
+        if let Some((colour, dash)) = &key.swatch {
+            let dash = dash.map_or(String::new(), |d| format!(" stroke-dasharray=\"{d}\""));
+            let _ = write!(
+                s,
+                "<line x1=\"{x}\" y1=\"{mid}\" x2=\"{}\" y2=\"{mid}\" stroke=\"{colour}\" stroke-width=\"2\"{dash}/>",
+                x + 2.0 * fs
+            );
+            tx += 2.0 * fs + 4.0;
+        }
+        s.push_str("<text x=\"");
+        num(&mut s, tx);
+        let _ = writeln!(s, "\" y=\"{base}\">{}</text>", key.text);
+    }
+    s.push_str("</g>\n");
     s.push_str("</svg>\n");
     if skipped > 0 {
         warnings.push(Warning::new(
             "",
-            format!("{skipped} of {n} path labels left out where they would overlap others"),
+            format!(
+                "{skipped} of {} path labels left out where they would overlap others",
+                shown.len()
+            ),
         ));
     }
     Ok(Preview {

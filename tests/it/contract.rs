@@ -54,6 +54,12 @@ fn tools() -> Vec<Tool> {
             writes_document: true,
         },
         Tool {
+            name: "inspect",
+            exe: env!("CARGO_BIN_EXE_inspect"),
+            args: &[],
+            writes_document: false,
+        },
+        Tool {
             name: "preview",
             exe: env!("CARGO_BIN_EXE_preview"),
             args: &[],

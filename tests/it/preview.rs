@@ -100,7 +100,9 @@ fn render(d: &Document, extra: &[&str]) -> Image {
 
 #[test]
 fn strokes_travel_leads_and_regions_are_drawn_where_they_are() {
-    let img = render(&sample(), &[]);
+    // Without the grid and the minimum-height line (tests/it/proof.rs checks those), so that
+    // every sample below sees only the paint.
+    let img = render(&sample(), &["--no-grid"]);
     // The wall is 4 m x 2 m at 100 px per metre.
     assert!(
         (img.wall[2] - 400.0).abs() < 0.5 && (img.wall[3] - 200.0).abs() < 0.5,

@@ -19,7 +19,7 @@ const BLUE: Color = Color([0x20, 0x40, 0xa0]);
 
 /// Twelve 3 m strokes, six red then six blue, planned with 12 g cans (two 5 g paths a can): six
 /// flights of two paths, three red then three blue.
-fn plan() -> Document {
+pub(crate) fn plan() -> Document {
     let mut d = Document {
         wall: Some(Wall {
             width: Some(8.0),
