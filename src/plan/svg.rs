@@ -173,6 +173,7 @@ pub fn convert_full(svg: &[u8], opts: &Options) -> Result<Conversion> {
     let mut ops = Vec::new();
     let mut c = Collector {
         warnings: &mut warnings,
+        banded: opts.palette.is_some(),
         text_drawn: false,
     };
     if selected.is_empty() {
@@ -239,6 +240,7 @@ pub fn convert_full(svg: &[u8], opts: &Options) -> Result<Conversion> {
     let mut scene = Scene::new(background);
     let mut painter = Painter {
         to_wall,
+        palette: opts.palette.as_ref(),
         scale,
         tolerance: opts.tolerance,
         thin_cap: opts.thin_cap,
@@ -561,11 +563,97 @@ struct StrokeSpec {
     transform: Affine,
 }
 
+/// A gradient fill as SVG describes it, for bands of palette colours.
+#[derive(Clone)]
+struct GradientSpec {
+    /// Linear: from `a` to `b`; radial: centre `a`, radius `r` (the focal point is not used).
+    linear: bool,
+    a: kurbo::Point,
+    b: kurbo::Point,
+    r: f64,
+    /// Gradient space to canvas.
+    transform: Affine,
+    /// `(offset, colour)` of the stops.
+    stops: Vec<(f64, [f64; 3])>,
+}
+
+impl GradientSpec {
+    fn of(paint: &usvg::Paint, t: Affine) -> Option<GradientSpec> {
+        let rgb = |s: &usvg::Stop| [s.color().red, s.color().green, s.color().blue].map(f64::from);
+        let stops = |st: &[usvg::Stop]| -> Vec<(f64, [f64; 3])> {
+            st.iter().map(|s| (f64::from(s.offset().get()), rgb(s))).collect()
+        };
+        match paint {
+            usvg::Paint::LinearGradient(g) => Some(GradientSpec {
+                linear: true,
+                a: kurbo::Point::new(f64::from(g.x1()), f64::from(g.y1())),
+                b: kurbo::Point::new(f64::from(g.x2()), f64::from(g.y2())),
+                r: 0.0,
+                transform: t * affine(g.transform()),
+                stops: stops(g.stops()),
+            }),
+            usvg::Paint::RadialGradient(g) => Some(GradientSpec {
+                linear: false,
+                a: kurbo::Point::new(f64::from(g.cx()), f64::from(g.cy())),
+                b: kurbo::Point::new(f64::from(g.cx()), f64::from(g.cy())),
+                r: f64::from(g.r().get()),
+                transform: t * affine(g.transform()),
+                stops: stops(g.stops()),
+            }),
+            usvg::Paint::Pattern(_) | usvg::Paint::Color(_) => None,
+        }
+    }
+
+    /// The gradient's colour at `t` (padded outside 0..1).
+    fn at(&self, t: f64) -> [f64; 3] {
+        let t = t.clamp(0.0, 1.0);
+        let Some(first) = self.stops.first() else {
+            return [0.0; 3];
+        };
+        if t <= first.0 {
+            return first.1;
+        }
+        for w in self.stops.windows(2) {
+            if t <= w[1].0 {
+                let span = (w[1].0 - w[0].0).max(1e-12);
+                let u = ((t - w[0].0) / span).clamp(0.0, 1.0);
+                return [0, 1, 2].map(|i| w[0].1[i] + (w[1].1[i] - w[0].1[i]) * u);
+            }
+        }
+        self.stops[self.stops.len() - 1].1
+    }
+
+    /// Bands `[t0, t1)` of the gradient parameter painted by one can each: the gradient sampled
+    /// at 256 points, each sample's nearest can, a band where the can changes (between samples).
+    fn bands(&self, palette: &Palette) -> Vec<(f64, f64, Color)> {
+        const N: usize = 256;
+        let mut out: Vec<(f64, f64, Color)> = Vec::new();
+        for k in 0..=N {
+            let t = k as f64 / N as f64;
+            let can = palette
+                .nearest(colour::to_color(self.at(t)))
+                .map_or(Color::BLACK, |(c, _)| c.color);
+            match out.last_mut() {
+                Some(last) if last.2 == can => last.1 = t,
+                Some(last) => {
+                    let mid = t - 0.5 / N as f64;
+                    last.1 = mid;
+                    out.push((mid, t, can));
+                }
+                None => out.push((t, t, can)),
+            }
+        }
+        out
+    }
+}
+
 /// One painted SVG shape in canvas units (y down).
 struct Item {
     source: String,
     geometry: BezPath,
     fill: Option<(Color, FillRule, f64)>,
+    /// The fill's gradient, when it is one (painted in bands with a palette).
+    gradient: Option<Box<GradientSpec>>,
     stroke: Option<StrokeSpec>,
     /// `paint-order: stroke`: the stroke is painted first.
     stroke_first: bool,
@@ -609,6 +697,8 @@ fn affine(t: usvg::Transform) -> Affine {
 
 struct Collector<'a> {
     warnings: &'a mut Vec<Warning>,
+    /// A palette is given: gradient fills are painted in bands of it.
+    banded: bool,
     /// Whether any text produced glyph outlines.
     text_drawn: bool,
 }
@@ -797,13 +887,17 @@ impl Collector<'_> {
         let user = to_bez(p.data());
         let fill = p.fill().and_then(|f| {
             let o = f64::from(f.opacity().get());
-            let (c, a) = self.colour(f.paint(), source);
+            let (c, a) = self.colour(f.paint(), source, self.banded);
             (o * a > 1e-3).then(|| (c, fill_rule(f.rule()), o * a))
         });
+        let gradient = p
+            .fill()
+            .and_then(|f| GradientSpec::of(f.paint(), t))
+            .map(Box::new);
         let mut stroke = None;
         if let Some(s) = p.stroke() {
             let o = f64::from(s.opacity().get());
-            let (color, a) = self.colour(s.paint(), source);
+            let (color, a) = self.colour(s.paint(), source, false);
             if o * a > 1e-3 {
                 let width = f64::from(s.width().get()) * t.determinant().abs().sqrt();
                 let mut centreline = user.clone();
@@ -832,17 +926,19 @@ impl Collector<'_> {
             source: source.to_string(),
             geometry: t * user,
             fill,
+            gradient,
             stroke,
             stroke_first: p.paint_order() == usvg::PaintOrder::StrokeAndFill,
         }));
     }
 
     /// A paint's colour and its own opacity (a gradient's stops may be translucent).
-    fn colour(&mut self, paint: &usvg::Paint, source: &str) -> (Color, f64) {
+    /// `banded`: a gradient is painted in bands of the palette (no average warning).
+    fn colour(&mut self, paint: &usvg::Paint, source: &str, banded: bool) -> (Color, f64) {
         match paint {
             usvg::Paint::Color(c) => (Color([c.red, c.green, c.blue]), 1.0),
-            usvg::Paint::LinearGradient(g) => self.average(g.stops(), source, "linear gradient"),
-            usvg::Paint::RadialGradient(g) => self.average(g.stops(), source, "radial gradient"),
+            usvg::Paint::LinearGradient(g) => self.average(g.stops(), source, "linear gradient", banded),
+            usvg::Paint::RadialGradient(g) => self.average(g.stops(), source, "radial gradient", banded),
             usvg::Paint::Pattern(p) => {
                 let mut sum = [0.0; 3];
                 let mut n = 0.0;
@@ -866,17 +962,19 @@ impl Collector<'_> {
         }
     }
 
-    fn average(&mut self, stops: &[usvg::Stop], source: &str, what: &str) -> (Color, f64) {
+    fn average(&mut self, stops: &[usvg::Stop], source: &str, what: &str, banded: bool) -> (Color, f64) {
         let c = average_stops(stops);
         let alpha = if stops.is_empty() {
             1.0
         } else {
             stops.iter().map(|s| f64::from(s.opacity().get())).sum::<f64>() / stops.len() as f64
         };
-        self.warnings.push(Warning::new(
-            label(source),
-            format!("{what} painted as its average colour {c}"),
-        ));
+        if !banded {
+            self.warnings.push(Warning::new(
+                label(source),
+                format!("{what} painted as its average colour {c} (with --palette: in bands of its cans)"),
+            ));
+        }
         (c, alpha)
     }
 }
@@ -1004,6 +1102,8 @@ pub const CAN_G: f64 = 300.0;
 /// Evaluates the ops on the wall into a [`Scene`].
 struct Painter<'a> {
     to_wall: Affine,
+    /// The cans, when given: gradients are painted in bands of them.
+    palette: Option<&'a Palette>,
     scale: f64,
     tolerance: f64,
     thin_cap: f64,
@@ -1117,6 +1217,63 @@ impl Painter<'_> {
         };
         let shapes = self.shapes(&item.geometry, rule, &item.source)?;
         let layer = self.next_layer();
+        if let (Some(g), Some(palette), false) = (&item.gradient, self.palette, self.white) {
+            // Bands of palette colours across the gradient, each cut out of the shape.
+            let bands = g.bands(palette);
+            let inv = g.transform.inverse();
+            let bb = item.geometry.bounding_box();
+            let corners = [
+                kurbo::Point::new(bb.x0, bb.y0),
+                kurbo::Point::new(bb.x1, bb.y0),
+                kurbo::Point::new(bb.x1, bb.y1),
+                kurbo::Point::new(bb.x0, bb.y1),
+            ]
+            .map(|p| inv * p);
+            let reach = corners.iter().map(|p| p.distance(g.a)).fold(0.0, f64::max) + 1.0;
+            let n = bands.len();
+            for (k, &(t0, t1, can)) in bands.iter().enumerate() {
+                let band = if g.linear {
+                    let d = g.b - g.a;
+                    let len2 = d.hypot2().max(1e-12);
+                    let u = d / len2.sqrt();
+                    let nrm = kurbo::Vec2::new(-u.y, u.x) * (reach * 2.0 + d.hypot());
+                    let lo = if k == 0 { -reach / len2.sqrt() - 1.0 } else { t0 };
+                    let hi = if k + 1 == n {
+                        reach / len2.sqrt() + 1.0 + 1.0
+                    } else {
+                        t1
+                    };
+                    let (pa, pb) = (g.a + d * lo, g.a + d * hi);
+                    let mut bp = BezPath::new();
+                    bp.move_to(pa - nrm);
+                    bp.line_to(pb - nrm);
+                    bp.line_to(pb + nrm);
+                    bp.line_to(pa + nrm);
+                    bp.close_path();
+                    bp
+                } else {
+                    let r0 = if k == 0 { 0.0 } else { t0 * g.r };
+                    let r1 = if k + 1 == n {
+                        reach.max(g.r) + 1.0
+                    } else {
+                        t1 * g.r
+                    };
+                    let mut bp = kurbo::Circle::new(g.a, r1).to_path(1e-3 * g.r.max(1e-6));
+                    if r0 > 0.0 {
+                        bp.extend(kurbo::Circle::new(g.a, r0).to_path(1e-3 * g.r.max(1e-6)));
+                    }
+                    bp
+                };
+                let band = self.shapes(&(g.transform * band), FillRule::Evenodd, &item.source)?;
+                let part = scene::intersection(&shapes, &band);
+                scene.paint(part, colour::rgb(can), alpha, &item.source, layer, None);
+            }
+            self.warnings.push(Warning::new(
+                element(&item.source),
+                "gradient painted in bands of the palette's cans",
+            ));
+            return Ok(());
+        }
         scene.paint(shapes, self.colour(c), alpha, &item.source, layer, None);
         Ok(())
     }
@@ -1889,6 +2046,43 @@ mod tests {
             "{:?}",
             c.warnings
         );
+    }
+
+    #[test]
+    fn gradients_are_painted_in_bands_of_the_palettes_cans() {
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 300 100">
+            <linearGradient id="g"><stop offset="0" stop-color="#000000"/><stop offset="1" stop-color="#ffffff"/></linearGradient>
+            <rect id="fade" width="300" height="100" fill="url(#g)"/></svg>"##;
+        let palette = Palette::parse("#000000 black\n#777777 grey\n#ffffff white\n").unwrap();
+        let c = with(
+            svg,
+            Options {
+                sizing: Sizing::Scale(0.01),
+                palette: Some(palette),
+                ..Options::default()
+            },
+        );
+        let d = &c.doc;
+        assert_eq!(
+            d.regions.len(),
+            3,
+            "{:?}",
+            d.regions.iter().map(|r| r.color).collect::<Vec<_>>()
+        );
+        let total: f64 = d.regions.iter().map(region_area).sum();
+        assert!((total - 3.0).abs() < 1e-6, "the bands tile the rect: {total}");
+        // Black on the left, then grey, then white on the right; all in one paint layer.
+        let left = |r: &Region| crate::doc::bounds_of(r.rings.iter().flatten()).unwrap()[0];
+        let mut by_x: Vec<&Region> = d.regions.iter().collect();
+        by_x.sort_by(|a, b| left(a).total_cmp(&left(b)));
+        let colours: Vec<String> = by_x.iter().map(|r| r.color.to_string()).collect();
+        assert_eq!(colours, ["#000000", "#777777", "#ffffff"]);
+        assert!(
+            c.warnings.iter().any(|w| w.what.contains("bands")),
+            "{:?}",
+            c.warnings
+        );
+        assert!(!c.warnings.iter().any(|w| w.what.contains("average")));
     }
 
     #[test]
