@@ -38,7 +38,7 @@ fn flight(sim_seconds: f64) -> (u64, f64, usize, usize) {
         wind: [1.0, 0.0, 0.3],
         boot_time: 1.0,
         unasked_streams: true,
-        start: [0.0, 0.0, 0.8],
+        start: [0.0, 0.0, 0.675],
         ..Config::default()
     });
     let start = Instant::now();

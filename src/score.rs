@@ -21,14 +21,15 @@
 //!   deviation and their ratio `cv` (0 = perfectly uniform, hence uniform line width).
 //!
 //! `overspray` counts unmatched samples and their painted length, and, rasterised at
-//! [`Options::px_per_m`], the area painted outside the plan's painted area (paths at their
-//! width). Interior vertices: a sample nearest to a vertex is measured by its distance to it.
+//! [`Options::px_per_m`], the area painted outside the plan's painted area: plan paths and paint
+//! samples alike with their cap's footprint ([`crate::footprint`]: round for the thin cap, the
+//! wide cap's flat vertical fan as a bar), as the simulator paints them. Interior vertices: a sample nearest to a vertex is measured by its distance to it.
 //! Paths with fewer than two points, or a plan without paths, are reported with zero coverage.
 
 use crate::doc::paint_log::PaintSample;
 use crate::doc::{Color, Document, Path};
 use crate::error::{Error, Result};
-use crate::render::raster::{Frame, paths_mask};
+use crate::render::raster::{Frame, mask_with, paint_samples, paths_mask};
 use rstar::primitives::{GeomWithData, Line};
 use rstar::{PointDistance, RTree};
 use serde::Serialize;
@@ -345,42 +346,11 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
     })
 }
 
-/// Rasterised areas: painted, planned, covered and outside the plan.
+/// Rasterised areas: painted, planned, covered and outside the plan, every sample and path with
+/// its cap's footprint ([`crate::footprint`], as the simulator paints).
 fn areas(plan: &Document, samples: &[PaintSample], opts: &Options, over: &mut Overspray) {
-    let mut paint_paths = Vec::new();
-    for (k, w) in samples.windows(2).enumerate() {
-        let joined = w[1].t - w[0].t <= opts.max_gap;
-        let pts = if joined {
-            vec![[w[0].x, w[0].y], [w[1].x, w[1].y]]
-        } else {
-            vec![[w[0].x, w[0].y]; 2]
-        };
-        let width = if joined {
-            0.5 * (w[0].width + w[1].width)
-        } else {
-            w[0].width
-        };
-        paint_paths.push(Path::new(
-            format!("s{k}"),
-            crate::doc::Role::Stroke,
-            w[0].color,
-            crate::doc::Cap::Thin,
-            width,
-            pts,
-        ));
-    }
-    if let Some(last) = samples.last() {
-        paint_paths.push(Path::new(
-            "last",
-            crate::doc::Role::Stroke,
-            last.color,
-            crate::doc::Cap::Thin,
-            last.width,
-            vec![[last.x, last.y]; 2],
-        ));
-    }
     let b_plan = plan.bounds();
-    let b_paint = crate::doc::bounds_of(paint_paths.iter().flat_map(|p| p.points.iter()));
+    let b_paint = crate::doc::bounds_of(samples.iter().map(|s| [s.x, s.y]).collect::<Vec<_>>().iter());
     let bounds = match (b_plan, b_paint) {
         (Some(a), Some(b)) => [a[0].min(b[0]), a[1].min(b[1]), a[2].max(b[2]), a[3].max(b[3])],
         (Some(a), None) | (None, Some(a)) => a,
@@ -390,15 +360,22 @@ fn areas(plan: &Document, samples: &[PaintSample], opts: &Options, over: &mut Ov
         .paths
         .iter()
         .map(|p| p.width)
-        .chain(samples.iter().map(|s| s.width))
+        .chain(samples.iter().map(|s| 2.0 * s.footprint().reach()))
         .fold(0.0, f64::max);
     let frame = Frame::around(bounds, opts.px_per_m, widest + 0.01);
     over.area_px_per_m = frame.px_per_m;
     let px = 1.0 / (frame.px_per_m * frame.px_per_m);
     let plan_refs: Vec<&Path> = plan.paths.iter().filter(|p| p.points.len() >= 2).collect();
-    let paint_refs: Vec<&Path> = paint_paths.iter().collect();
     let plan_mask = paths_mask(&frame, &plan_refs);
-    let paint_mask = paths_mask(&frame, &paint_refs);
+    let black = |_| {
+        let mut p = resvg::tiny_skia::Paint::default();
+        p.set_color_rgba8(0, 0, 0, 255);
+        p.anti_alias = false;
+        p
+    };
+    let paint_mask = mask_with(&frame, |pm, _| {
+        paint_samples(pm, &frame, samples, opts.max_gap, &black)
+    });
     over.area_m2 = paint_mask.and_not_count(&plan_mask) as f64 * px;
     over.painted_area_m2 = paint_mask.count() as f64 * px;
     over.plan_area_m2 = plan_mask.count() as f64 * px;
@@ -479,6 +456,7 @@ mod tests {
                 y,
                 width: 0.04,
                 color,
+                ..Default::default()
             })
             .collect()
     }
@@ -573,6 +551,7 @@ mod tests {
                 y: -0.01,
                 width: 0.04,
                 color: red(),
+                ..Default::default()
             });
             t += if i % 2 == 0 { 0.02 / 0.4 } else { 0.02 / 0.6 };
         }
@@ -603,6 +582,7 @@ mod tests {
                     y: a * (std::f64::consts::TAU * x / 0.5).sin(),
                     width: 0.04,
                     color: red(),
+                    ..Default::default()
                 }
             })
             .collect();
@@ -638,6 +618,7 @@ mod tests {
                     y: p[1],
                     width: 0.04,
                     color: red(),
+                    ..Default::default()
                 }
             })
             .collect();
@@ -663,6 +644,7 @@ mod tests {
             y: 0.0,
             width: 0.04,
             color: red(),
+            ..Default::default()
         });
         let r = score(&doc, &log, &Options::default()).unwrap();
         assert!(r.overspray.area_px_per_m < 4.0, "{}", r.overspray.area_px_per_m);

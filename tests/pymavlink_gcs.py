@@ -111,7 +111,7 @@ def main():
     expect = 0.5 * 2.0 * speedup
     if abs(dx - expect) > 0.4 * expect:
         fail("flew %.2f m along the wall, expected about %.2f" % (dx, expect))
-    if abs(g.pos.y - 0.8) > 0.1:
+    if abs(g.pos.y - 0.675) > 0.1:
         fail("drifted from the standoff: east %.3f" % g.pos.y)
     if g.command(mav.MAV_CMD_DO_SET_SERVO, 9, 1100) != mav.MAV_RESULT_ACCEPTED:
         fail("servo release refused")

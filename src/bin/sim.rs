@@ -5,7 +5,7 @@ use muralist::doc::Color;
 use muralist::error::{Error, Result};
 use muralist::mav::Link;
 use muralist::mav::frame::WallFrame;
-use muralist::sim::flags::{numbers, spray_angle};
+use muralist::sim::flags::numbers;
 use muralist::sim::outputs::Outputs;
 use muralist::sim::paint::Nozzle;
 use muralist::sim::physics::Airframe;
@@ -73,9 +73,6 @@ struct Args {
     /// Attitude time constant of the airframe, seconds.
     #[arg(long, value_name = "S", default_value_t = 0.10)]
     att_tau: f64,
-    /// Airframe radius including propellers, m: closer to the wall is a crash.
-    #[arg(long, value_name = "M", default_value_t = 0.45)]
-    radius: f64,
     /// Battery capacity, Ah.
     #[arg(long, value_name = "AH", default_value_t = 10.0)]
     battery_ah: f64,
@@ -101,13 +98,14 @@ struct Args {
     #[arg(
         long,
         value_name = "F,R,U",
-        default_value = "0.3,0,0",
+        default_value = "0.6,0,0",
         allow_hyphen_values = true
     )]
     nozzle: String,
-    /// Full spray cone angle, degrees; the default paints a 4 cm line from 0.3 m.
-    #[arg(long, value_name = "DEG", default_value_t = 7.6)]
-    spray_angle: f64,
+    /// The cap on the can: thin (a round cone: 4 cm at the 7.5 cm standoff) or wide (the flat
+    /// vertical fan: a 10 cm bar, 6 mm thick, at 7.5 cm). docs/rig.md.
+    #[arg(long, value_name = "CAP", default_value = "thin")]
+    cap: String,
     /// Servo output that drives the valve, 7-16.
     #[arg(long, value_name = "N", default_value_t = 9)]
     spray_servo: u8,
@@ -192,7 +190,11 @@ fn config(args: &Args) -> Result<Config> {
         .ok_or_else(|| Error::Usage(format!("--color {}: expected #rrggbb", args.color)))?;
     let l = numbers(&args.valve_latency, "valve-latency", 2)?;
     let n = numbers(&args.nozzle, "nozzle", 3)?;
-    let angle = spray_angle(args.spray_angle)?;
+    let cap = match args.cap.as_str() {
+        "thin" => muralist::doc::Cap::Thin,
+        "wide" => muralist::doc::Cap::Wide,
+        other => return Err(Error::Usage(format!("--cap {other}: expected thin or wide"))),
+    };
     let o = numbers(&args.wall_origin, "wall-origin", 3)?;
     if !args.wall_heading.is_finite() {
         return Err(Error::Usage("--wall-heading must be a number of degrees".into()));
@@ -214,7 +216,6 @@ fn config(args: &Args) -> Result<Config> {
         airframe: Airframe {
             mass: args.mass,
             att_tau: args.att_tau,
-            radius: args.radius,
             ..d.airframe
         },
         battery_ah: args.battery_ah,
@@ -226,7 +227,7 @@ fn config(args: &Args) -> Result<Config> {
         valve_latency: (l[0], l[1]),
         nozzle: Nozzle {
             offset: [n[0], n[1], n[2]],
-            angle,
+            cap,
             ..d.nozzle
         },
         spray_servo: args.spray_servo,

@@ -487,6 +487,8 @@ pub enum Limit {
     Can,
     /// The next path has another colour.
     Colour,
+    /// The next path needs the other cap (one cap per flight).
+    Cap,
     /// The last path of the document.
     Last,
 }
@@ -498,6 +500,7 @@ impl Limit {
             Limit::Battery => "battery",
             Limit::Can => "can",
             Limit::Colour => "colour",
+            Limit::Cap => "cap",
             Limit::Last => "last",
         }
     }

@@ -24,8 +24,11 @@
 //! that runs past an end of an open path, it is extended straight along the end tangent (a closed
 //! path wraps around instead). Its width is the original width plus `2 * margin`, so a line
 //! painted up to `margin` off its planned place is still covered, and its (round) ends reach
-//! `margin + width/2` past the segment's ends. Patches wider than [`Params::wide_above`] get the
-//! wide cap. Each patch carries an `erases` field:
+//! `margin + width/2` past the segment's ends (a wide-cap patch, whose ends are straight, is
+//! extended by the thin line's half width as well). Patches wider than [`Params::wide_above`] get the
+//! wide cap where it can paint them: its flat fan is vertical ([`crate::footprint`]), so only
+//! along a segment within 30° of horizontal (everywhere) does it paint its width across the
+//! patch; a steeper patch keeps the original's cap. Each patch carries an `erases` field:
 //! `{"path": "p12", "index": 12, "from": 0.4, "to": 0.95, "line": 2}`.
 //!
 //! A box `X0,Y0,X1,Y1` (wall metres) is covered by horizontal wide-cap strokes, alternating in
@@ -235,9 +238,22 @@ pub fn erase(
                     .of_kind("the segment is on an eraser patch itself"),
             );
         }
-        let (points, closed) = cover_points(src, from, to, p.margin);
+        let (mut points, mut closed) = cover_points(src, from, to, p.margin);
         let width = src.width + 2.0 * p.margin;
-        let cap = if width > p.wide_above { Cap::Wide } else { src.cap };
+        // The wide cap's vertical fan paints its width only across near-horizontal motion.
+        let flat = points
+            .windows(2)
+            .filter_map(|w| direction(w[0], w[1]))
+            .all(|d| d[0].abs() >= 30f64.to_radians().cos());
+        let cap = if width > p.wide_above && flat {
+            Cap::Wide
+        } else {
+            src.cap
+        };
+        if cap == Cap::Wide && src.cap == Cap::Thin {
+            // The fan's ends are straight: reach past the thin line's round ends as well.
+            (points, closed) = cover_points(src, from, to, p.margin + src.width / 2.0);
+        }
         let mut patch = Path::new(
             format!("e{}", paths.len()),
             Role::Erase,
@@ -531,7 +547,11 @@ mod tests {
         assert_eq!((e.id.as_str(), e.role), ("e0", Role::Erase));
         assert_eq!(e.color, Color([0xf2, 0xef, 0xe9]));
         assert!((e.width - 0.1).abs() < 1e-12);
-        assert_eq!(e.cap, Cap::Wide);
+        // Round the corner the patch runs up: the vertical fan could not paint its width there.
+        assert_eq!(e.cap, Cap::Thin);
+        let flat = parse_segments("p0 0.2 0.8").unwrap();
+        let (flat, _) = erase(&plan(), &flat, &[], &Params::default()).unwrap();
+        assert_eq!(flat.paths[0].cap, Cap::Wide, "along the horizontal leg it can");
         let want = [[0.97, 0.0], [2.0, 0.0], [2.0, 0.53]];
         assert_eq!(e.points.len(), 3);
         assert!(

@@ -22,25 +22,36 @@
 //! Inside spans separated by less than `min_gap` are joined and inside spans shorter than
 //! `min_gap` are dropped, so slivers and near-coincident crossings make no stray dots.
 //!
-//! # Ends and slanted edges
-//! A line paints a band one cap width tall, but its span is found at one height: where the
-//! boundary is slanted, the band's end pokes out on one side of the line and falls short on the
-//! other (a staircase along the edge). To balance the two, a line's span is the intersection of
-//! the spans at its own height and at `band` above and below it. For flat band ends the gaps and
-//! the overspill of the staircase come out equal (about `spacing x cos(slope) / 8` each per metre
-//! of edge) with `band = (cap_width - spacing) / 2`: the part of a band that a neighbour also
-//! paints is then not allowed out. Round ends (below) already pull in at the band's edges, so the
-//! default is half that, `(cap_width - spacing) / 4`, which measured best on the corpus.
+//! # The footprint: a flat vertical fan
+//! The wide cap is a flat vertical fan ([`crate::footprint`], the model the simulator, `score`
+//! and the rasteriser share): its footprint is a vertical bar `cap_width` long and a few
+//! millimetres thick (6 mm for the 10 cm fan). Moved sideways it paints a band `cap_width` tall
+//! with straight ends; the defaults follow from that footprint:
+//! - **hatch angle** 0: horizontal lines, across the fan, the only direction in which it paints
+//!   its full width. `--angle a` lays the lines at `a`, but the fan stays vertical (the drone
+//!   cannot roll its can), so each line paints only `cap_width cos(a) + thickness sin(a)` across
+//!   its motion; the default spacing shrinks with it (more lines), and angles beyond ±60° (less
+//!   than half the width) are refused.
+//! - **spacing** that band times `1 - overlap`;
+//! - **end inset** half the fan's thickness along the line (`thickness / (2 cos(a))`, 3 mm for
+//!   horizontal lines): the straight ends then stop on a vertical boundary. (A round footprint
+//!   would want half a cap width, which under the fan left the left and right edges of every
+//!   region unpainted.)
 //!
-//! The spray footprint is modelled as a disc of diameter `width` (as [`crate::render::raster`] and
-//! the simulator draw it), so each span is shortened by `inset` at both ends, by default half a
-//! cap width: at a vertical edge the paint then ends on the boundary (with 50% overlap the round
-//! ends of stacked lines leave scallops under 2 mm deep). A flat fan whose footprint is a segment
-//! across the line would want `--inset 0`. A span left shorter than `min_length` is painted with
-//! a centred line of `min_length` when it is at least `thin` wide (0.8 cap widths by default:
-//! some paint lands outside such narrow parts, in exchange for covering them) and at least
-//! `min_length` long (so the line never reaches past the span), and dropped otherwise: parts of
-//! a region narrower than that are not painted.
+//! # Slanted edges
+//! A line paints a band, but its span is found at one height: where the boundary is slanted, the
+//! band's end pokes out on one side of the line and falls short on the other (a staircase along
+//! the edge). To balance the two, a line's span is the intersection of the spans at its own
+//! height and at `band` above and below it. For flat band ends the gaps and the overspill of the
+//! staircase come out equal (about `spacing x cos(slope) / 8` each per metre of edge) with
+//! `band = (band width - spacing) / 2`: the part of a band that a neighbour also paints is then
+//! not allowed out; that is the default.
+//!
+//! A span left shorter than `min_length` after the inset is painted with a centred line of
+//! `min_length` when it is at least `thin` wide (0.8 cap widths by default: some paint lands
+//! outside such narrow parts, in exchange for covering them) and at least `min_length` long (so
+//! the line never reaches past the span), and dropped otherwise: parts of a region narrower than
+//! that are not painted.
 //!
 //! # Order and ids
 //! The spans of consecutive scanlines are grouped into monotone *columns* (a boustrophedon cell
@@ -67,16 +78,18 @@
 //! let (out, stats) = run(doc, &Options::default(), &mut Collect::new()).unwrap();
 //! assert_eq!(stats.paths, 19);
 //! assert!(out.regions.is_empty());
-//! // 1 m tall, 0.1 m cap, 0.05 m spacing: 19 lines from y = 0.05 to 0.95, ends 0.05 m inside.
+//! // 1 m tall, 0.1 m fan, 0.05 m spacing: 19 lines from y = 0.05 to 0.95, their straight ends
+//! // half the fan's thickness (3 mm) inside.
 //! assert_eq!(out.paths.len(), 19);
 //! assert_eq!(out.paths[0].id, "r0.0");
-//! assert_eq!(out.paths[0].points, vec![[0.05, 0.05], [0.95, 0.05]]);
-//! assert_eq!(out.paths[1].points, vec![[0.95, 0.1], [0.05, 0.1]]);
+//! let [a, b] = [out.paths[0].points[0], out.paths[0].points[1]];
+//! assert!((a[0] - 0.003).abs() < 1e-4 && (b[0] - 0.997).abs() < 1e-4 && a[1] == 0.05);
 //! ```
 
 use crate::args;
 use crate::doc::{Cap, Document, FillRule, Path, Point, Region, Role};
 use crate::error::{Error, Result, Warning};
+use crate::footprint::Footprint;
 use crate::plan::Stage;
 use crate::report::Report;
 use rstar::RTree;
@@ -84,14 +97,12 @@ use rstar::primitives::GeomWithData;
 use std::collections::HashSet;
 use std::fmt;
 
-/// Default wide-cap spray width, metres: a typical flat fan cap at the drone's standoff.
+/// Default wide-cap spray width, metres: the seed's flat fan at the plans' standoff
+/// ([`crate::footprint::Caps::SEED`] at [`crate::footprint::STANDOFF`]).
 pub const DEFAULT_CAP_WIDTH: f64 = 0.10;
 /// Default overlap of neighbouring lines, as a fraction of the cap width: each pass half covers
 /// the last, the usual rule for an even spray coat (and it halves the staircase at slanted edges).
 pub const DEFAULT_OVERLAP: f64 = 0.5;
-/// Default inset of line ends as a fraction of the cap width: the round footprint's radius, so
-/// that at a vertical edge the paint ends on the boundary.
-pub const DEFAULT_INSET: f64 = 0.5;
 /// Default narrowest span still painted (with a short centred line), as a fraction of the cap
 /// width (measured on the corpus, see docs/benchmarks.md: it trades some paint outside narrow
 /// parts for their coverage).
@@ -120,10 +131,12 @@ pub struct Options {
     /// Overlap of neighbouring lines, fraction of the cap width in [0, 1).
     #[arg(long, value_name = "FRACTION", default_value_t = DEFAULT_OVERLAP, value_parser = args::non_negative)]
     pub overlap: f64,
-    /// Distance between lines, metres [default: cap width x (1 - overlap), 0.05].
+    /// Distance between lines, metres [default: the band the vertical fan paints across the hatch
+    /// (cap width x cos(angle)) x (1 - overlap), 0.05].
     #[arg(long, value_name = "M", value_parser = args::positive_metres)]
     pub spacing: Option<f64>,
-    /// Hatch direction, degrees counter-clockwise from horizontal (radians inside the code).
+    /// Hatch direction, degrees counter-clockwise from horizontal, within ±60 (radians inside the
+    /// code): the fan stays vertical, so it paints cap width x cos(angle) across each line.
     #[arg(long, value_name = "DEG", default_value = "0", value_parser = args::degrees, allow_negative_numbers = true)]
     pub angle: f64,
     /// Crossings closer than this are merged (no stray dots from slivers), metres.
@@ -132,7 +145,8 @@ pub struct Options {
     /// Shortest fill line kept, metres.
     #[arg(long, value_name = "M", default_value_t = DEFAULT_MIN_LENGTH, value_parser = args::positive_metres)]
     pub min_length: f64,
-    /// How far line ends stay inside the boundary, metres [default: half the cap width, 0.05].
+    /// How far line ends stay inside the boundary, metres [default: half the fan's thickness along
+    /// the line, 0.003 for horizontal lines].
     #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub inset: Option<f64>,
     /// Narrowest part of a region still painted (with a short centred line), metres [default: 0.8 x
@@ -140,7 +154,7 @@ pub struct Options {
     #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub thin: Option<f64>,
     /// Half-height of the band of sub-scanlines whose spans are intersected, metres; `None` is
-    /// `(cap_width - spacing) / 4` (see the module docs). Not a flag.
+    /// `(band width - spacing) / 2` (see the module docs). Not a flag.
     #[arg(skip)]
     pub band: Option<f64>,
     /// Also stroke each region's boundary with the thin cap, just inside it.
@@ -207,14 +221,32 @@ impl fmt::Display for Stats {
 }
 
 impl Options {
-    /// The distance between neighbouring lines, metres.
-    pub fn spacing(&self) -> f64 {
-        self.spacing.unwrap_or(self.cap_width * (1.0 - self.overlap))
+    /// The wide cap's footprint: the seed's flat vertical fan painting `cap_width`.
+    pub fn footprint(&self) -> Footprint {
+        Footprint::of(Cap::Wide, self.cap_width)
     }
 
-    /// How far line ends stay inside the boundary, metres.
+    /// The band one line paints across its motion, metres: the vertical fan's width x
+    /// `cos(angle)` plus its thickness x `sin(angle)`.
+    pub fn band_width(&self) -> f64 {
+        self.footprint().band(self.angle)
+    }
+
+    /// The distance between neighbouring lines, metres.
+    pub fn spacing(&self) -> f64 {
+        self.spacing.unwrap_or(self.band_width() * (1.0 - self.overlap))
+    }
+
+    /// How far line ends stay inside the boundary, metres: half the fan's thickness, measured
+    /// along the line (`thickness / (2 cos(angle))`), so that at a vertical edge the fan's straight
+    /// edge stops on it.
     pub fn inset(&self) -> f64 {
-        self.inset.unwrap_or(self.cap_width * DEFAULT_INSET)
+        self.inset.unwrap_or_else(|| {
+            let Footprint::Bar { thickness, .. } = self.footprint() else {
+                unreachable!("the wide cap's footprint is a bar")
+            };
+            thickness / (2.0 * self.angle.cos().abs().max(0.5))
+        })
     }
 
     /// Narrowest span painted, metres.
@@ -222,11 +254,11 @@ impl Options {
         self.thin.unwrap_or(self.cap_width * DEFAULT_THIN)
     }
 
-    /// Half-height of the band over which a line's span is intersected, metres: `(cap_width -
-    /// spacing) / 4` (at least 0) unless set.
+    /// Half-height of the band over which a line's span is intersected, metres: `(band width -
+    /// spacing) / 2` (at least 0) unless set.
     pub fn band(&self) -> f64 {
         self.band
-            .unwrap_or(((self.cap_width - self.spacing()) / 4.0).max(0.0))
+            .unwrap_or(((self.band_width() - self.spacing()) / 2.0).max(0.0))
     }
 
     /// Checks that the options make sense; errors are usage errors.
@@ -259,6 +291,15 @@ impl Options {
         positive(self.spacing(), "--spacing")?;
         if !self.angle.is_finite() {
             return Err(Error::Usage("--angle must be finite".into()));
+        }
+        // Lines more than 60 degrees from horizontal: the vertical fan paints less than half its
+        // width across them.
+        if self.angle.cos().abs() < 0.5 - 1e-9 {
+            return Err(Error::Usage(format!(
+                "--angle {:.1}: the wide cap's fan is vertical, so it paints only {:.0}% of its width across                  lines at that angle; use an angle within ±60 degrees",
+                self.angle.to_degrees(),
+                100.0 * self.band_width() / self.cap_width
+            )));
         }
         non_negative(self.min_gap, "--min-gap")?;
         positive(self.min_length, "--min-length")?;
@@ -295,13 +336,13 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
     if doc.regions.is_empty() {
         return Ok((doc, stats));
     }
-    if opts.spacing() > opts.cap_width {
+    if opts.spacing() > opts.band_width() + 1e-12 {
         report.warn(Warning::new(
             "--spacing",
             format!(
-                "lines {} m apart with a {} m cap leave unpainted stripes between them",
+                "lines {} m apart with a {:.3} m band across them leave unpainted stripes between them",
                 opts.spacing(),
-                opts.cap_width
+                opts.band_width()
             ),
         ));
     }
@@ -418,7 +459,7 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
             opts.spacing()
         )));
     }
-    let ys = scanlines(b[1], b[3], opts.cap_width / 2.0, opts.spacing());
+    let ys = scanlines(b[1], b[3], opts.band_width() / 2.0, opts.spacing());
     let raw = banded_spans(&rings, region.fill_rule, &ys, opts.band(), opts.min_gap);
     let inset = opts.inset();
     let lines: Vec<Vec<(f64, f64)>> = raw
@@ -1081,21 +1122,43 @@ mod tests {
     }
 
     #[test]
-    fn angle_rotates_the_hatch() {
+    fn angle_rotates_the_hatch_and_the_vertical_fan_narrows_the_spacing() {
         let r = region(FillRule::Nonzero, vec![square(0.0, 0.0, 1.0, 1.0)]);
+        let a = 45f64.to_radians();
         let opts = Options {
-            angle: std::f64::consts::FRAC_PI_2,
+            angle: a,
             ..Options::default()
         };
+        opts.check().unwrap();
+        // The vertical fan paints w cos(a) + t sin(a) across a 45 degree line.
+        let Footprint::Bar { thickness, .. } = opts.footprint() else {
+            panic!()
+        };
+        let band = 0.1 * a.cos() + thickness * a.sin();
+        assert!((opts.band_width() - band).abs() < 1e-12);
+        assert!((opts.spacing() - band / 2.0).abs() < 1e-12);
         let (paths, _) = fill_region(&r, &opts, "regions[0]").unwrap();
-        assert_eq!(paths.len(), 19);
         for p in &paths {
+            let d = [p.end()[0] - p.start()[0], p.end()[1] - p.start()[1]];
             assert!(
-                (p.start()[0] - p.end()[0]).abs() < 1e-9,
-                "vertical lines: {:?}",
+                (d[0].abs() - d[1].abs()).abs() < 1e-3,
+                "45 degree lines: {:?}",
                 p.points
             );
         }
+        // Near vertical lines the fan would paint little more than its thickness: refused.
+        let steep = Options {
+            angle: 61f64.to_radians(),
+            ..Options::default()
+        };
+        let e = steep.check().unwrap_err().to_string();
+        assert!(e.contains("--angle 61.0") && e.contains("vertical"), "{e}");
+        Options {
+            angle: 180f64.to_radians(),
+            ..Options::default()
+        }
+        .check()
+        .unwrap();
     }
 
     #[test]

@@ -38,8 +38,13 @@
 //!
 //! # Paint and flights
 //! Paint flows only while the valve is open: `flow * len(points) / v` grams per path (`flow` by
-//! cap: `flow` for thin caps, `fill_flow` for wide ones). Flights are cut greedily in drawing
-//! order: a flight holds one colour, never splits a path, and ends when the next path would
+//! cap: `flow` for thin caps, `fill_flow` for wide ones). A flight carries one can with one cap,
+//! and a cap swap means landing, so first, within each run of consecutive paths of one colour,
+//! the wide-cap paths are moved (in their order) before the thin-cap ones: fills under strokes,
+//! one cap swap per colour that uses both caps, and no change to the picture (only paint of the
+//! same colour is reordered; no other colour is painted in between). Then flights are cut
+//! greedily in drawing order: a flight holds one colour and one cap, never splits a path, and
+//! ends when the next path would
 //! exceed the battery budget (`flight_minutes - reserve_minutes`, including the flight back to
 //! the home point and the landing) or the paint left in the can. A flight starts with the can of
 //! its colour opened last if that still holds enough for its first path (after a battery change,
@@ -475,7 +480,9 @@ pub struct FlightSummary {
     pub painted_m: f64,
     /// Flight time, minutes.
     pub minutes: f64,
-    /// What ended the flight: `battery`, `can`, `colour` or `last`.
+    /// The cap on the can.
+    pub cap: Cap,
+    /// What ended the flight: `battery`, `can`, `colour`, `cap` or `last`.
     pub limit: Limit,
 }
 
@@ -509,6 +516,8 @@ pub struct Summary {
     pub flight_count: usize,
     /// Total cans opened.
     pub cans: usize,
+    /// Times the crew changes the cap between consecutive flights of one colour (landing for it).
+    pub cap_swaps: usize,
     /// Time in the air over all flights, minutes.
     pub air_minutes: f64,
     /// Time with the valve open, minutes.
@@ -535,13 +544,14 @@ impl Summary {
     /// The summary as lines of text for stderr.
     pub fn lines(&self) -> Vec<String> {
         let mut out = vec![format!(
-            "{}, {:.1} m painted, {:.0} g of paint, {}, {}, {:.1} min in the air \
+            "{}, {:.1} m painted, {:.0} g of paint, {}, {}, {}, {:.1} min in the air \
              ({:.1} min painting; {:.0} min with battery changes)",
             count(self.paths, "path"),
             self.painted_m,
             self.paint_g,
             count(self.flight_count, "flight"),
             count(self.cans, "can"),
+            count(self.cap_swaps, "cap swap"),
             self.air_minutes,
             self.painting_minutes,
             self.day_minutes
@@ -559,13 +569,17 @@ impl Summary {
         }
         for (i, f) in self.flights.iter().enumerate() {
             out.push(format!(
-                "flight {}: paths {}..{}, {} can {}{}, {:.0} g, {:.1} m, {:.1} min (ends: {})",
+                "flight {}: paths {}..{}, {} can {}{}, {} cap, {:.0} g, {:.1} m, {:.1} min (ends: {})",
                 i + 1,
                 f.paths[0],
                 f.paths[1],
                 f.color,
                 f.can,
                 if f.fresh_can { " (fresh)" } else { "" },
+                match f.cap {
+                    Cap::Thin => "thin",
+                    Cap::Wide => "wide",
+                },
                 f.paint_g,
                 f.painted_m,
                 f.minutes,
@@ -765,6 +779,7 @@ pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(D
     }
     let mut adj = Adjusted::default();
     let area = Area::of(&doc, p.min_height);
+    caps_together(&mut doc);
     report.start("planning paths", doc.paths.len() as u64);
     for (i, path) in doc.paths.iter_mut().enumerate() {
         plan_path(path, &format!("paths[{i}]"), p, area.as_ref(), &mut adj)?;
@@ -804,6 +819,27 @@ pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(D
     }
     let summary = summarise(&doc, p, fsum, &adj);
     Ok((doc, summary))
+}
+
+/// Within each run of consecutive same-colour paths, moves the wide-cap paths before the
+/// thin-cap ones, each group in its order (see the module docs).
+fn caps_together(doc: &mut Document) {
+    let paths = std::mem::take(&mut doc.paths);
+    let mut out = Vec::with_capacity(paths.len());
+    let mut run: Vec<Path> = Vec::new();
+    let flush = |run: &mut Vec<Path>, out: &mut Vec<Path>| {
+        let (wide, thin): (Vec<Path>, Vec<Path>) = run.drain(..).partition(|p| p.cap == Cap::Wide);
+        out.extend(wide);
+        out.extend(thin);
+    };
+    for p in paths {
+        if run.last().is_some_and(|l| l.color != p.color) {
+            flush(&mut run, &mut out);
+        }
+        run.push(p);
+    }
+    flush(&mut run, &mut out);
+    doc.paths = out;
 }
 
 /// [`run`] with the warnings returned in a list: for callers without a reporter.
@@ -1080,6 +1116,9 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             if next.color != color {
                 break Limit::Colour;
             }
+            if next.cap != first.cap {
+                break Limit::Cap;
+            }
             let t_next = t + transit_time(pos, flown_start(next), p) + times[j];
             if t_next + back(flown_end(next)) > budget {
                 break Limit::Battery;
@@ -1133,16 +1172,26 @@ fn summarise(doc: &Document, p: &Params, info: Vec<FlightInfo>, adj: &Adjusted) 
         c.paint_g += paint_g(path, p);
     }
     let mut flights = Vec::new();
+    // A cap swap: a flight continues a colour's open can with the other cap on it (a fresh can
+    // gets the right cap when it is opened).
+    let mut can_cap: BTreeMap<Color, Cap> = BTreeMap::new();
+    let mut cap_swaps = 0;
     for (f, inf) in doc.flights.iter().zip(&info) {
         if let Some(c) = colors.iter_mut().find(|c| c.color == f.color) {
             c.flights += 1;
             c.cans = c.cans.max(inf.can);
         }
+        let cap = doc.paths[f.paths[0]].cap;
+        if !inf.fresh && can_cap.get(&f.color).is_some_and(|&c| c != cap) {
+            cap_swaps += 1;
+        }
+        can_cap.insert(f.color, cap);
         flights.push(FlightSummary {
             paths: f.paths,
             color: f.color,
             can: inf.can,
             fresh_can: inf.fresh,
+            cap,
             paint_g: f.paint_g,
             painted_m: doc.paths[f.paths[0]..f.paths[1]].iter().map(Path::length).sum(),
             minutes: f.time_s / 60.0,
@@ -1162,6 +1211,7 @@ fn summarise(doc: &Document, p: &Params, info: Vec<FlightInfo>, adj: &Adjusted) 
         paint_g: colors.iter().map(|c| c.paint_g).sum(),
         flight_count: doc.flights.len(),
         cans: colors.iter().map(|c| c.cans).sum(),
+        cap_swaps,
         air_minutes: air_s / 60.0,
         painting_minutes: painting_s / 60.0,
         day_minutes: air_s / 60.0 + swaps * p.swap_minutes,
@@ -1409,6 +1459,44 @@ mod tests {
         for f in &out.flights {
             assert!(f.time_s <= params.budget_s());
         }
+    }
+
+    #[test]
+    fn one_cap_per_flight_with_the_wide_paths_of_a_colour_first() {
+        let red = Color([200, 0, 0]);
+        let mut d = Document::default();
+        // Black: thin, wide, thin, wide (as sort-paths may leave them); then red, thin only.
+        for (k, cap) in [Cap::Thin, Cap::Wide, Cap::Thin, Cap::Wide]
+            .into_iter()
+            .enumerate()
+        {
+            d.paths
+                .push(line(&format!("b{k}"), Color::BLACK, cap, 0.0, k as f64, 2.0, 0.5));
+        }
+        d.paths.push(line("r0", red, Cap::Thin, 0.0, 5.0, 2.0, 0.5));
+        let (out, s, _) = plan(d, &Params::default()).unwrap();
+        let ids: Vec<&str> = out.paths.iter().map(|p| p.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            ["b1", "b3", "b0", "b2", "r0"],
+            "wide first within the colour, in order"
+        );
+        assert_eq!(out.flights.len(), 3);
+        assert_eq!(out.flights[0].paths, [0, 2]);
+        assert_eq!(out.flights[0].limit, Some(Limit::Cap));
+        for f in &out.flights {
+            let caps: std::collections::BTreeSet<_> = out.paths[f.paths[0]..f.paths[1]]
+                .iter()
+                .map(|p| p.cap == Cap::Wide)
+                .collect();
+            assert_eq!(caps.len(), 1, "one cap per flight");
+        }
+        assert_eq!(
+            s.cap_swaps, 1,
+            "black's can changes cap once; red's fresh can gets its own"
+        );
+        assert_eq!((s.flights[0].cap, s.flights[1].cap), (Cap::Wide, Cap::Thin));
+        assert!(!s.flights[1].fresh_can, "the same can, another cap");
     }
 
     #[test]

@@ -6,7 +6,9 @@
 //!   origin, filled with `wall.background` when known, with a grey outline);
 //! - regions, shaded: their colour at 35 % opacity, by their fill rule, with a thin outline;
 //! - lead-ins and lead-outs as thin orange lines (`#ff7f00`), under the paths;
-//! - paths in their colour and width (round ends for the `thin` cap, flat for `wide`), in drawing
+//! - paths in their colour as their cap paints them ([`crate::footprint`], the simulator's
+//!   model): the thin cap's round-ended line of its width, the wide cap's flat vertical fan as the
+//!   bars it sweeps (a band with straight ends moving sideways, a thin line moving up), in drawing
 //!   order. The drawing order is shown as saturation: path `i` of `n` is its colour mixed with
 //!   white, from 30 % colour for the first path to full colour for the last, so early paths look
 //!   pale and later ones cover them at full strength;
@@ -551,6 +553,23 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
         } else {
             pale(p.color, f).to_string()
         };
+        if p.cap == Cap::Wide && p.role != Role::Erase {
+            // The wide cap's flat vertical fan: the bars it sweeps (crate::footprint), as filled
+            // polygons, so a slanted or vertical wide line shows what the fan really paints.
+            let fp = crate::footprint::Footprint::of_path(p);
+            let mut pts = p.points.clone();
+            if p.closed && pts.len() > 2 {
+                pts.push(pts[0]);
+            }
+            if let Some(polys) = crate::footprint::sweep(&pts, &fp) {
+                let _ = write!(s, "<path fill=\"{colour}\" stroke=\"none\" d=\"");
+                for poly in &polys {
+                    polyline(&mut s, &view, poly, true);
+                }
+                s.push_str("\"/>\n");
+                continue;
+            }
+        }
         let _ = write!(s, "<path stroke=\"{colour}\" stroke-width=\"");
         num(&mut s, width);
         let _ = write!(s, "\"{cap} d=\"");

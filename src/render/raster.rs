@@ -2,10 +2,13 @@
 //! with reference renderings) and for the PNG of the painted result.
 //!
 //! A [`Frame`] maps wall metres (y up) to pixels (y down). Paths are drawn along their painted
-//! `points` at their `width` with round caps and joins (the shape a round spray cap paints);
+//! `points` with their cap's footprint ([`crate::footprint`], the simulator's too): the thin cap
+//! as a line of its `width` with round ends and joins, the wide cap's vertical flat fan as the bar
+//! it sweeps (a band `width` tall with straight ends moving sideways, a thin line moving up);
 //! regions are filled by their fill rule. Anti-aliasing is off in masks so that counts are exact.
 
 use crate::doc::{Document, FillRule, Path, Point, Region};
+use crate::footprint::{Footprint, sweep};
 use resvg::tiny_skia::{
     self, FillRule as SkFillRule, LineCap, LineJoin, Paint, PathBuilder, Pixmap, Stroke, Transform,
 };
@@ -122,26 +125,52 @@ fn polyline(frame: &Frame, points: &[Point], close: bool) -> Option<tiny_skia::P
     pb.finish()
 }
 
-/// Draws one path's painted points at its width with round caps.
+/// Draws one path as its cap paints it ([`Footprint::of_path`]).
 pub fn stroke_path(pixmap: &mut Pixmap, frame: &Frame, path: &Path, paint: &Paint) {
-    let Some(sk) = polyline(frame, &path.points, path.closed) else {
+    let mut pts = path.points.clone();
+    if path.closed && pts.len() > 2 {
+        pts.push(pts[0]);
+    }
+    paint_footprint(pixmap, frame, &pts, &Footprint::of_path(path), paint);
+}
+
+/// Paints `fp` swept along `points`: a disc as a round-capped, round-joined stroke of its
+/// diameter; a bar as the convex polygons it sweeps ([`sweep`]).
+pub fn paint_footprint(pixmap: &mut Pixmap, frame: &Frame, points: &[Point], fp: &Footprint, paint: &Paint) {
+    if let Some(polys) = sweep(points, fp) {
+        for poly in &polys {
+            fill_polygon(pixmap, frame, poly, paint);
+        }
+        return;
+    }
+    let Footprint::Disc { diameter } = *fp else {
+        return;
+    };
+    let Some(sk) = polyline(frame, points, false) else {
         return;
     };
     let stroke = Stroke {
-        width: ((path.width * frame.px_per_m) as f32).max(0.5),
+        width: ((diameter * frame.px_per_m) as f32).max(0.5),
         line_cap: LineCap::Round,
         line_join: LineJoin::Round,
         ..Stroke::default()
     };
     if sk.bounds().width() == 0.0 && sk.bounds().height() == 0.0 {
         // A dot: tiny-skia does not cap zero-length lines; paint the round cap as a circle.
-        let (x, y) = frame.to_px(path.points[0]);
+        let (x, y) = frame.to_px(points[0]);
         if let Some(c) = PathBuilder::from_circle(x, y, stroke.width / 2.0) {
             pixmap.fill_path(&c, paint, SkFillRule::Winding, Transform::identity(), None);
         }
         return;
     }
     pixmap.stroke_path(&sk, paint, &stroke, Transform::identity(), None);
+}
+
+/// Fills one polygon (wall metres).
+pub fn fill_polygon(pixmap: &mut Pixmap, frame: &Frame, poly: &[Point], paint: &Paint) {
+    if let Some(sk) = polyline(frame, poly, true) {
+        pixmap.fill_path(&sk, paint, SkFillRule::Winding, Transform::identity(), None);
+    }
 }
 
 /// Fills a region by its fill rule.
@@ -180,6 +209,47 @@ pub fn paths_mask(frame: &Frame, paths: &[&Path]) -> Mask {
         stroke_path(&mut pm, frame, p, &paint);
     }
     Mask::from_alpha(&pm)
+}
+
+/// The pixels that `draw` paints (with an opaque, aliased paint) on an empty frame.
+pub fn mask_with(frame: &Frame, draw: impl FnOnce(&mut Pixmap, &Paint)) -> Mask {
+    let mut pm = frame.pixmap();
+    draw(&mut pm, &mask_paint());
+    Mask::from_alpha(&pm)
+}
+
+/// Paints a paint log: consecutive samples of one burst (at most `max_gap` seconds apart) as the
+/// area their footprints sweep between them, lone samples as their footprint.
+pub fn paint_samples(
+    pixmap: &mut Pixmap,
+    frame: &Frame,
+    samples: &[crate::doc::paint_log::PaintSample],
+    max_gap: f64,
+    paint: &dyn Fn(crate::doc::Color) -> Paint<'static>,
+) {
+    let pt = |s: &crate::doc::paint_log::PaintSample| [s.x, s.y];
+    for (k, s) in samples.iter().enumerate() {
+        let fp = s.footprint();
+        let next = samples
+            .get(k + 1)
+            .filter(|n| n.t - s.t <= max_gap && n.color == s.color);
+        let p = paint(s.color);
+        match next {
+            Some(n) => match (fp, n.footprint()) {
+                (Footprint::Disc { diameter: a }, Footprint::Disc { diameter: b }) => {
+                    let fp = Footprint::Disc {
+                        diameter: 0.5 * (a + b),
+                    };
+                    paint_footprint(pixmap, frame, &[pt(s), pt(n)], &fp, &p);
+                }
+                (fa, fb) => match crate::footprint::sweep_between(pt(s), &fa, pt(n), &fb) {
+                    Some(poly) => fill_polygon(pixmap, frame, &poly, &p),
+                    None => paint_footprint(pixmap, frame, &[pt(s), pt(n)], &fa, &p),
+                },
+            },
+            None => paint_footprint(pixmap, frame, &[pt(s)], &fp, &p),
+        }
+    }
 }
 
 /// The pixels inside a region.
@@ -239,6 +309,46 @@ mod tests {
         // 1 m x 5 cm plus two round caps of radius 2.5 cm.
         let expected = (0.05 + std::f64::consts::PI * 0.025 * 0.025) * 200.0 * 200.0;
         assert!((area_px / expected - 1.0).abs() < 0.03, "{area_px} vs {expected}");
+    }
+
+    #[test]
+    fn the_wide_cap_paints_a_band_with_straight_ends_sideways_and_a_thin_line_upwards() {
+        let frame = Frame::around([0.0, 0.0, 1.0, 1.0], 500.0, 0.1);
+        let side = Path::new(
+            "s",
+            Role::Fill,
+            Color::BLACK,
+            Cap::Wide,
+            0.1,
+            vec![[0.0, 0.5], [1.0, 0.5]],
+        );
+        let px = 1.0 / (500.0 * 500.0);
+        let a = paths_mask(&frame, &[&side]).count() as f64 * px;
+        // 1 m (plus a fan thickness of 6 mm) by 10 cm: no round ends.
+        assert!((a - 0.1 * 1.006).abs() < 0.002, "{a}");
+        let up = Path::new(
+            "u",
+            Role::Fill,
+            Color::BLACK,
+            Cap::Wide,
+            0.1,
+            vec![[0.5, 0.0], [0.5, 1.0]],
+        );
+        let a = paths_mask(&frame, &[&up]).count() as f64 * px;
+        // 6 mm is 3 px here: the aliased mask rounds it to whole pixels.
+        assert!(
+            (a - 0.006 * 1.1).abs() < 0.0025,
+            "moving up paints the fan's thickness: {a}"
+        );
+        let thin = Path::new(
+            "t",
+            Role::Stroke,
+            Color::BLACK,
+            Cap::Thin,
+            0.1,
+            vec![[0.5, 0.0], [0.5, 1.0]],
+        );
+        assert!(paths_mask(&frame, &[&thin]).count() as f64 * px > 0.1);
     }
 
     #[test]

@@ -26,15 +26,6 @@ pub fn numbers(s: &str, flag: &str, n: usize) -> Result<Vec<f64>> {
     Ok(v)
 }
 
-/// The full spray cone angle `deg` (degrees, `--spray-angle`) in radians: above 0, below 170.
-pub fn spray_angle(deg: f64) -> Result<f64> {
-    let angle = positive(deg, "spray-angle")?;
-    if angle >= 170.0 {
-        return Err(Error::Usage("--spray-angle must be below 170 degrees".into()));
-    }
-    Ok(angle.to_radians())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -76,20 +67,6 @@ mod tests {
         assert_eq!(
             usage(numbers("1,inf", "valve-latency", 2)),
             "--valve-latency 1,inf: expected 2 comma-separated numbers"
-        );
-    }
-
-    #[test]
-    fn spray_angle_is_converted_and_bounded() {
-        assert!((spray_angle(90.0).unwrap() - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
-        assert!(spray_angle(169.9).is_ok());
-        assert_eq!(
-            usage(spray_angle(170.0)),
-            "--spray-angle must be below 170 degrees"
-        );
-        assert_eq!(
-            usage(spray_angle(-5.0)),
-            "--spray-angle must be a number > 0, not -5"
         );
     }
 }

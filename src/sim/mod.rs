@@ -14,7 +14,8 @@
 //!   wash, the ground.
 //! - [`sensors`]: positioning (50 Hz, 5 mm, 40 ms late) and LiDAR (7 Hz) with noise and latency.
 //! - [`power`]: battery with voltage sag, paint can, valve with latency and jitter.
-//! - [`paint`]: nozzle geometry, line width with standoff, paint log and the wall image.
+//! - [`paint`]: the nozzle's true pose, the cap's footprint with the standoff, range, transfer
+//!   and drift, the paint log and the wall image.
 //! - [`fault`]: the fault timeline.
 //! - [`autopilot`]: the ArduPilot state machine: boot, modes, arming, commands, setpoints,
 //!   RC, parameters, failsafes, telemetry; its own unit tests.
@@ -102,6 +103,8 @@ pub struct Config {
     pub wash_peak: f64,
     /// Wall wash decay length, m.
     pub wash_length: f64,
+    /// Distance over which the propellers' downwash fades beyond the front discs' edge, m.
+    pub downwash_length: f64,
     /// Battery capacity, Ah.
     pub battery_ah: f64,
     /// Battery cells in series.
@@ -163,6 +166,7 @@ impl Default for Config {
             gust_time: 2.0,
             wash_peak: 0.6,
             wash_length: 0.25,
+            downwash_length: 0.1,
             battery_ah: 10.0,
             battery_cells: 6,
             battery_resistance: 0.03,
@@ -200,7 +204,7 @@ impl Config {
 
     /// Refuses values the simulation cannot run with, naming the `sim` flag that sets each:
     /// a step above 0.05 s, non-positive rates and sizes, a start closer to the wall than the
-    /// airframe radius, an unordered valve latency, a spray cone of 170 degrees or more, a
+    /// reach of its guard, an unordered valve latency, a
     /// valve servo that drives a motor (1-6), equal pressed and released PWMs and a `--param`
     /// that is not `NAME=VALUE` of a served parameter.
     pub fn check(&self) -> Result<()> {
@@ -215,11 +219,11 @@ impl Config {
         positive(self.gust_time, "gust-time")?;
         positive(self.airframe.mass, "mass")?;
         positive(self.airframe.att_tau, "att-tau")?;
-        positive(self.airframe.radius, "radius")?;
-        if self.start[2] <= self.airframe.radius {
+        let front = self.airframe.rig.guard_front();
+        if self.start[2] <= front {
             return Err(Error::Usage(format!(
-                "--start: d = {} m puts the drone against the wall (radius {} m)",
-                self.start[2], self.airframe.radius
+                "--start: d = {} m puts the drone against the wall (its guard reaches {front:.3} m ahead)",
+                self.start[2]
             )));
         }
         positive(self.battery_ah, "battery-ah")?;
@@ -234,10 +238,6 @@ impl Config {
         let (min, max) = self.valve_latency;
         if !(min >= 0.0 && max >= min) {
             return Err(Error::Usage("--valve-latency: expected 0 <= MIN <= MAX".into()));
-        }
-        positive(self.nozzle.angle.to_degrees(), "spray-angle")?;
-        if self.nozzle.angle >= 170f64.to_radians() {
-            return Err(Error::Usage("--spray-angle must be below 170 degrees".into()));
         }
         if !(7..=16).contains(&self.spray_servo) {
             return Err(Error::Usage(
@@ -562,12 +562,8 @@ impl Sim {
         };
         let before = self.body.pos;
         let af = self.cfg.airframe.clone();
-        let wash = physics::wall_wash(
-            self.body.pos[2],
-            af.radius,
-            self.cfg.wash_peak,
-            self.cfg.wash_length,
-        );
+        let gap = physics::guard_gap(&af.rig, &self.pose());
+        let wash = physics::wall_wash(gap, self.cfg.wash_peak, self.cfg.wash_length);
         let ground = self.cfg.start[1];
         let impact = self.body.step(&af, &control, wind, wash, ground, dt);
         if !self.body.on_ground {
@@ -586,10 +582,10 @@ impl Sim {
         {
             self.crash_now(format!("hit the ground at {v:.1} m/s"));
         }
-        if self.body.pos[2] < self.cfg.airframe.radius && self.crash.is_none() {
+        if self.crash.is_none() && physics::guard_gap(&self.cfg.airframe.rig, &self.pose()) < 0.0 {
             self.crash_now(format!(
-                "touched the wall (propellers {:.2} m from the centre, centre {:.2} m from the wall)",
-                self.cfg.airframe.radius, self.body.pos[2]
+                "the propeller guard touched the wall (centre {:.3} m from the wall)",
+                self.body.pos[2]
             ));
         }
         self.transmit();
@@ -677,26 +673,59 @@ impl Sim {
             self.painting = false;
             return;
         }
-        let Some(hit) = self.cfg.nozzle.hit(self.body.pos, self.body.yaw) else {
+        let air = physics::add(self.wind_now, [0.0, -self.downwash(), 0.0]);
+        let Some(hit) = self.cfg.nozzle.hit(&self.pose(), air) else {
             self.wasted += self.can.flow * dt * fraction;
             self.painting = false;
             return;
         };
+        self.wasted += self.can.flow * dt * fraction * (1.0 - hit.transfer);
         if !self.painting || self.t + 1e-9 >= self.next_paint {
             let continues = self.painting;
+            let (thickness, angle) = match hit.footprint {
+                crate::footprint::Footprint::Bar { thickness, angle, .. } => (Some(thickness), Some(angle)),
+                crate::footprint::Footprint::Disc { .. } => (None, None),
+            };
             self.wall.add(
                 PaintSample {
                     t: self.t,
                     x: hit.x,
                     y: hit.y,
-                    width: hit.width,
+                    width: hit.width(),
                     color: self.cfg.color,
+                    cap: self.cfg.nozzle.cap,
+                    thickness,
+                    angle,
+                    flow: Some(self.can.flow * fraction * hit.transfer),
                 },
                 continues,
             );
             self.next_paint = self.t + 1.0 / self.cfg.paint_rate;
         }
         self.painting = true;
+    }
+
+    /// The body's true pose.
+    pub fn pose(&self) -> paint::Pose {
+        paint::Pose {
+            pos: self.body.pos,
+            roll: self.body.roll,
+            pitch: self.body.pitch,
+            yaw: self.body.yaw,
+        }
+    }
+
+    /// The propellers' downwash where the jet crosses to the wall, m/s (downwards): the rotors'
+    /// induced velocity `sqrt(T / (2 rho A))` over all six discs, fading with the jet's distance
+    /// beyond the front discs' edge over [`Config::downwash_length`].
+    pub fn downwash(&self) -> f64 {
+        let rig = &self.cfg.airframe.rig;
+        let thrust = self.cfg.airframe.mass * self.body.thrust.max(0.0);
+        let area = 6.0 * std::f64::consts::PI * rig.prop * rig.prop;
+        let induced = (thrust / (2.0 * 1.225 * area)).sqrt();
+        let edge = rig.arm * 30f64.to_radians().cos() + rig.prop;
+        let beyond = (self.cfg.nozzle.offset[0] - edge).max(0.0);
+        induced * (-beyond / self.cfg.downwash_length.max(1e-3)).exp()
     }
 
     fn record_trace(&mut self) {
@@ -779,11 +808,7 @@ mod tests {
             boot_time: 0.0,
             valve_latency: (0.0, 0.0),
             spray_servo: 16,
-            start: [0.0, 0.0, 0.46],
-            nozzle: Nozzle {
-                angle: 169.9f64.to_radians(),
-                ..Nozzle::default()
-            },
+            start: [0.0, 0.0, 0.48],
             ..Config::default()
         };
         edges.check().unwrap();
@@ -831,13 +856,12 @@ mod tests {
                 af(|a| a.att_tau = f64::INFINITY),
                 "--att-tau must be a number > 0, not inf",
             ),
-            (af(|a| a.radius = 0.0), "--radius must be a number > 0, not 0"),
             (
                 Config {
                     start: [0.0, 0.0, 0.45],
                     ..d()
                 },
-                "--start: d = 0.45 m puts the drone against the wall (radius 0.45 m)",
+                "--start: d = 0.45 m puts the drone against the wall (its guard reaches 0.476 m ahead)",
             ),
             (
                 Config {
@@ -875,26 +899,6 @@ mod tests {
                     ..d()
                 },
                 "--valve-latency: expected 0 <= MIN <= MAX",
-            ),
-            (
-                Config {
-                    nozzle: Nozzle {
-                        angle: 0.0,
-                        ..Nozzle::default()
-                    },
-                    ..d()
-                },
-                "--spray-angle must be a number > 0, not 0",
-            ),
-            (
-                Config {
-                    nozzle: Nozzle {
-                        angle: 170f64.to_radians(),
-                        ..Nozzle::default()
-                    },
-                    ..d()
-                },
-                "--spray-angle must be below 170 degrees",
             ),
             (
                 Config {

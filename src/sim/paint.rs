@@ -1,93 +1,178 @@
-//! Where the paint lands, how wide the line is, and the painted wall.
+//! Where the paint lands, what it paints, and the painted wall.
 //!
-//! The nozzle sits at a fixed offset from the centre of mass (body frame: forward, right, up)
-//! and sprays along the body's forward axis. Paint lands where that axis meets the wall plane
-//! `d = 0`, if the wall is within the spray's range; the line's width is the spray cone's
-//! diameter there: `min_width + 2 s tan(angle / 2)` at slant distance `s`. A yaw error therefore
-//! both shifts the line along the wall and widens it.
+//! The can's nozzle sits at a fixed offset from the centre of mass (body frame: forward, right,
+//! up; the seed's boom puts it 0.60 m ahead, [`crate::rig::Rig::SEED`]) and sprays along the
+//! body's forward axis, from its **true pose**: the body's roll, pitch and heading move the nozzle
+//! and turn the jet, so a drone tilting to accelerate paints off its centre line. Paint lands
+//! where the jet meets the wall plane `d = 0`:
 //!
-//! The paint log ([`PaintSample`], one JSON object a line, owned by [`crate::doc::paint_log`]) is
-//! the record `score` reads.
+//! - only within [`Nozzle::range`] (0.30 m of slant distance: beyond it the spray is mist), and
+//!   not all of it: the transfer efficiency is 1 up to [`Nozzle::full_transfer`] (0.10 m) and
+//!   falls linearly to 0 at the range; the rest is counted as wasted. The paint log records the
+//!   grams per second landing (`flow`), so a consumer can derive the density (g/m²) from the
+//!   footprint's width and the spot's speed;
+//! - with the cap's footprint at that distance ([`crate::footprint`]): the thin cap's disc, or
+//!   the wide cap's bar, its length along the body's up axis as seen on the wall (a roll turns
+//!   it);
+//! - shifted by the air it crosses: the droplets take `s / jet_speed` to reach the wall, and the
+//!   air's velocity along the wall (the wind, and the propellers' downwash where the jet passes
+//!   near it, see `super::Sim`) carries them that far. Small at 5-10 cm: docs/rig.md has the
+//!   figures.
+//!
+//! The paint log ([`PaintSample`], one JSON object a line) is the record `score` reads.
 
-use crate::doc::{Cap, Color, Path, Role};
+use crate::doc::{Cap, Color};
 use crate::error::{Error, Result};
-use crate::render::raster::{Frame, stroke_path};
+use crate::footprint::{Caps, Footprint};
+use crate::render::raster::{Frame, paint_samples};
 use resvg::tiny_skia::Paint;
 
-/// The spray nozzle.
+/// The spray nozzle and its cap.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Nozzle {
     /// Offset from the centre of mass, body frame `[forward, right, up]`, m.
     pub offset: [f64; 3],
-    /// Full cone angle of the spray, rad.
-    pub angle: f64,
-    /// Width at zero distance, m.
-    pub min_width: f64,
-    /// Farthest slant distance at which paint still makes a line, m.
+    /// The cap on the can.
+    pub cap: Cap,
+    /// The caps' geometry.
+    pub caps: Caps,
+    /// Farthest slant distance at which paint still lands, m.
     pub range: f64,
+    /// Up to this slant distance all the paint lands, m.
+    pub full_transfer: f64,
+    /// Mean speed of the droplets from the nozzle to the wall, m/s.
+    pub jet_speed: f64,
 }
 
 impl Default for Nozzle {
     fn default() -> Self {
         Nozzle {
-            offset: [0.30, 0.0, 0.0],
-            angle: 7.6f64.to_radians(),
-            min_width: 0.004,
-            range: 1.5,
+            offset: crate::rig::Rig::SEED.nozzle,
+            cap: Cap::Thin,
+            caps: Caps::SEED,
+            range: 0.30,
+            full_transfer: 0.10,
+            jet_speed: 25.0,
         }
     }
 }
 
-/// Where a spray axis meets the wall.
+/// The body's pose: position (wall frame) and attitude (roll, pitch; heading in the wall frame).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Pose {
+    /// Centre of mass, wall frame `[x, y, d]`, m.
+    pub pos: [f64; 3],
+    /// Roll, rad.
+    pub roll: f64,
+    /// Pitch, rad.
+    pub pitch: f64,
+    /// Heading in the wall frame (-pi/2 faces the wall), rad.
+    pub yaw: f64,
+}
+
+impl Pose {
+    /// Level at `pos`, heading `yaw`.
+    pub fn level(pos: [f64; 3], yaw: f64) -> Pose {
+        Pose {
+            pos,
+            roll: 0.0,
+            pitch: 0.0,
+            yaw,
+        }
+    }
+
+    /// The body's forward, right and up axes in the wall frame.
+    pub fn axes(&self) -> [[f64; 3]; 3] {
+        let (sr, cr) = self.roll.sin_cos();
+        let (sp, cp) = self.pitch.sin_cos();
+        let (sy, cy) = self.yaw.sin_cos();
+        // NED-like (north = x, east = d, down = -y) rotation yaw-pitch-roll.
+        let fwd = [cy * cp, sy * cp, -sp];
+        let right = [cy * sp * sr - sy * cr, sy * sp * sr + cy * cr, cp * sr];
+        let down = [cy * sp * cr + sy * sr, sy * sp * cr - cy * sr, cp * cr];
+        let wall = |v: [f64; 3]| [v[0], -v[2], v[1]];
+        let up = [-down[0], -down[1], -down[2]];
+        [wall(fwd), wall(right), wall(up)]
+    }
+
+    /// A body-frame offset `[forward, right, up]` as a wall-frame point.
+    pub fn point(&self, offset: [f64; 3]) -> [f64; 3] {
+        let [f, r, u] = self.axes();
+        let mut p = self.pos;
+        for i in 0..3 {
+            p[i] += offset[0] * f[i] + offset[1] * r[i] + offset[2] * u[i];
+        }
+        p
+    }
+}
+
+/// Where the spray lands and what it paints.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Hit {
     /// Wall x, m.
     pub x: f64,
     /// Wall y, m.
     pub y: f64,
-    /// Slant distance from the nozzle, m.
+    /// Slant distance from the nozzle along the jet, m.
     pub standoff: f64,
-    /// Line width, m.
-    pub width: f64,
+    /// The nozzle's distance from the wall, m.
+    pub distance: f64,
+    /// What it paints.
+    pub footprint: Footprint,
+    /// Fraction of the paint that lands.
+    pub transfer: f64,
+}
+
+impl Hit {
+    /// The footprint's width (the disc's diameter, the bar's length), m.
+    pub fn width(&self) -> f64 {
+        match self.footprint {
+            Footprint::Disc { diameter } => diameter,
+            Footprint::Bar { width, .. } => width,
+        }
+    }
 }
 
 impl Nozzle {
-    /// The nozzle's position for a body at `pos` (wall frame) with heading `yaw`.
-    pub fn position(&self, pos: [f64; 3], yaw: f64) -> [f64; 3] {
-        let (s, c) = yaw.sin_cos();
-        let [f, r, u] = self.offset;
-        // NED: north = x, east = d; forward = (cos, sin), right = (-sin, cos).
-        [pos[0] + f * c - r * s, pos[1] + u, pos[2] + f * s + r * c]
+    /// The nozzle's position for a body in `pose`.
+    pub fn position(&self, pose: &Pose) -> [f64; 3] {
+        pose.point(self.offset)
     }
 
-    /// Where the spray lands, if it reaches the wall.
-    pub fn hit(&self, pos: [f64; 3], yaw: f64) -> Option<Hit> {
-        let n = self.position(pos, yaw);
-        let (s, c) = yaw.sin_cos();
-        // The axis must point at the wall (towards -d) and the nozzle must be in front of it.
-        if s >= -1e-6 || n[2] <= 0.0 {
+    /// Where the spray lands from `pose` with the air moving at `air` (wall frame, m/s) between
+    /// the nozzle and the wall, if it reaches the wall.
+    pub fn hit(&self, pose: &Pose, air: [f64; 3]) -> Option<Hit> {
+        let n = self.position(pose);
+        let [a, _, up] = pose.axes();
+        // The jet must point at the wall (towards -d) and the nozzle must be in front of it.
+        if a[2] >= -1e-6 || n[2] <= 0.0 {
             return None;
         }
-        let standoff = n[2] / -s;
-        if standoff > self.range {
+        let s = n[2] / -a[2];
+        if s > self.range {
             return None;
         }
+        let flight = s / self.jet_speed.max(1e-3);
+        let x = n[0] + s * a[0] + air[0] * flight;
+        let y = n[1] + s * a[1] + air[1] * flight;
+        // The fan's length runs along the body's up axis as the wall sees it.
+        let angle = (-up[0]).atan2(up[1]);
+        let transfer = if s <= self.full_transfer {
+            1.0
+        } else {
+            ((self.range - s) / (self.range - self.full_transfer).max(1e-9)).clamp(0.0, 1.0)
+        };
         Some(Hit {
-            x: n[0] + standoff * c,
-            y: n[1],
-            standoff,
-            width: self.width(standoff),
+            x,
+            y,
+            standoff: s,
+            distance: n[2],
+            footprint: self.caps.footprint(self.cap, s, angle),
+            transfer,
         })
-    }
-
-    /// Line width at slant distance `s`, m.
-    pub fn width(&self, s: f64) -> f64 {
-        self.min_width + 2.0 * s * (self.angle / 2.0).tan()
     }
 }
 
-// The paint log is a format of the contract, owned by `doc` (so that `score` does not depend on
-// the simulator); re-exported here for the simulator's code.
 pub use crate::doc::paint_log::{PaintSample, read_log, write_log};
 
 /// Paint on the wall: samples grouped into strokes (one per valve opening).
@@ -108,14 +193,14 @@ impl Wall {
         self.samples.push(s);
     }
 
-    /// Bounds `[min_x, min_y, max_x, max_y]` of the paint, widths included.
+    /// Bounds `[min_x, min_y, max_x, max_y]` of the paint, footprints included.
     pub fn bounds(&self) -> Option<[f64; 4]> {
         let mut it = self.samples.iter();
         let f = it.next()?;
-        let h = f.width / 2.0;
+        let h = f.footprint().reach();
         let mut b = [f.x - h, f.y - h, f.x + h, f.y + h];
         for s in it {
-            let h = s.width / 2.0;
+            let h = s.footprint().reach();
             b = [
                 b[0].min(s.x - h),
                 b[1].min(s.y - h),
@@ -126,7 +211,8 @@ impl Wall {
         Some(b)
     }
 
-    /// The painted wall as PNG bytes: `bounds` (wall metres) at `px_per_m`, on `background`.
+    /// The painted wall as PNG bytes: `bounds` (wall metres) at `px_per_m`, on `background`;
+    /// each stroke swept with its samples' footprints.
     pub fn png(&self, bounds: [f64; 4], px_per_m: f64, background: Color) -> Result<Vec<u8>> {
         let frame = Frame::around(bounds, px_per_m, 0.0);
         let mut pm = resvg::tiny_skia::Pixmap::new(frame.width, frame.height)
@@ -144,35 +230,13 @@ impl Wall {
             .copied()
             .chain([self.samples.len()])
             .collect();
-        for (&a, &b) in self.strokes.iter().zip(&ends) {
-            let stroke = &self.samples[a..b];
+        let colour = |c: Color| {
             let mut paint = Paint::default();
-            let c = stroke[0].color.0;
-            paint.set_color_rgba8(c[0], c[1], c[2], 255);
-            if stroke.len() == 1 {
-                let s = &stroke[0];
-                let p = Path::new(
-                    "",
-                    Role::Stroke,
-                    s.color,
-                    Cap::Thin,
-                    s.width,
-                    vec![[s.x, s.y], [s.x, s.y]],
-                );
-                stroke_path(&mut pm, &frame, &p, &paint);
-            }
-            for w in stroke.windows(2) {
-                let width = 0.5 * (w[0].width + w[1].width);
-                let p = Path::new(
-                    "",
-                    Role::Stroke,
-                    w[1].color,
-                    Cap::Thin,
-                    width,
-                    vec![[w[0].x, w[0].y], [w[1].x, w[1].y]],
-                );
-                stroke_path(&mut pm, &frame, &p, &paint);
-            }
+            paint.set_color_rgba8(c.0[0], c.0[1], c.0[2], 255);
+            paint
+        };
+        for (&a, &b) in self.strokes.iter().zip(&ends) {
+            paint_samples(&mut pm, &frame, &self.samples[a..b], f64::INFINITY, &colour);
         }
         pm.encode_png()
             .map_err(|e| Error::Runtime(format!("cannot encode the wall image: {e}")))
@@ -182,46 +246,95 @@ impl Wall {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::footprint::STANDOFF;
     use std::f64::consts::FRAC_PI_2;
 
+    /// Facing the wall with the nozzle `s` from it.
+    fn facing(s: f64) -> Pose {
+        Pose::level([2.0, 3.0, 0.6 + s], -FRAC_PI_2)
+    }
+
     #[test]
-    fn facing_the_wall_paint_lands_ahead_of_the_nozzle_with_the_cone_width() {
+    fn facing_the_wall_paint_lands_ahead_of_the_nozzle_with_the_cap_footprint() {
         let n = Nozzle::default();
-        let h = n.hit([2.0, 3.0, 0.8], -FRAC_PI_2).unwrap();
+        let h = n.hit(&facing(STANDOFF), [0.0; 3]).unwrap();
         assert!((h.x - 2.0).abs() < 1e-9 && (h.y - 3.0).abs() < 1e-9);
-        assert!((h.standoff - 0.5).abs() < 1e-9);
-        let w = 0.004 + 2.0 * 0.5 * (3.8f64.to_radians()).tan();
-        assert!((h.width - w).abs() < 1e-12);
-        // Farther out, wider.
-        assert!(n.hit([2.0, 3.0, 1.2], -FRAC_PI_2).unwrap().width > h.width);
-        // Facing away or out of range: nothing lands.
-        assert!(n.hit([2.0, 3.0, 0.8], FRAC_PI_2).is_none());
-        assert!(n.hit([2.0, 3.0, 3.0], -FRAC_PI_2).is_none());
+        assert!((h.standoff - STANDOFF).abs() < 1e-9 && h.transfer == 1.0);
+        assert!((h.width() - 0.04).abs() < 0.001, "{}", h.width());
+        // Farther out, wider, and less of it lands; out of range or facing away, none.
+        let far = n.hit(&facing(0.2), [0.0; 3]).unwrap();
+        assert!(far.width() > h.width() && (far.transfer - 0.5).abs() < 1e-9);
+        assert!(n.hit(&facing(0.31), [0.0; 3]).is_none());
+        assert!(
+            n.hit(&Pose::level([2.0, 3.0, 0.7], FRAC_PI_2), [0.0; 3])
+                .is_none()
+        );
+        // The wide cap paints its vertical bar.
+        let wide = Nozzle {
+            cap: Cap::Wide,
+            ..Nozzle::default()
+        };
+        let Footprint::Bar {
+            width,
+            thickness,
+            angle,
+        } = wide.hit(&facing(STANDOFF), [0.0; 3]).unwrap().footprint
+        else {
+            panic!("a bar")
+        };
+        assert!((width - 0.1).abs() < 0.001 && (thickness - 0.006).abs() < 0.001 && angle.abs() < 1e-9);
+    }
+
+    #[test]
+    fn tilt_moves_the_spray_point_and_turns_the_fan() {
+        let n = Nozzle {
+            cap: Cap::Wide,
+            ..Nozzle::default()
+        };
+        let level = n.hit(&facing(STANDOFF), [0.0; 3]).unwrap();
+        // Pitched 5 degrees nose down (accelerating towards the wall): the nozzle dips and the
+        // jet points down; the paint lands below the level line.
+        let pitched = Pose {
+            pitch: -5f64.to_radians(),
+            ..facing(STANDOFF)
+        };
+        let h = n.hit(&pitched, [0.0; 3]).unwrap();
+        let dip = 0.6 * 5f64.to_radians().sin() + 0.075 * 5f64.to_radians().tan();
+        assert!((level.y - h.y - dip).abs() < 0.005, "{} below", level.y - h.y);
+        // Rolled 10 degrees: the bar turns with it on the wall.
+        let rolled = Pose {
+            roll: 10f64.to_radians(),
+            ..facing(STANDOFF)
+        };
+        let Footprint::Bar { angle, .. } = n.hit(&rolled, [0.0; 3]).unwrap().footprint else {
+            panic!()
+        };
+        assert!(
+            (angle.abs() - 10f64.to_radians()).abs() < 1e-6,
+            "{}",
+            angle.to_degrees()
+        );
     }
 
     #[test]
     fn a_yaw_error_shifts_the_line_along_the_wall() {
         let n = Nozzle::default();
         let e = 5f64.to_radians();
-        let h = n.hit([0.0, 0.0, 0.8], -FRAC_PI_2 + e).unwrap();
+        let h = n
+            .hit(&Pose::level([0.0, 0.0, 0.675], -FRAC_PI_2 + e), [0.0; 3])
+            .unwrap();
         // Turning towards +x (heading increases from west towards north) moves paint to +x.
-        assert!(h.x > 0.03, "{}", h.x);
-        assert!(h.standoff > 0.5);
+        assert!(h.x > 0.05, "{}", h.x);
+        assert!(h.standoff > STANDOFF);
     }
 
     #[test]
-    fn the_log_round_trips_and_bad_lines_are_named() {
-        let s = PaintSample {
-            t: 1.25,
-            x: 0.5,
-            y: 2.0,
-            width: 0.04,
-            color: Color([208, 48, 32]),
-        };
-        let text = write_log(&[s.clone(), s.clone()]);
-        assert_eq!(read_log(&text).unwrap(), vec![s.clone(), s]);
-        let e = read_log("{\"t\":1}\n").unwrap_err();
-        assert!(e.to_string().starts_with("line 1: "), "{e}");
+    fn crosswind_carries_the_droplets_along_the_wall() {
+        let n = Nozzle::default();
+        let calm = n.hit(&facing(STANDOFF), [0.0; 3]).unwrap();
+        let windy = n.hit(&facing(STANDOFF), [3.0, -1.0, 0.0]).unwrap();
+        let t = STANDOFF / n.jet_speed;
+        assert!((windy.x - calm.x - 3.0 * t).abs() < 1e-12 && (windy.y - calm.y + t).abs() < 1e-12);
     }
 
     #[test]
@@ -234,6 +347,7 @@ mod tests {
                 y: 0.5,
                 width: 0.05,
                 color: Color([255, 0, 0]),
+                ..Default::default()
             };
             w.add(s, i > 0);
         }

@@ -81,8 +81,8 @@ pub struct Airframe {
     pub yaw_tau: f64,
     /// Yaw rate limit of the airframe, rad/s.
     pub yaw_rate_max: f64,
-    /// Radius of the airframe including propellers, m: the wall is hit when `d < radius`.
-    pub radius: f64,
+    /// The geometry: frame, propellers, guard, the can's boom ([`crate::rig::Rig::SEED`]).
+    pub rig: crate::rig::Rig,
 }
 
 impl Default for Airframe {
@@ -96,7 +96,7 @@ impl Default for Airframe {
             max_thrust: 2.0,
             yaw_tau: 0.1,
             yaw_rate_max: 200f64.to_radians(),
-            radius: 0.45,
+            rig: crate::rig::Rig::SEED,
         }
     }
 }
@@ -329,10 +329,23 @@ impl Wind {
 }
 
 /// Propeller wash reflected by the wall: an acceleration pushing off the wall (`+d`),
-/// `peak` m/s² when the propellers touch it, decaying over `length` metres.
-pub fn wall_wash(d: f64, radius: f64, peak: f64, length: f64) -> V3 {
-    let gap = (d - radius).max(0.0);
+/// `peak` m/s² when the guard touches it (`gap` 0), decaying over `length` metres.
+pub fn wall_wash(gap: f64, peak: f64, length: f64) -> V3 {
+    let gap = gap.max(0.0);
     [0.0, 0.0, peak * (-gap / length.max(1e-3)).exp()]
+}
+
+/// The guard's distance from the wall (m; negative: through it) for a body at `pos` (wall frame)
+/// with `roll`, `pitch` and wall heading `yaw`: the nearest point of the six guard rings, each a
+/// circle in the rotor plane around its propeller.
+pub fn guard_gap(rig: &crate::rig::Rig, pose: &super::paint::Pose) -> f64 {
+    let [_, _, up] = pose.axes();
+    // A circle of radius r in the plane with normal `up` reaches r sqrt(1 - up_d^2) along d.
+    let spread = rig.guard_radius() * (1.0 - up[2] * up[2]).max(0.0).sqrt();
+    rig.rotors()
+        .iter()
+        .map(|c| pose.point([c[0], c[1], 0.0])[2] - spread)
+        .fold(f64::INFINITY, f64::min)
 }
 
 #[cfg(test)]
@@ -470,8 +483,24 @@ mod tests {
 
     #[test]
     fn wash_pushes_off_the_wall_and_fades() {
-        let near = wall_wash(0.5, 0.45, 0.6, 0.25)[2];
-        let far = wall_wash(2.0, 0.45, 0.6, 0.25)[2];
+        let near = wall_wash(0.05, 0.6, 0.25)[2];
+        let far = wall_wash(1.55, 0.6, 0.25)[2];
         assert!(near > 0.4 && far < 0.01 && far > 0.0);
+    }
+
+    #[test]
+    fn the_guard_gap_is_the_nearest_ring_and_tilt_brings_it_closer() {
+        use super::super::paint::Pose;
+        let rig = crate::rig::Rig::SEED;
+        let level = Pose::level([0.0, 2.0, 0.675], -FRAC_PI_2);
+        let g = guard_gap(&rig, &level);
+        assert!((g - rig.guard_clearance(0.075)).abs() < 1e-9, "{g}");
+        // Pitching nose down tips the front rings' far edge towards the wall? No: it turns the
+        // rotor plane, so the rings reach less far forward; rolling leaves the front the same.
+        let pitched = Pose { pitch: -0.2, ..level };
+        assert!(guard_gap(&rig, &pitched) > g);
+        // Turned 30 degrees, one front arm points at the wall: the guard comes closer.
+        let turned = Pose::level([0.0, 2.0, 0.675], -FRAC_PI_2 + 30f64.to_radians());
+        assert!(guard_gap(&rig, &turned) < g - 0.03);
     }
 }

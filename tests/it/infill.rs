@@ -498,7 +498,9 @@ proptest! {
     fn infill_never_panics_and_its_output_validates(
         rings in prop::collection::vec(prop::collection::vec((-3.0f64..3.0, -3.0f64..3.0), 3..12), 1..4),
         evenodd in any::<bool>(),
-        angle in -180.0f64..180.0,
+        // Within ±60 degrees of horizontal (or of its reverse): steeper is refused (the fan is
+        // vertical).
+        angle in prop_oneof![-60.0f64..60.0, 120.0f64..240.0],
         snap in any::<bool>(),
         outline in any::<bool>(),
     ) {

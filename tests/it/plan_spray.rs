@@ -258,6 +258,10 @@ fn check_flights(plan: &Document, params: &Params) {
             paths.iter().all(|p| p.color == f.color),
             "flight {k} has one colour"
         );
+        assert!(
+            paths.iter().all(|p| p.cap == paths[0].cap),
+            "flight {k} has one cap"
+        );
         let time = spray::flight_time(plan, f.paths, params);
         assert!(
             (time - f.time_s).abs() < 1e-6,
@@ -288,7 +292,7 @@ fn check_flights(plan: &Document, params: &Params) {
         }
         open.insert(f.color, left - paint);
         // Greedy: a flight that ended on a budget could not have taken the next path.
-        if b < n && plan.paths[b].color == f.color {
+        if b < n && plan.paths[b].color == f.color && plan.paths[b].cap == paths[0].cap {
             let more_time = spray::flight_time(plan, [a, b + 1], params) > params.budget_s();
             let more_paint = paint + spray::paint_g(&plan.paths[b], params) > left;
             assert!(more_time || more_paint, "flight {k} stopped early");

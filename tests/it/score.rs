@@ -44,6 +44,7 @@ fn paint(a: [f64; 2], b: [f64; 2], off: f64, s0: f64, s1: f64, t0: f64) -> Vec<P
                 y: a[1] + u[1] * s + n[1] * off,
                 width: 0.04,
                 color: Color([208, 48, 32]),
+                ..Default::default()
             }
         })
         .collect()
@@ -117,7 +118,7 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
     };
     let mut sim = Sim::new(Config {
         boot_time: 0.5,
-        start: [0.0, 0.0, 0.8],
+        start: [0.0, 0.0, 0.675],
         ..Config::default()
     });
     sim.run_until(1.0);
@@ -139,7 +140,7 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
         &hdr,
         &command_long(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]),
     );
-    sim.run_until(8.0);
+    sim.run_until(10.0);
     assert!((sim.body.pos[1] - 1.0).abs() < 0.05);
     sim.handle(
         &hdr,
@@ -155,7 +156,7 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
         coordinate_frame: dialect::MavFrame::MAV_FRAME_LOCAL_NED,
         ..dialect::SET_POSITION_TARGET_LOCAL_NED_DATA::DEFAULT
     });
-    while sim.t < 14.0 {
+    while sim.t < 16.0 {
         sim.handle(&hdr, &sp);
         sim.run_until(sim.t + 0.05);
     }
@@ -166,7 +167,7 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
             [9.0, 1100.0, 0.0, 0.0, 0.0, 0.0, 0.0],
         ),
     );
-    sim.run_until(15.0);
+    sim.run_until(17.0);
     let mut d = Document::default();
     d.paths.push(Path::new(
         "p",
@@ -179,11 +180,13 @@ fn a_simulated_straight_pass_scores_like_its_physics() {
     let r = muralist::score::score(&d, sim.paint_log(), &muralist::score::Options::default()).unwrap();
     let p = &r.paths[0];
     assert!(p.samples > 200);
-    assert!(
-        p.cross_track.rms < 0.01 && p.cross_track.max < 0.03,
-        "{:?}",
-        p.cross_track
-    );
+    // A straight line at a constant offset below the path (flown at the centre's height): the
+    // drone pitches about 1.4 degrees into the wall's wash, which lowers the nozzle on its 0.6 m
+    // boom by 1.5 cm, and the downwash carries the droplets a few millimetres further down
+    // (docs/rig.md). Around that offset, only the positioning noise.
+    let xt = &p.cross_track;
+    assert!((-0.025..-0.01).contains(&xt.mean), "{xt:?}");
+    assert!(xt.rms - xt.mean.abs() < 0.003 && xt.max < 0.03, "{xt:?}");
     // The valve opened 0.1-0.2 s after the command, as the drone (hovering at the path's start
     // within the positioning noise) began to move.
     assert!(

@@ -163,8 +163,8 @@ fn position(p: [f64; 3]) -> MavMessage {
 fn calm() -> Config {
     Config {
         boot_time: 2.0,
-        // 0.8 m from the wall: the nozzle (0.3 m ahead) sprays from 0.5 m.
-        start: [0.0, 0.0, 0.8],
+        // The nozzle (0.6 m ahead on its boom) at the plans' 7.5 cm standoff.
+        start: [0.0, 0.0, 0.675],
         ..Config::default()
     }
 }
@@ -214,7 +214,11 @@ fn flying_into_the_wall_is_a_crash_that_ends_the_run() {
     });
     let c = g.sim.crash.clone().expect("a crash");
     assert!(c.what.contains("wall"), "{}", c.what);
-    assert!(c.pos[2] < g.sim.cfg.airframe.radius && c.pos[2] > g.sim.cfg.airframe.radius - 0.05);
+    // The guard's front (0.476 m ahead of the centre) met the wall, a few cm of travel at most
+    // past it in one step.
+    let front = g.sim.cfg.airframe.rig.guard_front();
+    assert!(c.pos[2] < front && c.pos[2] > front - 0.05, "{c:?}");
+    assert!(c.what.contains("guard"), "{}", c.what);
     assert!(g.sim.finished() && !g.sim.ap.armed);
     assert!(g.texts().iter().any(|t| t.starts_with("Crash:")));
     let t = g.sim.t;
@@ -339,9 +343,13 @@ fn type_masks_are_read_as_ardupilot_reads_them() {
         (p[0] - 1.0).abs() < 0.05 && (p[1] - 4.0).abs() < 0.05 && (p[2] - 2.5).abs() < 0.05,
         "{p:?}"
     );
+    // The yaw was left out: the nose turned along the travel (WP_YAW_BEHAVIOR 2), away from the
+    // wall, as ArduPilot's does.
+    let off = (g.sim.body.yaw + std::f64::consts::FRAC_PI_2).abs();
+    assert!(off > 20f64.to_radians(), "turned {} degrees", off.to_degrees());
     // Velocity + yaw (2503): moves and turns.
     let yaw = -80f32.to_radians();
-    g.run_with(2.0, 0.05, |g| {
+    g.run_with(4.0, 0.05, |g| {
         g.send(velocity([0.3, 0.0, 0.0], typemask::VELOCITY_YAW, yaw))
     });
     assert!((g.sim.body.vel[0] - 0.3).abs() < 0.03);
@@ -884,7 +892,7 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
         "200",
         "--exit-on-disarm",
         "--start",
-        "0,0,0.8",
+        "0,0,0.675",
         "--color",
         "#d03020",
         "--paint-log",
@@ -1128,7 +1136,7 @@ fn a_pymavlink_ground_station_flies_the_binary() {
         "--speedup",
         "2",
         "--start",
-        "0,0,0.8",
+        "0,0,0.675",
         "--duration",
         "400",
     ]);
@@ -1256,4 +1264,173 @@ fn a_mavproxy_ground_station_flies_the_binary() {
         String::from_utf8_lossy(&out.stderr)
     );
     drop(child);
+}
+
+/// Hovers at the plans' standoff with the valve open in `wind` (wall frame, m/s), facing the
+/// wall; returns the mean paint point minus where the jet's axis meets the wall (the drift the
+/// air causes) with the mean slant distance, the mean paint point minus the nozzle (everything: drift and the attitude
+/// holding against the wind and the wash), and the log.
+#[allow(clippy::type_complexity)]
+fn spray_offset(
+    cap: muralist::doc::Cap,
+    wind: [f64; 3],
+) -> ([f64; 3], [f64; 2], Vec<muralist::doc::paint_log::PaintSample>) {
+    let mut cfg = calm();
+    cfg.wind = wind;
+    cfg.nozzle.cap = cap;
+    let mut g = Gcs::new(cfg);
+    g.airborne(2.0);
+    // Settle in the wind.
+    g.run_with(10.0, 0.05, |g| {
+        g.send(velocity(
+            [0.0, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ))
+    });
+    g.cmd(
+        MavCmd::MAV_CMD_DO_SET_SERVO,
+        [9.0, 1900.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    );
+    let (mut drift, mut total, mut k, mut slant) = ([0.0; 2], [0.0; 2], 0.0, 0.0);
+    let t0 = g.sim.t;
+    let mut last = 0;
+    g.run_with(4.0, 0.005, |g| {
+        g.send(velocity(
+            [0.0, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ));
+        let log = g.sim.paint_log();
+        if g.sim.t > t0 + 2.0 && log.len() > last {
+            let s = log.last().unwrap();
+            let axis = g.sim.cfg.nozzle.hit(&g.sim.pose(), [0.0; 3]).unwrap();
+            let n = g.sim.cfg.nozzle.position(&g.sim.pose());
+            drift = [drift[0] + s.x - axis.x, drift[1] + s.y - axis.y];
+            total = [total[0] + s.x - n[0], total[1] + s.y - n[1]];
+            slant += axis.standoff;
+            k += 1.0;
+        }
+        last = log.len();
+    });
+    (
+        [drift[0] / k, drift[1] / k, slant / k],
+        [total[0] / k, total[1] / k],
+        g.sim.paint_log().to_vec(),
+    )
+}
+
+#[test]
+fn crosswind_and_propeller_wash_move_the_paint_by_what_the_model_says() {
+    use muralist::doc::Cap;
+    let (calm, calm_total, calm_log) = spray_offset(Cap::Thin, [0.0; 3]);
+    let (windy, windy_total, _) = spray_offset(Cap::Thin, [3.0, 0.0, 0.0]);
+    eprintln!(
+        "drift at {:.1} cm: calm {:.1} / {:.1} mm (x / y), 3 m/s crosswind {:.1} / {:.1} mm; paint minus nozzle: calm {:.1} / {:.1} mm, windy {:.1} / {:.1} mm",
+        calm[2] * 100.0,
+        calm[0] * 1e3,
+        calm[1] * 1e3,
+        windy[0] * 1e3,
+        windy[1] * 1e3,
+        calm_total[0] * 1e3,
+        calm_total[1] * 1e3,
+        windy_total[0] * 1e3,
+        windy_total[1] * 1e3
+    );
+    // The jet crosses the standoff s at 25 m/s (3 ms at 7.5 cm): a 3 m/s crosswind carries it
+    // 3 s / 25 along the wall (9 mm at 7.5 cm), the propellers' downwash (about 1.5 m/s where the
+    // jet passes) 1.5 s / 25 down (4.6 mm).
+    let jet = g_jet();
+    assert!(
+        (windy[0] - 3.0 * windy[2] / jet).abs() < 0.0005,
+        "crosswind drift {} m",
+        windy[0]
+    );
+    assert!(
+        (calm[1] + 1.53 * calm[2] / jet).abs() < 0.0005,
+        "downwash drift {} m",
+        calm[1]
+    );
+    assert!(
+        calm[2] > 0.05 && calm[2] < 0.1,
+        "hovering in the 5-10 cm band: {}",
+        calm[2]
+    );
+    assert!(calm[0].abs() < 1e-6, "no sideways drift in calm air: {}", calm[0]);
+    // The whole offset of the line from the nozzle stays under a centimetre or so.
+    assert!(
+        calm_total[0].abs() < 0.002 && calm_total[1].abs() < 0.012,
+        "{calm_total:?}"
+    );
+    // All of it lands in the 5-10 cm band, with the thin cap's disc (4 cm at 7.5 cm).
+    let s = calm_log.last().unwrap();
+    assert!((s.width - 0.04).abs() < 0.012 && s.cap == Cap::Thin, "{s:?}");
+    assert!((s.flow.unwrap() - g_flow()).abs() < 1e-9);
+}
+
+fn g_flow() -> f64 {
+    Config::default().flow
+}
+
+fn g_jet() -> f64 {
+    Config::default().nozzle.jet_speed
+}
+
+#[test]
+fn tilting_to_accelerate_turns_the_fan_and_moves_the_spray_point() {
+    use muralist::doc::Cap;
+    let mut cfg = calm();
+    cfg.nozzle.cap = Cap::Wide;
+    let mut g = Gcs::new(cfg);
+    g.airborne(2.0);
+    g.cmd(
+        MavCmd::MAV_CMD_DO_SET_SERVO,
+        [9.0, 1900.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    );
+    g.run(0.5);
+    let t0 = g.sim.t;
+    g.run_with(6.0, 0.05, |g| {
+        g.send(velocity(
+            [0.5, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ))
+    });
+    let log = g.sim.paint_log();
+    let angle = |from: f64, to: f64| {
+        log.iter()
+            .filter(|s| s.t >= from && s.t < to)
+            .map(|s| s.angle.unwrap().abs())
+            .fold(0.0f64, f64::max)
+    };
+    // Accelerating along the wall the drone rolls (facing the wall, x is to its right): the
+    // vertical fan's bar turns with it, then straightens at constant speed.
+    let accelerating = angle(t0, t0 + 1.0).to_degrees();
+    let cruising = angle(t0 + 4.0, t0 + 6.0).to_degrees();
+    eprintln!("fan angle: {accelerating:.2} deg accelerating, {cruising:.2} deg cruising");
+    assert!(accelerating > 1.0, "{accelerating}");
+    assert!(cruising < 0.3, "{cruising}");
+    // The fan's length from 5-10 cm: 7-13 cm.
+    assert!(
+        log.iter()
+            .all(|s| s.cap == Cap::Wide && (0.07..0.13).contains(&s.width))
+    );
+    // The score of the pass counts the fan's bar, not a disc: a 10 cm band.
+    let y = log[log.len() / 2].y;
+    let mut d = muralist::doc::Document::default();
+    d.paths.push(muralist::doc::Path::new(
+        "f",
+        muralist::doc::Role::Fill,
+        muralist::doc::Color::BLACK,
+        Cap::Wide,
+        0.1,
+        vec![[0.5, y], [2.0, y]],
+    ));
+    let r = muralist::score::score(&d, log, &muralist::score::Options::default()).unwrap();
+    let band = r.overspray.covered_area_m2 / 1.5;
+    assert!(
+        (band - 0.1).abs() < 0.012,
+        "covered {} m2 over 1.5 m",
+        r.overspray.covered_area_m2
+    );
 }
