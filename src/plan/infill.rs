@@ -511,9 +511,14 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
     Ok((out, warnings))
 }
 
-/// What a line paints on the wall, as polygons: its points widened by half its width with round
-/// ends and joins (the disc footprint [`crate::render::raster`] and the simulator draw).
+/// What a line paints on the wall, as polygons, with its cap's footprint ([`crate::footprint`],
+/// the model [`crate::render::raster`] and the simulator draw): the wide cap's vertical fan as
+/// the bars it sweeps, the thin cap's disc as capsules (the points widened by half the width, with
+/// round ends and joins).
 pub fn footprint(p: &Path) -> Vec<Vec<Point>> {
+    if let Some(bars) = crate::footprint::sweep(&p.points, &Footprint::of_path(p)) {
+        return bars;
+    }
     const SIDES: usize = 16;
     let r = p.width / 2.0;
     let mut out = Vec::new();
