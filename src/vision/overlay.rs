@@ -347,6 +347,7 @@ mod tests {
                 y: 1.02,
                 width: 0.02,
                 color: Color::BLACK,
+                ..PaintSample::default()
             })
             .collect();
         let (svg, drawn) = svg(&doc, &paint, &cam, &Options::default()).unwrap();
