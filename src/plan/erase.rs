@@ -48,10 +48,11 @@
 //! let segments = parse_segments("# a gust\np0 1.0 2.0\n").unwrap();
 //! let (patch, _) = erase(&plan, &segments, &[], &Params::default()).unwrap();
 //! let e = &patch.paths[0];
-//! // 3 cm of margin: 10 cm wide, from 0.97 m to 2.03 m, in the wall's colour.
+//! // 3 cm of margin: 10 cm wide, in the wall's colour, with the wide cap (a horizontal segment)
+//! // whose straight ends reach 2 cm further, past the line's round ends: 0.95 m to 2.05 m.
 //! assert_eq!((e.id.as_str(), e.role, e.color), ("e0", Role::Erase, Color([0xf2, 0xef, 0xe9])));
-//! assert!((e.width - 0.10).abs() < 1e-12);
-//! assert!((e.points[0][0] - 0.97).abs() < 1e-12 && (e.points[1][0] - 2.03).abs() < 1e-12);
+//! assert!((e.width - 0.10).abs() < 1e-12 && e.cap == Cap::Wide);
+//! assert!((e.points[0][0] - 0.95).abs() < 1e-12 && (e.points[1][0] - 2.05).abs() < 1e-12);
 //! ```
 
 use crate::args;
