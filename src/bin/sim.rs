@@ -91,9 +91,14 @@ struct Args {
     /// The can's colour, #rrggbb.
     #[arg(long, value_name = "#RRGGBB", default_value = "#000000")]
     color: String,
-    /// Valve latency range, seconds MIN,MAX: each change waits a uniform draw.
-    #[arg(long, value_name = "MIN,MAX", default_value = "0.1,0.2")]
+    /// The valve unit's latency, seconds: S sets it, MIN,MAX draws it once per run from the seed
+    /// (servo travel and paint onset; the mean delay from the servo output to paint on the wall).
+    #[arg(long, value_name = "S|MIN,MAX", default_value = "0.1,0.2")]
     valve_latency: String,
+    /// Each valve event's own variation beyond the 50 Hz PWM frame (+-10 ms), standard
+    /// deviation in seconds (cut at 2 sigma).
+    #[arg(long, value_name = "S", default_value_t = 0.002)]
+    valve_jitter: f64,
     /// Nozzle offset from the centre of mass, body frame FORWARD,RIGHT,UP metres.
     #[arg(
         long,
@@ -188,7 +193,17 @@ fn config(args: &Args) -> Result<Config> {
     };
     let color = Color::parse(&args.color)
         .ok_or_else(|| Error::Usage(format!("--color {}: expected #rrggbb", args.color)))?;
-    let l = numbers(&args.valve_latency, "valve-latency", 2)?;
+    let l = if args.valve_latency.contains(',') {
+        numbers(&args.valve_latency, "valve-latency", 2)?
+    } else {
+        let v: f64 = args.valve_latency.trim().parse().map_err(|_| {
+            Error::Usage(format!(
+                "--valve-latency {}: expected seconds S or MIN,MAX",
+                args.valve_latency
+            ))
+        })?;
+        vec![v, v]
+    };
     let n = numbers(&args.nozzle, "nozzle", 3)?;
     let cap = match args.cap.as_str() {
         "thin" => muralist::doc::Cap::Thin,
@@ -225,6 +240,7 @@ fn config(args: &Args) -> Result<Config> {
         flow: args.flow,
         color,
         valve_latency: (l[0], l[1]),
+        valve_jitter: args.valve_jitter,
         nozzle: Nozzle {
             offset: [n[0], n[1], n[2]],
             cap,

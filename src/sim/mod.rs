@@ -121,8 +121,13 @@ pub struct Config {
     pub flow: f64,
     /// The can's colour.
     pub color: Color,
-    /// Valve latency range, s.
+    /// The valve unit's latency (servo travel and paint onset: the mean delay from the servo
+    /// output changing to paint starting or stopping), s: drawn once per run from the seed,
+    /// uniformly in `[MIN, MAX]` (equal: set).
     pub valve_latency: (f64, f64),
+    /// Standard deviation of each event's delay beyond the 50 Hz PWM frame (the servo's own
+    /// variation, cut at 2 sigma), s. The frame adds 0-20 ms, centred: +-10 ms.
+    pub valve_jitter: f64,
     /// The nozzle.
     pub nozzle: Nozzle,
     /// Servo output (1-16) that drives the valve.
@@ -176,6 +181,7 @@ impl Default for Config {
             flow: 1.2,
             color: Color([0, 0, 0]),
             valve_latency: (0.10, 0.20),
+            valve_jitter: 0.002,
             nozzle: Nozzle::default(),
             spray_servo: 9,
             pwm_pressed: 1900,
@@ -204,7 +210,8 @@ impl Config {
 
     /// Refuses values the simulation cannot run with, naming the `sim` flag that sets each:
     /// a step above 0.05 s, non-positive rates and sizes, a start closer to the wall than the
-    /// reach of its guard, an unordered valve latency, a
+    /// reach of its guard, an unordered valve latency range (or one over 2 s), a valve jitter
+    /// outside 0-0.1 s, a
     /// valve servo that drives a motor (1-6), equal pressed and released PWMs and a `--param`
     /// that is not `NAME=VALUE` of a served parameter.
     pub fn check(&self) -> Result<()> {
@@ -236,8 +243,13 @@ impl Config {
         }
         positive(self.flow, "flow")?;
         let (min, max) = self.valve_latency;
-        if !(min >= 0.0 && max >= min) {
-            return Err(Error::Usage("--valve-latency: expected 0 <= MIN <= MAX".into()));
+        if !(min >= 0.0 && max >= min && max <= 2.0) {
+            return Err(Error::Usage(
+                "--valve-latency: expected S or MIN,MAX with 0 <= MIN <= MAX <= 2 s".into(),
+            ));
+        }
+        if !(self.valve_jitter >= 0.0 && self.valve_jitter <= 0.1) {
+            return Err(Error::Usage("--valve-jitter must be 0-0.1 s".into()));
         }
         if !(7..=16).contains(&self.spray_servo) {
             return Err(Error::Usage(
@@ -330,6 +342,10 @@ pub struct Summary {
     pub paint_left_g: f64,
     /// Paint samples logged.
     pub paint_samples: usize,
+    /// This run's valve unit: its latency, s.
+    pub valve_latency: f64,
+    /// The valve's events (command changes) and their delays, s.
+    pub valve_events: power::ValveEvents,
     /// Battery left, percent.
     pub battery_left_pct: f64,
     /// Battery voltage at the end, V.
@@ -360,6 +376,24 @@ impl std::fmt::Display for Summary {
             "paint used {:.1} g ({:.1} g missed the wall), {:.1} g left, {} samples logged",
             self.paint_used_g, self.paint_wasted_g, self.paint_left_g, self.paint_samples
         )?;
+        let e = &self.valve_events;
+        if e.count > 0 {
+            writeln!(
+                f,
+                "valve latency {:.3} s (this unit); {} changes took {:.3}-{:.3} s (mean {:.3} s)",
+                self.valve_latency,
+                e.count,
+                e.min_delay,
+                e.max_delay,
+                e.sum_delay / e.count as f64
+            )?;
+        } else {
+            writeln!(
+                f,
+                "valve latency {:.3} s (this unit); never commanded",
+                self.valve_latency
+            )?;
+        }
         write!(
             f,
             "battery {:.0}% left, {:.2} V, {:.0} mAh used; {} messages in, {} out",
@@ -443,7 +477,7 @@ impl Sim {
             body: Body::at(cfg.start, cfg.start_yaw),
             battery: Battery::new(cfg.battery_ah, cfg.battery_cells, cfg.battery_resistance),
             can: Can::new(cfg.paint_g, cfg.flow),
-            valve: Valve::new(cfg.valve_latency.0, cfg.valve_latency.1),
+            valve: Valve::new(cfg.valve_latency, cfg.valve_jitter, cfg.seed),
             wall: Wall::default(),
             ap,
             trace: Vec::new(),
@@ -526,7 +560,7 @@ impl Sim {
         let v = i32::from(pwm);
         let pressed = pwm != 0 && if p >= r { v >= mid } else { v <= mid };
         let t = self.t;
-        self.valve.command(pressed, t, &mut self.noise);
+        self.valve.command(pressed, t);
     }
 
     /// Handles one message from the ground station or companion (dropped during a link loss).
@@ -605,7 +639,7 @@ impl Sim {
             speed: physics::norm(self.body.vel),
             what: what.clone(),
         });
-        self.valve.command(false, self.t, &mut self.noise);
+        self.valve.command(false, self.t);
         self.ap.crash(&what);
         self.body.vel = [0.0; 3];
         self.transmit();
@@ -761,6 +795,8 @@ impl Sim {
             paint_wasted_g: self.wasted,
             paint_left_g: self.can.grams,
             paint_samples: self.wall.samples.len(),
+            valve_latency: self.valve.latency,
+            valve_events: self.valve.events,
             battery_left_pct: 100.0 * self.battery.soc(),
             battery_voltage: self.battery.voltage(),
             battery_used_mah: 1000.0 * self.battery.used_ah,
@@ -891,14 +927,28 @@ mod tests {
                     valve_latency: (-0.1, 0.2),
                     ..d()
                 },
-                "--valve-latency: expected 0 <= MIN <= MAX",
+                "--valve-latency: expected S or MIN,MAX with 0 <= MIN <= MAX <= 2 s",
             ),
             (
                 Config {
                     valve_latency: (0.3, 0.2),
                     ..d()
                 },
-                "--valve-latency: expected 0 <= MIN <= MAX",
+                "--valve-latency: expected S or MIN,MAX with 0 <= MIN <= MAX <= 2 s",
+            ),
+            (
+                Config {
+                    valve_latency: (0.1, f64::INFINITY),
+                    ..d()
+                },
+                "--valve-latency: expected S or MIN,MAX with 0 <= MIN <= MAX <= 2 s",
+            ),
+            (
+                Config {
+                    valve_jitter: f64::NAN,
+                    ..d()
+                },
+                "--valve-jitter must be 0-0.1 s",
             ),
             (
                 Config {

@@ -271,6 +271,69 @@ fn battery_and_paint_run_down_at_the_stated_rates() {
     );
 }
 
+/// The times paint started on the wall after each of 20 presses of the valve, hovering at the
+/// standoff, less the time of the press; and the sim.
+fn valve_delays(cfg: Config) -> (Vec<f64>, Sim) {
+    let mut g = Gcs::new(cfg);
+    g.airborne(2.0);
+    let servo = |g: &mut Gcs, pwm: f32| {
+        let r = g.cmd(MavCmd::MAV_CMD_DO_SET_SERVO, [9.0, pwm, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED));
+    };
+    let mut delays = Vec::new();
+    for i in 0..20 {
+        // Presses fall anywhere in the 20 ms PWM frame.
+        g.run(0.5 + 0.0035 * f64::from(i));
+        let pressed = g.sim.t;
+        servo(&mut g, 1900.0);
+        g.run(0.6);
+        servo(&mut g, 1100.0);
+        let first = g
+            .sim
+            .paint_log()
+            .iter()
+            .find(|s| s.t > pressed)
+            .expect("paint landed");
+        delays.push(first.t - pressed);
+    }
+    (delays, g.sim)
+}
+
+#[test]
+fn the_valve_is_one_unit_late_by_its_latency_give_or_take_a_pwm_frame() {
+    let (delays, sim) = valve_delays(calm());
+    let unit = sim.valve.latency;
+    assert!((0.10..0.20).contains(&unit), "drawn from 0.10-0.20 s: {unit}");
+    let (lo, hi) = (
+        delays.iter().cloned().fold(f64::INFINITY, f64::min),
+        delays.iter().cloned().fold(0.0, f64::max),
+    );
+    // Half a 20 ms frame and 2 sigma (4 ms) of the servo either side; paint shows at the next
+    // 5 ms physics step.
+    let dt = sim.cfg.dt;
+    assert!(
+        lo >= unit - 0.014 - 1e-9 && hi <= unit + 0.014 + dt + 1e-9,
+        "paint {lo:.4}-{hi:.4} s after the press, the unit's latency {unit:.4} s"
+    );
+    assert!(hi - lo > 0.008, "events differ by the PWM frame: {lo:.4}-{hi:.4}");
+    let s = sim.summary();
+    assert_eq!(s.valve_events.count, 40, "20 presses and 20 releases");
+    assert!(s.valve_events.min_delay >= unit - 0.014 && s.valve_events.max_delay <= unit + 0.014);
+    // Another seed is another unit; a set latency is kept, and the jitter is the frame's alone.
+    let other = valve_delays(Config { seed: 2, ..calm() }).1.valve.latency;
+    assert!((other - unit).abs() > 1e-6, "seed 2's unit {other} vs {unit}");
+    let (set, sim) = valve_delays(Config {
+        valve_latency: (0.15, 0.15),
+        valve_jitter: 0.0,
+        ..calm()
+    });
+    assert_eq!(sim.valve.latency, 0.15);
+    assert!(
+        set.iter().all(|d| (0.14 - 1e-9..=0.16 + dt + 1e-9).contains(d)),
+        "{set:?}"
+    );
+}
+
 #[test]
 fn arming_and_takeoff_are_refused_as_ardupilot_refuses_them() {
     let mut g = Gcs::new(Config {
@@ -1106,6 +1169,10 @@ fn the_binary_refuses_remote_addresses_and_bad_flags() {
         &["--param", "GUID_TIMEOUT"][..],
         &["--uptime", "-1"][..],
         &["--wall-origin", "1,2"][..],
+        &["--valve-latency", "0.3,0.2"][..],
+        &["--valve-latency", "fast"][..],
+        &["--valve-latency", "5"][..],
+        &["--valve-jitter", "0.5"][..],
         // Checked before the run, not after it: a bad output folder, resolution or plan.
         &["--paint-log", "/nonexistent-muralist-dir/paint.jsonl"][..],
         &["--wall-png", "wall.png", "--px-per-m", "0"][..],
@@ -1186,10 +1253,17 @@ fn the_binary_stops_at_its_duration_and_writes_the_trace() {
             "8",
             "--trace",
             trace.to_str().unwrap(),
+            "--valve-latency",
+            "0.137",
         ],
         b"",
     );
     assert!(out.status.success(), "{}", common::stderr(&out));
+    assert!(
+        common::stderr(&out).contains("valve latency 0.137 s (this unit); never commanded"),
+        "{}",
+        common::stderr(&out)
+    );
     let wall = start.elapsed().as_secs_f64();
     assert!(wall < 3.0, "4 simulated s at 8x took {wall} s");
     let lines: Vec<serde_json::Value> = std::fs::read_to_string(&trace)
