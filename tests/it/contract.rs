@@ -1,71 +1,95 @@
-//! The contract every document tool keeps, checked for all of them at once (one table, as
-//! vpype does): what it does on an empty document, a wrong version, broken JSON, a zero-length
-//! path and a duplicate id, and that unknown fields survive it.
+//! The contract every tool keeps, checked for all of them at once (one table, as vpype does):
+//! what it does on an empty document, a wrong version, broken JSON, a zero-length path and a
+//! duplicate id, that unknown fields survive it, that a missing file is a runtime error, and the
+//! conventions every tool shares (one `--version` format, `TOOL: error: ...` for every error,
+//! clap's included). A new tool gets a row in [`tools`] (or its own rows, as svg2paths).
 
 use crate::common;
 
 use common::{run, stderr, temp_file};
 use serde_json::{Value, json};
 
-/// A document tool: its binary, the extra arguments it needs, and whether it writes a document.
+/// What a tool writes on stdout.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Writes {
+    /// A path document built from its input: keeps the input's paths and their fields.
+    Document,
+    /// A new document (an eraser patch): keeps the input's top-level fields and wall, not paths.
+    Patch,
+    /// Something else (an SVG, a score report) or nothing.
+    Other,
+}
+
+/// A tool that reads a path document: its binary, the arguments it needs, how it takes the
+/// document (a positional file, or after a flag), and what it writes.
 struct Tool {
     name: &'static str,
     exe: &'static str,
-    args: &'static [&'static str],
-    writes_document: bool,
+    args: Vec<String>,
+    input_flag: Option<&'static str>,
+    writes: Writes,
 }
 
+/// Files some tools need besides the document: an empty segment list and an empty paint log.
+fn fixtures() -> &'static std::path::Path {
+    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        let d = tempfile::tempdir().expect("a temporary directory");
+        std::fs::write(d.path().join("none.txt"), "# nothing wrong\n").unwrap();
+        std::fs::write(d.path().join("paint.jsonl"), "").unwrap();
+        d
+    })
+    .path()
+}
+
+fn tool(name: &'static str, exe: &'static str, args: &[&str], writes: Writes) -> Tool {
+    Tool {
+        name,
+        exe,
+        args: args.iter().map(|s| s.to_string()).collect(),
+        input_flag: None,
+        writes,
+    }
+}
+
+/// Every tool that reads a path document. (`svg2paths`, which reads SVG, has its own rows below.)
 fn tools() -> Vec<Tool> {
+    let f = fixtures();
+    let segments = f.join("none.txt").display().to_string();
+    let log = f.join("paint.jsonl").display().to_string();
     vec![
+        tool("split-corners", env!("CARGO_BIN_EXE_split-corners"), &[], Writes::Document),
+        tool("infill", env!("CARGO_BIN_EXE_infill"), &[], Writes::Document),
+        tool("sort-paths", env!("CARGO_BIN_EXE_sort-paths"), &[], Writes::Document),
+        tool("extend-paths", env!("CARGO_BIN_EXE_extend-paths"), &[], Writes::Document),
+        tool("plan-spray", env!("CARGO_BIN_EXE_plan-spray"), &[], Writes::Document),
+        tool("select", env!("CARGO_BIN_EXE_select"), &[], Writes::Document),
+        tool("inspect", env!("CARGO_BIN_EXE_inspect"), &[], Writes::Other),
+        tool("preview", env!("CARGO_BIN_EXE_preview"), &[], Writes::Other),
+        tool(
+            "erase",
+            env!("CARGO_BIN_EXE_erase"),
+            &["--segments", &segments, "--color", "#ffffff"],
+            Writes::Patch,
+        ),
+        tool("score", env!("CARGO_BIN_EXE_score"), &["--paint-log", &log], Writes::Other),
         Tool {
-            name: "split-corners",
-            exe: env!("CARGO_BIN_EXE_split-corners"),
-            args: &[],
-            writes_document: true,
-        },
-        Tool {
-            name: "infill",
-            exe: env!("CARGO_BIN_EXE_infill"),
-            args: &[],
-            writes_document: true,
-        },
-        Tool {
-            name: "sort-paths",
-            exe: env!("CARGO_BIN_EXE_sort-paths"),
-            args: &[],
-            writes_document: true,
-        },
-        Tool {
-            name: "extend-paths",
-            exe: env!("CARGO_BIN_EXE_extend-paths"),
-            args: &[],
-            writes_document: true,
-        },
-        Tool {
-            name: "plan-spray",
-            exe: env!("CARGO_BIN_EXE_plan-spray"),
-            args: &[],
-            writes_document: true,
-        },
-        Tool {
-            name: "select",
-            exe: env!("CARGO_BIN_EXE_select"),
-            args: &[],
-            writes_document: true,
-        },
-        Tool {
-            name: "inspect",
-            exe: env!("CARGO_BIN_EXE_inspect"),
-            args: &[],
-            writes_document: false,
-        },
-        Tool {
-            name: "preview",
-            exe: env!("CARGO_BIN_EXE_preview"),
-            args: &[],
-            writes_document: false,
+            input_flag: Some("--plan"),
+            ..tool(
+                "sim",
+                env!("CARGO_BIN_EXE_sim"),
+                &["--listen", "udpin:127.0.0.1:0", "--duration", "0.05", "--speedup", "50"],
+                Writes::Other,
+            )
         },
     ]
+}
+
+/// Every tool, for the conventions that do not depend on the input.
+fn all_tools() -> Vec<(&'static str, &'static str)> {
+    let mut v: Vec<_> = tools().into_iter().map(|t| (t.name, t.exe)).collect();
+    v.push(("svg2paths", env!("CARGO_BIN_EXE_svg2paths")));
+    v
 }
 
 fn header() -> Value {
@@ -84,13 +108,21 @@ fn annotated() -> Value {
     d
 }
 
+/// The arguments that give `tool` the document at `path`.
+fn args_for<'a>(tool: &'a Tool, path: &'a str) -> Vec<&'a str> {
+    let mut args: Vec<&str> = tool.args.iter().map(String::as_str).collect();
+    if let Some(flag) = tool.input_flag {
+        args.push(flag);
+    }
+    args.push(path);
+    args
+}
+
 /// Runs a tool on a document held in a file, so errors must name that file.
 fn run_on(tool: &Tool, doc: &[u8]) -> (std::process::Output, String) {
     let (dir, path) = temp_file("input.json", doc);
     let p = path.display().to_string();
-    let mut args: Vec<&str> = tool.args.to_vec();
-    args.push(&p);
-    let out = run(tool.exe, &args, b"");
+    let out = run(tool.exe, &args_for(tool, &p), b"");
     drop(dir);
     (out, p)
 }
@@ -106,7 +138,7 @@ fn output_doc(tool: &Tool, out: &std::process::Output) -> Value {
 fn an_empty_document_gives_an_empty_document_with_history() {
     for tool in tools() {
         let (out, _) = run_on(&tool, header().to_string().as_bytes());
-        if !tool.writes_document {
+        if tool.writes == Writes::Other {
             assert_eq!(out.status.code(), Some(0), "{}: {}", tool.name, stderr(&out));
             continue;
         }
@@ -123,11 +155,14 @@ fn an_empty_document_gives_an_empty_document_with_history() {
 
 #[test]
 fn unknown_fields_survive_every_tool() {
-    for tool in tools().into_iter().filter(|t| t.writes_document) {
+    for tool in tools().into_iter().filter(|t| t.writes != Writes::Other) {
         let (out, _) = run_on(&tool, annotated().to_string().as_bytes());
         let d = output_doc(&tool, &out);
         assert_eq!(d["custom"], json!({"crew": "north", "n": 3}), "{}", tool.name);
         assert_eq!(d["wall"]["texture"], "brick", "{}", tool.name);
+        if tool.writes == Writes::Patch {
+            continue;
+        }
         let paths = d["paths"].as_array().unwrap();
         assert!(!paths.is_empty(), "{} keeps the stroke", tool.name);
         assert!(
@@ -160,10 +195,10 @@ fn annotated_everywhere() -> Value {
 #[test]
 fn unknown_fields_survive_at_every_level() {
     let (mut sprays_kept, mut flights_kept) = (0, 0);
-    for mut tool in tools().into_iter().filter(|t| t.writes_document) {
+    for mut tool in tools().into_iter().filter(|t| t.writes == Writes::Document) {
         if tool.name == "sort-paths" {
             // It refuses regions not yet infilled unless told to keep them.
-            tool.args = &["--allow-regions"];
+            tool.args = vec!["--allow-regions".into()];
         }
         let mut input = annotated_everywhere();
         if tool.name == "plan-spray" {
@@ -305,10 +340,87 @@ fn bad_documents_exit_2_naming_file_and_location() {
 #[test]
 fn a_missing_input_file_is_a_runtime_error() {
     for tool in tools() {
-        let mut args: Vec<&str> = tool.args.to_vec();
-        args.push("/nonexistent/plan.json");
-        let out = run(tool.exe, &args, b"");
-        assert_eq!(out.status.code(), Some(1), "{}: {}", tool.name, stderr(&out));
-        assert!(stderr(&out).contains("/nonexistent/plan.json"), "{}", tool.name);
+        let out = run(tool.exe, &args_for(&tool, "/nonexistent/plan.json"), b"");
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{}: {err}", tool.name);
+        assert!(
+            err.starts_with(&format!("{}: error: /nonexistent/plan.json: ", tool.name)),
+            "{}: {err}",
+            tool.name
+        );
     }
+    let out = run(env!("CARGO_BIN_EXE_svg2paths"), &["--width", "1", "/nonexistent/art.svg"], b"");
+    assert_eq!(out.status.code(), Some(1));
+    assert!(stderr(&out).starts_with("svg2paths: error: /nonexistent/art.svg: "));
+}
+
+#[test]
+fn every_tool_has_one_version_format_and_help_on_stdout() {
+    for (name, exe) in all_tools() {
+        let out = run(exe, &["--version"], b"");
+        assert_eq!(out.status.code(), Some(0), "{name}");
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout),
+            format!("{name} {}\n", env!("CARGO_PKG_VERSION")),
+            "{name}"
+        );
+        let out = run(exe, &["--help"], b"");
+        assert_eq!(out.status.code(), Some(0), "{name}");
+        let help = String::from_utf8_lossy(&out.stdout);
+        assert!(help.contains(&format!("Usage: {name}")), "{name}: {help}");
+        assert!(out.stderr.is_empty(), "{name}: help goes to stdout");
+    }
+}
+
+#[test]
+fn usage_errors_name_the_tool_even_from_clap() {
+    for (name, exe) in all_tools() {
+        for args in [&["--no-such-flag"][..], &["--help-me", "x"][..]] {
+            let out = run(exe, args, b"");
+            let err = stderr(&out);
+            assert_eq!(out.status.code(), Some(2), "{name} {args:?}: {err}");
+            assert!(err.starts_with(&format!("{name}: error: ")), "{name} {args:?}: {err}");
+            assert!(out.stdout.is_empty(), "{name}");
+        }
+    }
+    // A bad value: the tool, the flag and what is wrong with the value.
+    let cases: [(&str, &[&str], &str); 4] = [
+        (env!("CARGO_BIN_EXE_plan-spray"), &["--speed", "abc"], "plan-spray: error: invalid value 'abc' for '--speed"),
+        (env!("CARGO_BIN_EXE_infill"), &["--spacing", "0"], "infill: error: invalid value '0' for '--spacing"),
+        (env!("CARGO_BIN_EXE_sort-paths"), &["--start", "1,2,3"], "expected 2 numbers X,Y separated by commas, found 3"),
+        (env!("CARGO_BIN_EXE_svg2paths"), &["--width", "12ft", "a.svg"], "'12ft' is not a length"),
+    ];
+    for (exe, args, want) in cases {
+        let out = run(exe, args, b"");
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(stderr(&out).contains(want), "{args:?}: {}", stderr(&out));
+    }
+}
+
+/// svg2paths reads SVG, not a document: its own rows of the table.
+#[test]
+fn svg2paths_refuses_bad_input_naming_the_file_and_writes_history() {
+    let exe = env!("CARGO_BIN_EXE_svg2paths");
+    let cases: [(&str, &[u8], &str); 4] = [
+        ("empty", b"", "empty input: expected an SVG document"),
+        ("broken XML", b"<svg xmlns='http://www.w3.org/2000/svg'>\n<g>", "not valid XML"),
+        ("not SVG", b"<html/>", "not an SVG document"),
+        ("a path document", br#"{"format":"muralist/paths","version":1,"units":"m"}"#, "not valid XML"),
+    ];
+    for (case, bytes, want) in cases {
+        let (_dir, path) = temp_file("art.svg", bytes);
+        let p = path.display().to_string();
+        let out = run(exe, &["--width", "1", &p], b"");
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{case}: {err}");
+        assert!(err.starts_with(&format!("svg2paths: error: {p}: ")), "{case}: {err}");
+        assert!(err.contains(want), "{case}: {err}");
+        assert!(out.stdout.is_empty(), "{case}");
+    }
+    let svg = br#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10"/>"#;
+    let out = run(exe, &["--width", "1", "-"], svg);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let d = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    assert!(d.paths.is_empty() && d.regions.is_empty());
+    assert_eq!(d.history.last().map(|h| h.tool.as_str()), Some("svg2paths"));
 }
