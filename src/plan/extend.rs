@@ -42,8 +42,10 @@
 use crate::args;
 use crate::doc::{Document, Path, Point};
 use crate::error::{Error, Result, Warning};
-use crate::geom::{direction, point_at, polyline_length};
+use crate::geom::polyline_length;
 use crate::plan::Stage;
+pub use crate::plan::lead::Area;
+use crate::plan::lead::{Lead, lead, start_tangent};
 use crate::report::Report;
 use std::fmt;
 
@@ -53,9 +55,6 @@ pub const DEFAULT_LENGTH: f64 = 0.3;
 pub const DEFAULT_MIN_HEIGHT: f64 = 0.5;
 /// Default arc length over which end tangents are estimated, metres.
 pub const DEFAULT_WINDOW: f64 = 0.03;
-
-/// Leads shorter than this are left out, metres.
-const TINY: f64 = 1e-6;
 
 /// How to extend: the `extend-paths` options, their flags and defaults (written once, here).
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -190,160 +189,6 @@ pub fn length_for(speed: f64, accel: f64) -> Result<f64> {
         )));
     }
     Ok(speed * speed / (2.0 * accel))
-}
-
-/// The box a lead must stay in, wall frame metres.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Area {
-    /// Lowest x.
-    pub x0: f64,
-    /// Highest x.
-    pub x1: f64,
-    /// Lowest y.
-    pub y0: f64,
-    /// Highest y.
-    pub y1: f64,
-}
-
-impl Area {
-    /// The flyable area of a document (see the module docs).
-    ///
-    /// `None` when the document has no `wall` block.
-    pub fn of(doc: &Document, min_height: f64) -> Option<Area> {
-        let wall = doc.wall.as_ref()?;
-        let origin = wall.origin_height;
-        Some(Area {
-            x0: if wall.width.is_some() {
-                0.0
-            } else {
-                f64::NEG_INFINITY
-            },
-            x1: wall.width.unwrap_or(f64::INFINITY),
-            y0: min_height - origin,
-            y1: wall.height.map_or(f64::INFINITY, |h| h - origin),
-        })
-    }
-
-    /// No limits at all.
-    pub const UNLIMITED: Area = Area {
-        x0: f64::NEG_INFINITY,
-        x1: f64::INFINITY,
-        y0: f64::NEG_INFINITY,
-        y1: f64::INFINITY,
-    };
-
-    fn contains(&self, p: Point) -> bool {
-        let e = 1e-9;
-        p[0] >= self.x0 - e && p[0] <= self.x1 + e && p[1] >= self.y0 - e && p[1] <= self.y1 + e
-    }
-
-    /// Distance along unit `u` from `p` (inside) to the boundary, and the limit met there.
-    fn exit(&self, p: Point, u: [f64; 2]) -> (f64, Limit) {
-        let mut best = (f64::INFINITY, Limit::Bottom);
-        let mut try_face = |t: f64, limit: Limit| {
-            if t < best.0 {
-                best = (t.max(0.0), limit);
-            }
-        };
-        if u[0] > 0.0 {
-            try_face((self.x1 - p[0]) / u[0], Limit::Right);
-        } else if u[0] < 0.0 {
-            try_face((self.x0 - p[0]) / u[0], Limit::Left);
-        }
-        if u[1] > 0.0 {
-            try_face((self.y1 - p[1]) / u[1], Limit::Top);
-        } else if u[1] < 0.0 {
-            try_face((self.y0 - p[1]) / u[1], Limit::Bottom);
-        }
-        best
-    }
-}
-
-/// Which side of the flyable area a lead met.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Limit {
-    Left,
-    Right,
-    Bottom,
-    Top,
-}
-
-impl Limit {
-    fn describe(self) -> &'static str {
-        match self {
-            Limit::Left => "the wall's left edge",
-            Limit::Right => "the wall's right edge",
-            Limit::Bottom => "the minimum height above ground",
-            Limit::Top => "the wall's top",
-        }
-    }
-}
-
-/// What became of one lead.
-#[derive(Debug, Clone, PartialEq)]
-enum Lead {
-    /// Straight, full length.
-    Full(Vec<Point>),
-    /// Bent along the boundary after meeting it.
-    Bent(Vec<Point>, Limit),
-    /// Shortened at the boundary.
-    Short(Vec<Point>, Limit),
-    /// No room at all.
-    None(Limit),
-    /// The path's end is outside the area.
-    Outside,
-}
-
-/// A lead of `len` metres from `p` along unit `u`, kept inside `area`; points go from `p` outward.
-fn lead(p: Point, u: [f64; 2], len: f64, area: &Area) -> Lead {
-    if !area.contains(p) {
-        return Lead::Outside;
-    }
-    let (d, limit) = area.exit(p, u);
-    if d >= len {
-        return Lead::Full(vec![p, [p[0] + len * u[0], p[1] + len * u[1]]]);
-    }
-    let hit = [p[0] + d * u[0], p[1] + d * u[1]];
-    let rest = len - d;
-    // Slide along the face met, in the direction of the lead's component along it.
-    let (along, lo, hi, axis) = match limit {
-        Limit::Left | Limit::Right => (u[1], area.y0, area.y1, 1),
-        Limit::Bottom | Limit::Top => (u[0], area.x0, area.x1, 0),
-    };
-    let mut pts = if d > TINY { vec![p, hit] } else { vec![p] };
-    if along.abs() >= 0.2 {
-        let room = if along > 0.0 {
-            hi - hit[axis]
-        } else {
-            hit[axis] - lo
-        };
-        let slide = rest.min(room.max(0.0));
-        if slide > TINY {
-            let mut q = hit;
-            q[axis] += slide * along.signum();
-            if d <= TINY {
-                pts = vec![p];
-            }
-            pts.push(q);
-            return Lead::Bent(pts, limit);
-        }
-    }
-    if pts.len() >= 2 {
-        Lead::Short(pts, limit)
-    } else {
-        Lead::None(limit)
-    }
-}
-
-/// Unit tangent at the start of `points`, in drawing direction, over arc length `window`.
-fn start_tangent(points: &[Point], window: f64) -> Option<[f64; 2]> {
-    let len = polyline_length(points);
-    if len <= TINY {
-        return None;
-    }
-    let s = window.min(len / 4.0);
-    direction(points[0], point_at(points, s))
-        .or_else(|| points.windows(2).find_map(|w| direction(w[0], w[1])))
 }
 
 /// Adds leads to every path of `doc` (see the module docs); warnings go to `report`, whose
@@ -487,6 +332,7 @@ fn settle(
 mod tests {
     use super::*;
     use crate::doc::{Cap, Color, Role, Wall};
+    use crate::geom::direction;
 
     fn path(points: Vec<Point>) -> Path {
         Path::new("p7", Role::Stroke, Color::BLACK, Cap::Thin, 0.02, points)

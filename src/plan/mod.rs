@@ -23,6 +23,7 @@ pub mod corners;
 pub mod erase;
 pub mod extend;
 pub mod infill;
+pub mod lead;
 pub mod scene;
 pub mod select;
 pub mod sort;

@@ -74,9 +74,10 @@
 use crate::args;
 use crate::doc::{Cap, Color, Document, Extra, Flight, Limit, Path, Point, Spray};
 use crate::error::{Error, Result, Warning};
-use crate::geom::{direction, dist, polyline_length};
+use crate::geom::{dist, polyline_length};
 use crate::plan::Stage;
-use crate::plan::extend::{Area, DEFAULT_MIN_HEIGHT};
+use crate::plan::extend::DEFAULT_MIN_HEIGHT;
+use crate::plan::lead::{self, Area};
 use crate::report::Report;
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -390,17 +391,9 @@ fn lead_len(lead: &Option<Vec<Point>>) -> f64 {
     lead.as_deref().map_or(0.0, polyline_length)
 }
 
-/// The whole flown line of a path: lead-in, points, lead-out (shared points not repeated).
+/// The whole flown line of a path: lead-in, points, lead-out (see [`lead::flown_line`]).
 pub fn flown_line(path: &Path) -> Vec<Point> {
-    let mut line = Vec::new();
-    if let Some(l) = &path.lead_in {
-        line.extend_from_slice(&l[..l.len() - 1]);
-    }
-    line.extend_from_slice(&path.points);
-    if let Some(l) = &path.lead_out {
-        line.extend_from_slice(&l[1..]);
-    }
-    line
+    lead::flown_line(path)
 }
 
 /// The motion along a planned path's flown line (`speed` must be set).
@@ -629,54 +622,6 @@ fn first_ids<T>(v: &[(String, T)]) -> String {
     s.join(", ")
 }
 
-/// The unit direction at the start of a polyline (first non-degenerate segment).
-fn start_dir(line: &[Point]) -> Option<[f64; 2]> {
-    line.windows(2).find_map(|w| direction(w[0], w[1]))
-}
-
-/// The unit direction at the end of a polyline.
-fn end_dir(line: &[Point]) -> Option<[f64; 2]> {
-    line.windows(2).rev().find_map(|w| direction(w[0], w[1]))
-}
-
-/// Extends a path's lead-in backwards along its start tangent by `by` metres (creating one).
-fn lengthen_lead_in(path: &mut Path, by: f64) {
-    let line = flown_line(path);
-    let dir = start_dir(&line).unwrap_or([1.0, 0.0]);
-    let lead = path
-        .lead_in
-        .get_or_insert_with(|| vec![path.points[0], path.points[0]]);
-    let first = lead[0];
-    let new = [first[0] - dir[0] * by, first[1] - dir[1] * by];
-    if lead.len() == 2 && dist(lead[0], lead[1]) == 0.0 {
-        lead[0] = new;
-    } else {
-        lead.insert(0, new);
-    }
-}
-
-/// Extends a path's lead-out forwards along its end tangent by `by` metres (creating one).
-fn lengthen_lead_out(path: &mut Path, by: f64) {
-    let line = flown_line(path);
-    let dir = end_dir(&line).unwrap_or([1.0, 0.0]);
-    let end = path.end();
-    let lead = path.lead_out.get_or_insert_with(|| vec![end, end]);
-    let last = lead[lead.len() - 1];
-    let new = [last[0] + dir[0] * by, last[1] + dir[1] * by];
-    let n = lead.len();
-    if n == 2 && dist(lead[0], lead[1]) == 0.0 {
-        lead[1] = new;
-    } else {
-        lead.push(new);
-    }
-}
-
-/// Whether a point lies in the flyable area (1 µm of slack).
-fn inside(area: &Area, q: Point) -> bool {
-    let e = 1e-6;
-    q[0] >= area.x0 - e && q[0] <= area.x1 + e && q[1] >= area.y0 - e && q[1] <= area.y1 + e
-}
-
 /// Lengthens whichever leads are shorter than speed `v` needs; returns how much each grew.
 fn lengthen_for(path: &mut Path, v: f64, p: &Params) -> (f64, f64) {
     let (lin, lout) = (lead_len(&path.lead_in), lead_len(&path.lead_out));
@@ -685,11 +630,11 @@ fn lengthen_for(path: &mut Path, v: f64, p: &Params) -> (f64, f64) {
     let need_out = p.lead_out_needed(v) * (1.0 + 1e-9) + 1e-9;
     let (mut grew_in, mut grew_out) = (0.0, 0.0);
     if lin < need_in {
-        lengthen_lead_in(path, need_in - lin);
+        lead::lengthen_in(path, need_in - lin, lead::WINDOW);
         grew_in = need_in - lin;
     }
     if lout < need_out {
-        lengthen_lead_out(path, need_out - lout);
+        lead::lengthen_out(path, need_out - lout, lead::WINDOW);
         grew_out = need_out - lout;
     }
     (grew_in, grew_out)
@@ -727,7 +672,7 @@ fn plan_path(path: &mut Path, at: &str, p: &Params, area: Option<&Area>, adj: &m
                 let mut longer = path.clone();
                 let (gi, go) = lengthen_for(&mut longer, v, p);
                 let ends = [flown_start(&longer), flown_end(&longer)];
-                let leaves = area.is_some_and(|ar| ends.iter().any(|q| !inside(ar, *q)));
+                let leaves = area.is_some_and(|ar| ends.iter().any(|q| !ar.contains(*q)));
                 if leaves && can_slow {
                     adj.slowed_area.push((path.id.clone(), v_fit));
                     v = v_fit;

@@ -58,7 +58,12 @@ fn tools() -> Vec<Tool> {
     let segments = f.join("none.txt").display().to_string();
     let log = f.join("paint.jsonl").display().to_string();
     vec![
-        tool("split-corners", env!("CARGO_BIN_EXE_split-corners"), &[], Writes::Document),
+        tool(
+            "split-corners",
+            env!("CARGO_BIN_EXE_split-corners"),
+            &[],
+            Writes::Document,
+        ),
         tool("infill", env!("CARGO_BIN_EXE_infill"), &[], Writes::Document),
         tool("sort-paths", env!("CARGO_BIN_EXE_sort-paths"), &[], Writes::Document),
         tool("extend-paths", env!("CARGO_BIN_EXE_extend-paths"), &[], Writes::Document),
@@ -72,13 +77,25 @@ fn tools() -> Vec<Tool> {
             &["--segments", &segments, "--color", "#ffffff"],
             Writes::Patch,
         ),
-        tool("score", env!("CARGO_BIN_EXE_score"), &["--paint-log", &log], Writes::Other),
+        tool(
+            "score",
+            env!("CARGO_BIN_EXE_score"),
+            &["--paint-log", &log],
+            Writes::Other,
+        ),
         Tool {
             input_flag: Some("--plan"),
             ..tool(
                 "sim",
                 env!("CARGO_BIN_EXE_sim"),
-                &["--listen", "udpin:127.0.0.1:0", "--duration", "0.05", "--speedup", "50"],
+                &[
+                    "--listen",
+                    "udpin:127.0.0.1:0",
+                    "--duration",
+                    "0.05",
+                    "--speedup",
+                    "50",
+                ],
                 Writes::Other,
             )
         },
@@ -349,7 +366,11 @@ fn a_missing_input_file_is_a_runtime_error() {
             tool.name
         );
     }
-    let out = run(env!("CARGO_BIN_EXE_svg2paths"), &["--width", "1", "/nonexistent/art.svg"], b"");
+    let out = run(
+        env!("CARGO_BIN_EXE_svg2paths"),
+        &["--width", "1", "/nonexistent/art.svg"],
+        b"",
+    );
     assert_eq!(out.status.code(), Some(1));
     assert!(stderr(&out).starts_with("svg2paths: error: /nonexistent/art.svg: "));
 }
@@ -379,16 +400,35 @@ fn usage_errors_name_the_tool_even_from_clap() {
             let out = run(exe, args, b"");
             let err = stderr(&out);
             assert_eq!(out.status.code(), Some(2), "{name} {args:?}: {err}");
-            assert!(err.starts_with(&format!("{name}: error: ")), "{name} {args:?}: {err}");
+            assert!(
+                err.starts_with(&format!("{name}: error: ")),
+                "{name} {args:?}: {err}"
+            );
             assert!(out.stdout.is_empty(), "{name}");
         }
     }
     // A bad value: the tool, the flag and what is wrong with the value.
     let cases: [(&str, &[&str], &str); 4] = [
-        (env!("CARGO_BIN_EXE_plan-spray"), &["--speed", "abc"], "plan-spray: error: invalid value 'abc' for '--speed"),
-        (env!("CARGO_BIN_EXE_infill"), &["--spacing", "0"], "infill: error: invalid value '0' for '--spacing"),
-        (env!("CARGO_BIN_EXE_sort-paths"), &["--start", "1,2,3"], "expected 2 numbers X,Y separated by commas, found 3"),
-        (env!("CARGO_BIN_EXE_svg2paths"), &["--width", "12ft", "a.svg"], "'12ft' is not a length"),
+        (
+            env!("CARGO_BIN_EXE_plan-spray"),
+            &["--speed", "abc"],
+            "plan-spray: error: invalid value 'abc' for '--speed",
+        ),
+        (
+            env!("CARGO_BIN_EXE_infill"),
+            &["--spacing", "0"],
+            "infill: error: invalid value '0' for '--spacing",
+        ),
+        (
+            env!("CARGO_BIN_EXE_sort-paths"),
+            &["--start", "1,2,3"],
+            "expected 2 numbers X,Y separated by commas, found 3",
+        ),
+        (
+            env!("CARGO_BIN_EXE_svg2paths"),
+            &["--width", "12ft", "a.svg"],
+            "'12ft' is not a length",
+        ),
     ];
     for (exe, args, want) in cases {
         let out = run(exe, args, b"");
@@ -403,9 +443,17 @@ fn svg2paths_refuses_bad_input_naming_the_file_and_writes_history() {
     let exe = env!("CARGO_BIN_EXE_svg2paths");
     let cases: [(&str, &[u8], &str); 4] = [
         ("empty", b"", "empty input: expected an SVG document"),
-        ("broken XML", b"<svg xmlns='http://www.w3.org/2000/svg'>\n<g>", "not valid XML"),
+        (
+            "broken XML",
+            b"<svg xmlns='http://www.w3.org/2000/svg'>\n<g>",
+            "not valid XML",
+        ),
         ("not SVG", b"<html/>", "not an SVG document"),
-        ("a path document", br#"{"format":"muralist/paths","version":1,"units":"m"}"#, "not valid XML"),
+        (
+            "a path document",
+            br#"{"format":"muralist/paths","version":1,"units":"m"}"#,
+            "not valid XML",
+        ),
     ];
     for (case, bytes, want) in cases {
         let (_dir, path) = temp_file("art.svg", bytes);
@@ -413,7 +461,10 @@ fn svg2paths_refuses_bad_input_naming_the_file_and_writes_history() {
         let out = run(exe, &["--width", "1", &p], b"");
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{case}: {err}");
-        assert!(err.starts_with(&format!("svg2paths: error: {p}: ")), "{case}: {err}");
+        assert!(
+            err.starts_with(&format!("svg2paths: error: {p}: ")),
+            "{case}: {err}"
+        );
         assert!(err.contains(want), "{case}: {err}");
         assert!(out.stdout.is_empty(), "{case}");
     }
