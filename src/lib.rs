@@ -31,6 +31,7 @@ pub mod render;
 pub mod report;
 pub mod rig;
 pub mod score;
+pub mod show;
 pub mod sim;
 pub mod vision;
 

@@ -35,6 +35,10 @@ struct Args {
     /// or --scale, --wall W,H scales the canvas to the wall's width.
     #[arg(long, value_name = "M_PER_UNIT", group = "size", value_parser = muralist::args::positive)]
     scale: Option<f64>,
+    /// Use the size the SVG gives itself (its root width="3000mm" or "1.2m"; mm, cm, m, in, pt,
+    /// pc) as the canvas's size on the wall.
+    #[arg(long, group = "size")]
+    real_size: bool,
     /// What --width/--height scale: the SVG's `canvas` (viewBox, else width x height) or the drawn `content`.
     #[arg(long, value_name = "WHAT", default_value = "canvas", value_parser = ["canvas", "content"])]
     fit: String,
@@ -100,14 +104,26 @@ fn main() -> ExitCode {
                 "--wall: width and height must be positive metres, not {w},{h}"
             )));
         }
-        let sizing = match (args.width, args.height, args.scale, args.wall) {
+        let name = input_name(&args.input);
+        let bytes = cli.read_bytes(&args.input)?;
+        let real = if args.real_size {
+            if args.fit == "content" {
+                return Err(Error::Usage(
+                    "--real-size gives the canvas's size: it does not go with --fit content".into(),
+                ));
+            }
+            Some(svg::real_size(&bytes).map_err(|e| e.in_file(&name))?[0])
+        } else {
+            None
+        };
+        let sizing = match (args.width.or(real), args.height, args.scale, args.wall) {
             (Some(w), _, _, _) => Sizing::Width(w),
             (_, Some(h), _, _) => Sizing::Height(h),
             (_, _, Some(s), _) => Sizing::Scale(s),
             (None, None, None, Some([w, _])) => Sizing::Width(w),
             _ => {
                 return Err(Error::Usage(
-                    "give the artwork's size on the wall: --width M, --height M or --scale M_PER_UNIT".into(),
+                    "give the artwork's size on the wall: --width M, --height M, --scale M_PER_UNIT or --real-size".into(),
                 ));
             }
         };
@@ -149,8 +165,6 @@ fn main() -> ExitCode {
             max_delta_e: args.max_delta_e,
             strict: args.strict,
         };
-        let name = input_name(&args.input);
-        let bytes = cli.read_bytes(&args.input)?;
         let conv = svg::convert_full(&bytes, &opts).map_err(|e| e.in_file(&name))?;
         let (mut doc, warnings) = (conv.doc, conv.warnings);
         let changed = conv.colours.iter().filter(|m| m.to != m.from).count();
@@ -182,16 +196,16 @@ fn main() -> ExitCode {
                 cli.note(format!("  ... and {} more colours", conv.colours.len() - 40));
             }
         }
-        for w in &warnings {
-            cli.warn(&muralist::Warning::new(
-                if w.at.is_empty() {
-                    name.clone()
-                } else {
-                    format!("{name}: {}", w.at)
-                },
-                &w.what,
-            ));
+        for mut w in warnings {
+            w.at = if w.at.is_empty() {
+                name.clone()
+            } else {
+                format!("{name}: {}", w.at)
+            };
+            cli.warn(&w);
         }
+        cli.flush_warnings();
+        cli.note(svg::summary(&doc));
         doc.push_history(cli.tool(), cli::args());
         cli.write_output(
             args.output.as_deref(),

@@ -121,6 +121,9 @@ pub const DEFAULT_MIN_COVERAGE: f64 = 0.95;
 
 /// Most scanlines over one region: beyond this the spacing is surely a unit mistake.
 const MAX_LINES: f64 = 5.0e6;
+/// Most fill lines over a whole document (a 100 m x 50 m wall at 5 cm spacing needs 1000 per
+/// column of regions): beyond this the spacing is a unit mistake.
+pub const MAX_FILL_LINES: f64 = 1.0e6;
 
 /// How to fill: the `infill` options, their flags and defaults (written once, here).
 #[derive(Debug, Clone, PartialEq, clap::Args)]
@@ -345,6 +348,28 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
                 opts.band_width()
             ),
         ));
+    }
+    // Bounded by design: the number of fill lines follows from the regions' heights across the
+    // hatch and the spacing; past MAX_FILL_LINES the spacing is a unit mistake, refused before any
+    // memory is spent on it.
+    let (sin, cos) = opts.angle.sin_cos();
+    let height: f64 = doc
+        .regions
+        .iter()
+        .filter_map(|r| {
+            let ys = r.rings.iter().flatten().map(|p| -p[0] * sin + p[1] * cos);
+            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+            (hi >= lo).then_some(hi - lo)
+        })
+        .sum();
+    let lines = height / opts.spacing();
+    if lines > MAX_FILL_LINES {
+        return Err(Error::Usage(format!(
+            "--spacing {} m would draw about {lines:.0} fill lines over the regions' {height:.1} m of \
+             height (at most {MAX_FILL_LINES}): the spacing is too fine; use at least {:.2e} m",
+            opts.spacing(),
+            height / MAX_FILL_LINES
+        )));
     }
     let mut ids: HashSet<String> = doc.paths.iter().map(|p| p.id.clone()).collect();
     let mut new_paths = Vec::new();

@@ -113,6 +113,9 @@ impl Default for Options {
 
 const INKSCAPE_NS: &str = "http://www.inkscape.org/namespaces/inkscape";
 
+/// Most dashes one dashed path may become; a finer pattern is painted solid (with a warning).
+pub const MAX_DASHES: f64 = 10_000.0;
+
 /// Converts SVG bytes to a path document.
 ///
 /// Errors (exit 2) on input that is not XML, not SVG, or whose coordinates are not finite or
@@ -460,6 +463,103 @@ fn clips_nothing(g: &usvg::Group) -> bool {
         && content.top() >= rect.top() - eps
         && content.right() <= rect.right() + eps
         && content.bottom() <= rect.bottom() + eps
+}
+
+/// The real size the SVG gives itself: its root `width` and `height` with a physical unit (`mm`,
+/// `cm`, `in`, `pt`, `pc`, or `m`), in metres, for `svg2paths --real-size`.
+///
+/// Errors (bad input, exit 2) when the root has no such width: a unitless or `px` width is screen
+/// pixels, not a size on a wall, and a `%` width is relative to nothing.
+///
+/// ```
+/// let svg = br#"<svg xmlns="http://www.w3.org/2000/svg" width="3000mm" height="1.2m" viewBox="0 0 300 120"/>"#;
+/// let [w, h] = muralist::plan::svg::real_size(svg).unwrap();
+/// assert!((w - 3.0).abs() < 1e-12 && (h - 1.2).abs() < 1e-12);
+/// assert!(muralist::plan::svg::real_size(br#"<svg xmlns="http://www.w3.org/2000/svg" width="800"/>"#).is_err());
+/// ```
+pub fn real_size(svg: &[u8]) -> Result<[f64; 2]> {
+    let text = decode(svg)?;
+    let xml = roxmltree::Document::parse_with_options(
+        &text,
+        roxmltree::ParsingOptions {
+            allow_dtd: true,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| Error::invalid("", format!("not valid XML: {e}")))?;
+    let root = xml.root_element();
+    let mut out = [0.0; 2];
+    for (o, name) in out.iter_mut().zip(["width", "height"]) {
+        let raw = root.attribute(name).unwrap_or("").trim();
+        let (num, unit) = raw.split_at(raw.find(|c: char| c.is_ascii_alphabetic() || c == '%').unwrap_or(raw.len()));
+        let per_unit = match unit {
+            "mm" => 1e-3,
+            "cm" => 1e-2,
+            "m" => 1.0,
+            "in" => 0.0254,
+            "pt" => 0.0254 / 72.0,
+            "pc" => 0.0254 / 6.0,
+            _ if raw.is_empty() => {
+                return Err(Error::invalid(
+                    "<svg>",
+                    format!(
+                        "the root has no {name}: the SVG gives no real size; give --width, --height \
+                         or --scale instead of --real-size"
+                    ),
+                ));
+            }
+            _ => {
+                return Err(Error::invalid(
+                    format!("<svg {name}>"),
+                    format!(
+                        "'{raw}' has no physical unit (mm, cm, m, in, pt, pc): the SVG gives no real \
+                         size; give --width, --height or --scale instead of --real-size"
+                    ),
+                ));
+            }
+        };
+        let v: f64 = num
+            .trim()
+            .parse()
+            .map_err(|_| Error::invalid(format!("<svg {name}>"), format!("'{raw}' is not a length")))?;
+        if !(v.is_finite() && v > 0.0 && v * per_unit <= doc::MAX_COORD) {
+            return Err(Error::invalid(
+                format!("<svg {name}>"),
+                format!("'{raw}' is not a positive size a wall can have"),
+            ));
+        }
+        *o = v * per_unit;
+    }
+    Ok(out)
+}
+
+/// The one-line summary `svg2paths` prints: what it drew and where it lies on the wall.
+pub fn summary(doc: &Document) -> String {
+    let colours: std::collections::BTreeSet<Color> = doc
+        .paths
+        .iter()
+        .map(|p| p.color)
+        .chain(doc.regions.iter().map(|r| r.color))
+        .collect();
+    let mut s = format!(
+        "{} stroke path(s) and {} filled region(s) in {} colour(s)",
+        doc.paths.len(),
+        doc.regions.len(),
+        colours.len()
+    );
+    if let Some(b) = doc.bounds() {
+        use crate::show::fixed;
+        s.push_str(&format!(
+            ", {} x {} m from ({}, {}) to ({}, {})",
+            fixed(b[2] - b[0], 2),
+            fixed(b[3] - b[1], 2),
+            fixed(b[0], 2),
+            fixed(b[1], 2),
+            fixed(b[2], 2),
+            fixed(b[3], 2)
+        ));
+    }
+    s
 }
 
 fn decode(svg: &[u8]) -> Result<String> {
@@ -903,9 +1003,27 @@ impl Collector<'_> {
                 let mut centreline = user.clone();
                 if let Some(d) = s.dasharray() {
                     let dashes: Vec<f64> = d.iter().map(|v| f64::from(*v)).collect();
-                    if dashes.iter().sum::<f64>() > 0.0 {
-                        let els = kurbo::dash(user.iter(), f64::from(s.dashoffset()), &dashes);
-                        centreline = BezPath::from_vec(els.collect());
+                    let period: f64 = dashes.iter().sum();
+                    if period > 0.0 {
+                        // Bounded by design: a pattern of more than MAX_DASHES dashes along one
+                        // path (a unit mistake, or a texture no drone can paint) is painted
+                        // solid, with one warning, instead of millions of crumbs.
+                        let count = user.perimeter(1e-2) / period * dashes.len() as f64 / 2.0;
+                        if count > MAX_DASHES {
+                            self.warnings.push(
+                                Warning::new(
+                                    label(source),
+                                    format!(
+                                        "stroke-dasharray would cut this path into {count:.0} dashes (at most \
+                                         {MAX_DASHES}): painted as a solid line"
+                                    ),
+                                )
+                                .of_kind("dash pattern too fine to paint: painted solid"),
+                            );
+                        } else {
+                            let els = kurbo::dash(user.iter(), f64::from(s.dashoffset()), &dashes);
+                            centreline = BezPath::from_vec(els.collect());
+                        }
                     }
                 }
                 stroke = Some(StrokeSpec {

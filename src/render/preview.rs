@@ -51,6 +51,9 @@ pub const LABEL_PX: f64 = 14.0;
 pub const MAX_SIDE_PX: f64 = 16_000.0;
 /// Largest image area, pixels (about 256 MB of RGBA); a larger preview is scaled down to fit.
 pub const MAX_AREA_PX: f64 = 64.0e6;
+/// Largest label font size, pixels: labels and the legend (about 8 label sizes of fixed margins)
+/// stay well inside the largest image.
+pub const MAX_LABEL_PX: f64 = MAX_SIDE_PX / 40.0;
 /// Colour of travel lines.
 pub const TRAVEL: &str = "#e6c200";
 /// Colour of lead-ins and lead-outs.
@@ -229,6 +232,15 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
             "--label-size: must be a positive number of pixels".into(),
         ));
     }
+    // Bounded by design: labels and the legend take room in pixels that no shrinking of the
+    // scale can give back, so their size is limited by the largest image.
+    if opts.label_px > MAX_LABEL_PX {
+        return Err(Error::Usage(format!(
+            "--label-size {} px is too large: at most {MAX_LABEL_PX} px (the image is at most \
+             {MAX_SIDE_PX} px a side)",
+            opts.label_px
+        )));
+    }
     if let Some(i) = doc.paths.iter().position(|p| p.points.is_empty()) {
         return Err(Error::invalid(
             format!("paths[{i}].points"),
@@ -347,11 +359,15 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
     };
     let (mut w, mut h, _, _) = size(k);
     if w > MAX_SIDE_PX || h > MAX_SIDE_PX || w * h > MAX_AREA_PX {
-        let shrink = (MAX_SIDE_PX / w)
-            .min(MAX_SIDE_PX / h)
-            .min((MAX_AREA_PX / (w * h)).sqrt());
-        k *= shrink * 0.98;
-        (w, h, _, _) = size(k);
+        // The margins in pixels do not shrink with the scale: shrink until the image fits
+        // (the label size is bounded, so the fixed part alone always fits).
+        while w > MAX_SIDE_PX || h > MAX_SIDE_PX || w * h > MAX_AREA_PX {
+            let shrink = (MAX_SIDE_PX / w)
+                .min(MAX_SIDE_PX / h)
+                .min((MAX_AREA_PX / (w * h)).sqrt());
+            k *= shrink * 0.98;
+            (w, h, _, _) = size(k);
+        }
         warnings.push(Warning::new(
             "",
             format!(

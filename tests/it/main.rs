@@ -3,6 +3,7 @@
 
 mod common;
 
+mod bounds;
 mod contract;
 mod corpus;
 mod erase;

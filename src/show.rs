@@ -1,0 +1,80 @@
+//! Numbers a crew reads: fixed decimals without `-0.00`, long durations in hours and minutes,
+//! lengths in a sensible unit. Used by every summary line and table.
+//!
+//! ```
+//! use muralist::show::{fixed, minutes, metres};
+//! assert_eq!(fixed(-0.001, 2), "0.00");
+//! assert_eq!(fixed(-1.239, 2), "-1.24");
+//! assert_eq!(minutes(12.34), "12.3 min");
+//! assert_eq!(minutes(125.0), "2 h 05 min");
+//! assert_eq!(metres(0.05), "0.050 m");
+//! assert_eq!(metres(2e-6), "0.002 mm");
+//! assert_eq!(metres(1234.5), "1234.5 m");
+//! ```
+
+/// `v` with `decimals` decimals; a value that rounds to zero prints without a minus sign.
+pub fn fixed(v: f64, decimals: usize) -> String {
+    let s = format!("{v:.decimals$}");
+    match s.strip_prefix('-') {
+        Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
+        _ => s,
+    }
+}
+
+/// A duration given in minutes: `12.3 min` under an hour, `2 h 05 min` from an hour on.
+pub fn minutes(min: f64) -> String {
+    if !min.is_finite() {
+        return format!("{min} min");
+    }
+    if min < 59.95 {
+        return format!("{} min", fixed(min, 1));
+    }
+    let total = min.round() as u64;
+    format!("{} h {:02} min", total / 60, total % 60)
+}
+
+/// A duration given in seconds, as [`minutes`] from a minute on, else `12.3 s`.
+pub fn seconds(s: f64) -> String {
+    if s < 60.0 {
+        format!("{} s", fixed(s, 1))
+    } else {
+        minutes(s / 60.0)
+    }
+}
+
+/// A length in metres: `0.050 m` (three decimals, millimetres) from a millimetre up, `1234.5 m`
+/// from a kilometre, and `0.002 mm` below a millimetre (so a tiny value never prints as 0.000).
+pub fn metres(m: f64) -> String {
+    let a = m.abs();
+    if a != 0.0 && a < 1e-3 {
+        format!("{} mm", fixed(m * 1e3, 3))
+    } else if a >= 1e3 {
+        format!("{} m", fixed(m, 1))
+    } else {
+        format!("{} m", fixed(m, 3))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_negative_zero() {
+        for v in [-0.0, -0.0001, -0.004] {
+            assert_eq!(fixed(v, 2), "0.00", "{v}");
+        }
+        assert_eq!(fixed(-0.006, 2), "-0.01");
+        assert_eq!(fixed(-0.4, 0), "0");
+    }
+
+    #[test]
+    fn hours_from_an_hour_on() {
+        assert_eq!(minutes(59.9), "59.9 min");
+        assert_eq!(minutes(59.97), "1 h 00 min");
+        assert_eq!(minutes(61.4), "1 h 01 min");
+        assert_eq!(minutes(600.0), "10 h 00 min");
+        assert_eq!(seconds(42.0), "42.0 s");
+        assert_eq!(seconds(90.0), "1.5 min");
+    }
+}

@@ -1,0 +1,175 @@
+//! Bounded by design: no option or input makes a tool exhaust the machine or flood stderr, and an
+//! interrupted tool leaves no temporary file behind. Regression tests named after the blow-ups
+//! of issue 11.
+
+use crate::common::{self, run, stderr, temp_file};
+use std::time::{Duration, Instant};
+
+const SVG2PATHS: &str = env!("CARGO_BIN_EXE_svg2paths");
+
+#[test]
+fn a_dash_pattern_of_a_hundred_thousandth_of_a_unit_is_one_warning_not_five_million() {
+    // The 194-byte SVG of the issue: one 100-unit line dashed every 0.00001 units.
+    let svg = br#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><path id="l" d="M0 50 L100 50" stroke="black" stroke-width="2" stroke-dasharray="0.00001 0.00001"/></svg>"#;
+    let t = Instant::now();
+    let out = run(SVG2PATHS, &["--width", "10", "-"], svg);
+    assert!(t.elapsed() < Duration::from_secs(10), "took {:?}", t.elapsed());
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert_eq!(err.lines().filter(|l| l.contains("warning")).count(), 1, "{err}");
+    assert!(err.contains("5000000 dashes") && err.contains("painted as a solid line"), "{err}");
+    let d = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    assert_eq!(d.paths.len(), 1);
+    assert!((d.paths[0].length() - 10.0).abs() < 1e-9);
+}
+
+#[test]
+fn many_warnings_of_one_kind_print_three_lines_and_a_count() {
+    // 2000 dots (zero-length strokes) in one SVG: three shown, then one line counting the rest.
+    let mut svg = String::from(r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">"#);
+    for i in 0..2000 {
+        svg.push_str(&format!(r#"<path id="d{i}" d="M1 1 L1 1" stroke="black"/>"#));
+    }
+    svg.push_str(r#"<path d="M0 0 L10 10" stroke="black"/></svg>"#);
+    let out = run(SVG2PATHS, &["--width", "1", "-"], svg.as_bytes());
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let err = stderr(&out);
+    let warnings: Vec<&str> = err.lines().filter(|l| l.contains(": warning: ")).collect();
+    assert_eq!(warnings.len(), 4, "{err}");
+    assert!(warnings[0].ends_with("element 'd0': a zero-length stroke (a dot) was skipped"), "{err}");
+    assert!(
+        warnings[3].contains("a zero-length stroke (a dot) was skipped: 1997 more (<stdin>: element 'd3'"),
+        "{err}"
+    );
+}
+
+#[test]
+fn infill_with_a_micrometre_spacing_is_refused_before_it_allocates() {
+    let doc = br##"{"format":"muralist/paths","version":1,"units":"m","regions":[{"id":"r0","color":"#000000","fill_rule":"nonzero","rings":[[[0,0],[10,0],[10,10],[0,10]]]}]}"##;
+    let t = Instant::now();
+    let out = run(env!("CARGO_BIN_EXE_infill"), &["--spacing", "1e-6"], doc);
+    assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("infill: error: ") && err.contains("--spacing") && err.contains("too fine"), "{err}");
+    assert!(out.stdout.is_empty());
+}
+
+#[test]
+fn preview_with_a_huge_label_size_is_a_usage_error_not_an_abort() {
+    let doc = br##"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"p","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[0,0],[1,0]]}]}"##;
+    let out = run(env!("CARGO_BIN_EXE_preview"), &["--label-size", "1e6"], doc);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("preview: error: --label-size"), "{err}");
+    // The largest label allowed still gives an image within the size limits.
+    let out = run(env!("CARGO_BIN_EXE_preview"), &["--label-size", "400", "--px-per-m", "1e5"], doc);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let svg = String::from_utf8(out.stdout).unwrap();
+    let width: f64 = svg.split("width=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+    assert!(width <= muralist::render::preview::MAX_SIDE_PX, "{width}");
+}
+
+/// Sends `signal` to a running tool that writes `-o` in `dir`, and checks that it exits 130 and
+/// leaves nothing in `dir`.
+#[cfg(unix)]
+fn interrupt_leaves_no_temporary(signal: &str) {
+    use std::process::{Command, Stdio};
+    // A document big enough that sort-paths --objective travel works for seconds on it.
+    let mut paths = Vec::new();
+    for i in 0..3000 {
+        let (x, y) = ((i * 7919 % 997) as f64 * 0.01, (i * 104_729 % 991) as f64 * 0.01);
+        paths.push(format!(
+            r##"{{"id":"p{i}","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[{x},{y}],[{},{y}]]}}"##,
+            x + 0.05
+        ));
+    }
+    let doc = format!(r#"{{"format":"muralist/paths","version":1,"units":"m","paths":[{}]}}"#, paths.join(","));
+    let (dir, input) = temp_file("in.json", doc.as_bytes());
+    let out_dir = tempfile::tempdir().unwrap();
+    let target = out_dir.path().join("sorted.json");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_sort-paths"))
+        .args(["--objective", "travel", "--improve-seconds", "30", "-o"])
+        .arg(&target)
+        .arg(&input)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let status = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
+    assert!(stderr(&out).contains("sort-paths: interrupted"), "{}", stderr(&out));
+    let left: Vec<_> = std::fs::read_dir(out_dir.path()).unwrap().flatten().map(|e| e.path()).collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+    drop(dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn sigint_and_sigterm_leave_no_temporary_file() {
+    interrupt_leaves_no_temporary("-INT");
+    interrupt_leaves_no_temporary("-TERM");
+}
+
+#[test]
+fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
+    let doc = br##"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"p","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[1,1],[2,1]]}]}"##;
+    let dir = tempfile::tempdir().unwrap();
+    let plan = dir.path().join("plan.json");
+    // The summary's directory does not exist: neither file appears.
+    let bad = dir.path().join("no/such/dir/summary.json");
+    let out = run(
+        env!("CARGO_BIN_EXE_plan-spray"),
+        &["-o", plan.to_str().unwrap(), "--json-summary", bad.to_str().unwrap()],
+        doc,
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(stderr(&out).contains("summary.json"), "{}", stderr(&out));
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
+    // The plan's target is a directory: the summary is not written either.
+    let summary = dir.path().join("summary.json");
+    let out = run(
+        env!("CARGO_BIN_EXE_plan-spray"),
+        &["-o", dir.path().to_str().unwrap(), "--json-summary", summary.to_str().unwrap()],
+        doc,
+    );
+    assert_ne!(out.status.code(), Some(0));
+    assert!(!summary.exists(), "the summary waits for the plan");
+    // Both fine: both written.
+    let out = run(
+        env!("CARGO_BIN_EXE_plan-spray"),
+        &["-o", plan.to_str().unwrap(), "--json-summary", summary.to_str().unwrap()],
+        doc,
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(plan.exists() && summary.exists());
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporary left");
+    common::root(); // the helpers stay in use
+}
+
+#[test]
+fn sim_checks_every_output_path_before_the_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path().to_str().unwrap().to_string();
+    let missing = dir.path().join("no/such/paint.jsonl").display().to_string();
+    for (flag, value, want) in [
+        ("--paint-log", d.as_str(), "is a directory"),
+        ("--trace", d.as_str(), "is a directory"),
+        ("--summary-json", missing.as_str(), "does not exist"),
+        ("--wall-png", d.as_str(), "is a directory"),
+    ] {
+        let t = Instant::now();
+        let out = run(
+            env!("CARGO_BIN_EXE_sim"),
+            &["--listen", "udpin:127.0.0.1:0", "--duration", "30", flag, value],
+            b"",
+        );
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
+        assert!(err.starts_with(&format!("sim: error: {flag} ")) && err.contains(want), "{flag}: {err}");
+        assert!(t.elapsed() < Duration::from_secs(5), "{flag}: refused before the run");
+    }
+}
