@@ -300,6 +300,7 @@ impl Cli {
     }
 
     /// Appends this tool's history entry and writes the document and `others`, all or none.
+    /// Coordinates are rounded to 0.1 mm ([`Document::round_coordinates`]).
     pub fn write_document_with(
         &self,
         io: &InOut,
@@ -307,6 +308,7 @@ impl Cli {
         others: Vec<(PathBuf, Vec<u8>)>,
     ) -> Result<()> {
         doc.push_history(self.tool, args());
+        doc.round_coordinates();
         self.write_outputs(io.output.as_deref(), doc::write_string(&doc).as_bytes(), others)
     }
 

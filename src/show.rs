@@ -6,6 +6,7 @@
 //! assert_eq!(fixed(-0.001, 2), "0.00");
 //! assert_eq!(fixed(-1.239, 2), "-1.24");
 //! assert_eq!(minutes(12.34), "12.3 min");
+//! assert_eq!(minutes(0.5), "30 s");
 //! assert_eq!(minutes(125.0), "2 h 05 min");
 //! assert_eq!(metres(0.05), "0.050 m");
 //! assert_eq!(metres(2e-6), "0.002 mm");
@@ -21,10 +22,14 @@ pub fn fixed(v: f64, decimals: usize) -> String {
     }
 }
 
-/// A duration given in minutes: `12.3 min` under an hour, `2 h 05 min` from an hour on.
+/// A duration given in minutes: `42 s` under a minute, `12.3 min` under an hour, `2 h 05 min`
+/// from an hour on.
 pub fn minutes(min: f64) -> String {
     if !min.is_finite() {
         return format!("{min} min");
+    }
+    if min < 0.995 {
+        return format!("{} s", fixed(min * 60.0, 0));
     }
     if min < 59.95 {
         return format!("{} min", fixed(min, 1));
@@ -33,9 +38,9 @@ pub fn minutes(min: f64) -> String {
     format!("{} h {:02} min", total / 60, total % 60)
 }
 
-/// A duration given in seconds, as [`minutes`] from a minute on, else `12.3 s`.
+/// A duration given in seconds: `12.3 s` under a minute, else as [`minutes`].
 pub fn seconds(s: f64) -> String {
-    if s < 60.0 {
+    if s < 59.7 {
         format!("{} s", fixed(s, 1))
     } else {
         minutes(s / 60.0)

@@ -166,7 +166,7 @@ fn main() -> ExitCode {
             strict: args.strict,
         };
         let conv = svg::convert_full(&bytes, &opts).map_err(|e| e.in_file(&name))?;
-        let (mut doc, warnings) = (conv.doc, conv.warnings);
+        let (doc, warnings) = (conv.doc, conv.warnings);
         let changed = conv.colours.iter().filter(|m| m.to != m.from).count();
         if opts.palette.is_some() || changed > 0 {
             let cans: std::collections::BTreeSet<_> = conv.colours.iter().map(|m| m.to).collect();
@@ -206,10 +206,10 @@ fn main() -> ExitCode {
         }
         cli.flush_warnings();
         cli.note(svg::summary(&doc));
-        doc.push_history(cli.tool(), cli::args());
-        cli.write_output(
-            args.output.as_deref(),
-            muralist::doc::write_string(&doc).as_bytes(),
-        )
+        let io = cli::InOut {
+            input: args.input.clone(),
+            output: args.output.clone(),
+        };
+        cli.write_document(&io, doc)
     })
 }

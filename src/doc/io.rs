@@ -41,6 +41,13 @@ fn parse(text: &str) -> Result<Document> {
     // First pass: syntax and the header only (everything else is skipped without building a
     // tree), so that a wrong format or version is reported as such, not as a type error.
     let header: Header = serde_json::from_str(text).map_err(|e| match e.classify() {
+        serde_json::error::Category::Data if e.to_string().starts_with("duplicate field") => {
+            let msg = strip_position(&e.to_string()).replace("duplicate field", "duplicate key");
+            Error::invalid(
+                format!("line {} column {}", e.line(), e.column()),
+                format!("{msg}: a key appears twice at the top level"),
+            )
+        }
         serde_json::error::Category::Data => {
             Error::invalid("", "not a muralist path document: expected a JSON object")
         }
@@ -175,6 +182,26 @@ mod tests {
         ];
         let want: Vec<Value> = (1..=7).map(Value::from).collect();
         assert_eq!(kept.into_iter().cloned().collect::<Vec<_>>(), want);
+    }
+
+    #[test]
+    fn a_duplicate_key_is_named_as_such() {
+        let e = err(r#"{"format":"muralist/paths","version":1,"units":"m","version":1}"#);
+        assert!(e.starts_with("line 1 column 60: duplicate key `version`"), "{e}");
+        let e = err(r#"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"a","id":"b"}]}"#);
+        assert!(e.starts_with("paths[0]: duplicate field `id`"), "{e}");
+    }
+
+    #[test]
+    fn a_point_with_three_numbers_says_so() {
+        let bad = MINIMAL.replace("[1,0]", "[1,0,2]");
+        let e = err(&bad);
+        assert!(
+            e.contains("paths[0].points") && e.contains("point 1 has 3 numbers: a point is [x, y]"),
+            "{e}"
+        );
+        let bad = MINIMAL.replace("[1,0]", "[1]");
+        assert!(err(&bad).contains("point 1 has 1 number: a point is [x, y]"));
     }
 
     #[test]

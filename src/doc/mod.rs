@@ -7,6 +7,7 @@
 pub mod flights;
 mod io;
 pub mod paint_log;
+mod points;
 mod validate;
 
 pub use io::{read, read_str, read_str_lenient, write, write_string};
@@ -20,6 +21,11 @@ use std::fmt;
 pub const FORMAT: &str = "muralist/paths";
 /// The document version this build reads and writes.
 pub const VERSION: u32 = 1;
+
+/// The resolution coordinates are written with, metres (0.1 mm).
+pub const ROUND_TO: f64 = 1e-4;
+/// `1 / ROUND_TO`: dividing by it gives the double nearest the rounded decimal.
+const PER_METRE: f64 = 1e4;
 
 /// A point on the wall, metres: `[x, y]`, x to the right, y up.
 pub type Point = [f64; 2];
@@ -86,6 +92,42 @@ impl Document {
     /// The index of the path with this id.
     pub fn path_index(&self, id: &str) -> Option<usize> {
         self.paths.iter().position(|p| p.id == id)
+    }
+
+    /// Rounds every wall coordinate (points, leads, rings, eraser boxes) to [`ROUND_TO`] (0.1 mm,
+    /// far below what a spray can places), as the tools do before writing: the JSON stays short
+    /// and readable. A lead still ends exactly at its path's end, a closed path still ends at its
+    /// first point; spray arc lengths are left as computed.
+    pub fn round_coordinates(&mut self) {
+        let r = |v: &mut f64| {
+            let q = (*v * PER_METRE).round() / PER_METRE;
+            // No -0: it would print as "-0.0".
+            *v = if q == 0.0 { 0.0 } else { q };
+        };
+        let pts = |ps: &mut Vec<Point>| ps.iter_mut().flatten().for_each(r);
+        for p in &mut self.paths {
+            pts(&mut p.points);
+            if let Some(l) = &mut p.lead_in {
+                pts(l);
+                if let Some(last) = l.last_mut() {
+                    *last = p.points[0];
+                }
+            }
+            if let Some(l) = &mut p.lead_out {
+                pts(l);
+                if let (Some(first), Some(end)) = (l.first_mut(), p.points.last()) {
+                    *first = *end;
+                }
+            }
+            for c in [&mut p.erases, &mut p.repaints].into_iter().flatten() {
+                if let Covers::Box(b) = c {
+                    b.rect.iter_mut().for_each(r);
+                }
+            }
+        }
+        for reg in &mut self.regions {
+            reg.rings.iter_mut().for_each(pts);
+        }
     }
 
     /// Bounding box `[min_x, min_y, max_x, max_y]` of all painted points and rings, if any.
@@ -194,15 +236,24 @@ pub struct Path {
     /// Painted line width, metres.
     pub width: f64,
     /// The painted part, at least two points, in drawing direction.
+    #[serde(deserialize_with = "points::de")]
     pub points: Vec<Point>,
     /// True when the path is a closed loop: its last point equals its first.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub closed: bool,
     /// Unpainted run-up ending at `points[0]`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "points::de_opt"
+    )]
     pub lead_in: Option<Vec<Point>>,
     /// Unpainted run-out starting at the last point.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "points::de_opt"
+    )]
     pub lead_out: Option<Vec<Point>>,
     /// Constant painting speed, m/s.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -424,6 +475,7 @@ pub struct Region {
     /// What counts as inside.
     pub fill_rule: FillRule,
     /// Closed rings; the last point need not repeat the first.
+    #[serde(deserialize_with = "points::de_rings")]
     pub rings: Vec<Vec<Point>>,
     /// The SVG element id it came from (`svg2paths`).
     #[serde(default, skip_serializing_if = "Option::is_none")]

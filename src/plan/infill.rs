@@ -358,7 +358,9 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
         .iter()
         .filter_map(|r| {
             let ys = r.rings.iter().flatten().map(|p| -p[0] * sin + p[1] * cos);
-            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| (a.min(y), b.max(y)));
+            let (lo, hi) = ys.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), y| {
+                (a.min(y), b.max(y))
+            });
             (hi >= lo).then_some(hi - lo)
         })
         .sum();

@@ -536,18 +536,19 @@ pub struct Summary {
 impl Summary {
     /// The summary as lines of text for stderr.
     pub fn lines(&self) -> Vec<String> {
+        use crate::show::{fixed, minutes};
         let mut out = vec![format!(
-            "{}, {:.1} m painted, {:.0} g of paint, {}, {}, {}, {:.1} min in the air \
-             ({:.1} min painting; {:.0} min with battery changes)",
+            "{}, {} m painted, {} g of paint, {}, {}, {}, {} in the air ({} painting; {} with \
+             battery changes)",
             count(self.paths, "path"),
-            self.painted_m,
-            self.paint_g,
+            fixed(self.painted_m, 1),
+            fixed(self.paint_g, 0),
             count(self.flight_count, "flight"),
             count(self.cans, "can"),
             count(self.cap_swaps, "cap swap"),
-            self.air_minutes,
-            self.painting_minutes,
-            self.day_minutes
+            minutes(self.air_minutes),
+            minutes(self.painting_minutes),
+            minutes(self.day_minutes)
         )];
         for c in &self.colors {
             out.push(format!(
@@ -562,7 +563,7 @@ impl Summary {
         }
         for (i, f) in self.flights.iter().enumerate() {
             out.push(format!(
-                "flight {}: paths {}..{}, {} can {}{}, {} cap, {:.0} g, {:.1} m, {:.1} min (ends: {})",
+                "flight {}: paths {}..{}, {} can {}{}, {} cap, {} g, {} m, {} (ends: {})",
                 i + 1,
                 f.paths[0],
                 f.paths[1],
@@ -573,9 +574,9 @@ impl Summary {
                     Cap::Thin => "thin",
                     Cap::Wide => "wide",
                 },
-                f.paint_g,
-                f.painted_m,
-                f.minutes,
+                fixed(f.paint_g, 0),
+                fixed(f.painted_m, 1),
+                minutes(f.minutes),
                 f.limit
             ));
         }
@@ -625,9 +626,11 @@ fn first_ids<T>(v: &[(String, T)]) -> String {
 /// Lengthens whichever leads are shorter than speed `v` needs; returns how much each grew.
 fn lengthen_for(path: &mut Path, v: f64, p: &Params) -> (f64, f64) {
     let (lin, lout) = (lead_len(&path.lead_in), lead_len(&path.lead_out));
-    // A hair over the need, so that rounding never puts the command before the run-up ends.
-    let need_in = p.lead_in_needed(v) * (1.0 + 1e-9) + 1e-9;
-    let need_out = p.lead_out_needed(v) * (1.0 + 1e-9) + 1e-9;
+    // Two tenths of a millimetre over the need: the document is written to 0.1 mm, and that
+    // rounding must never put the valve command before the run-up ends.
+    let margin = 2.0 * crate::doc::ROUND_TO;
+    let need_in = p.lead_in_needed(v) * (1.0 + 1e-9) + margin;
+    let need_out = p.lead_out_needed(v) * (1.0 + 1e-9) + margin;
     let (mut grew_in, mut grew_out) = (0.0, 0.0);
     if lin < need_in {
         lead::lengthen_in(path, need_in - lin, lead::WINDOW);
@@ -894,7 +897,7 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
         w.push(Warning::new(
             "",
             format!(
-                "{} paths: lead-in shorter than the run-up to speed plus {:.2} s of valve latency; \
+                "{} path(s): lead-in shorter than the run-up to speed plus {:.2} s of valve latency; \
                  lengthened along its tangent by up to {:.3} m ({})",
                 adj.lead_in.len(),
                 p.latency,
@@ -907,7 +910,7 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
         w.push(Warning::new(
             "",
             format!(
-                "{} paths: lead-out shorter than the braking distance; lengthened along its tangent \
+                "{} path(s): lead-out shorter than the braking distance; lengthened along its tangent \
                  by up to {:.3} m ({})",
                 adj.lead_out.len(),
                 max(&adj.lead_out),
@@ -920,7 +923,7 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
         w.push(Warning::new(
             "",
             format!(
-                "{} paths: leads too short for the target speed; painted slower (down to {:.2} m/s: \
+                "{} path(s): leads too short for the target speed; painted slower (down to {:.2} m/s: \
                  more paint per metre) ({})",
                 adj.slowed.len(),
                 slowest,
@@ -933,7 +936,7 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
         w.push(Warning::new(
             "",
             format!(
-                "{} paths: would have to be painted under --min-speed {} m/s; their leads were \
+                "{} path(s): would have to be painted under --min-speed {} m/s; their leads were \
                  lengthened instead ({})",
                 adj.fallback.len(),
                 p.min_speed,
@@ -946,7 +949,7 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
         w.push(Warning::new(
             "",
             format!(
-                "{} paths: leads too short, and lengthening them would leave the flyable area \
+                "{} path(s): leads too short, and lengthening them would leave the flyable area \
                  (--min-height {} m, the wall's edges); painted slower instead (down to {:.2} m/s) ({})",
                 adj.slowed_area.len(),
                 p.min_height,
@@ -959,7 +962,7 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
         w.push(Warning::new(
             "",
             format!(
-                "{} paths: lengthened leads leave the flyable area (slowing below --min-speed was not \
+                "{} path(s): lengthened leads leave the flyable area (slowing below --min-speed was not \
                  an option): check them in the preview ({})",
                 adj.outside.len(),
                 first_ids(&adj.outside)
@@ -1012,6 +1015,43 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
     let times: Vec<f64> = doc.paths.iter().map(|x| path_time(x, p)).collect();
     let paints: Vec<f64> = doc.paths.iter().map(|x| paint_g(x, p)).collect();
     let back = |pos: Point| transit_time(pos, h, p) + p.landing_s;
+    // A take-off point so far away that no flight can even reach the nearest path and come back
+    // is the problem to name, not the first path.
+    if let Some((i, reach)) = doc
+        .paths
+        .iter()
+        .map(|x| p.takeoff_s + transit_time(h, flown_start(x), p) + transit_time(flown_end(x), h, p) + p.landing_s)
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        && reach > budget
+        // The take-off point is to blame when the crew chose it (--home), or when the climb from
+        // the ground to the wall frame alone does not fit (an absurd wall.origin_height).
+        && (p.home_x.is_some() || 2.0 * trapezoid_time(h[1].abs(), p.travel_speed, p.accel) > budget)
+    {
+        let d = dist(h, flown_start(&doc.paths[i]));
+        let what = format!(
+            "is {} from the nearest path ({}): the flight there and back alone takes {}, more than \
+             the {} a battery allows (--flight-minutes minus --reserve-minutes)",
+            crate::show::metres(d),
+            doc.paths[i].id,
+            crate::show::minutes(reach / 60.0),
+            crate::show::minutes(budget / 60.0)
+        );
+        return Err(match p.home_x {
+            Some(x) => Error::Usage(format!(
+                "--home {x}: the take-off point ({x}, {}) {what}",
+                crate::show::fixed(h[1], 2)
+            )),
+            None => Error::invalid(
+                "wall.origin_height",
+                format!(
+                    "the take-off point on the ground, ({}, {}), {what}",
+                    crate::show::fixed(h[0], 2),
+                    crate::show::fixed(h[1], 2)
+                ),
+            ),
+        });
+    }
     let mut flights = Vec::new();
     let mut info = Vec::new();
     let mut cans: BTreeMap<Color, usize> = BTreeMap::new();

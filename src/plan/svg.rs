@@ -491,7 +491,10 @@ pub fn real_size(svg: &[u8]) -> Result<[f64; 2]> {
     let mut out = [0.0; 2];
     for (o, name) in out.iter_mut().zip(["width", "height"]) {
         let raw = root.attribute(name).unwrap_or("").trim();
-        let (num, unit) = raw.split_at(raw.find(|c: char| c.is_ascii_alphabetic() || c == '%').unwrap_or(raw.len()));
+        let (num, unit) = raw.split_at(
+            raw.find(|c: char| c.is_ascii_alphabetic() || c == '%')
+                .unwrap_or(raw.len()),
+        );
         let per_unit = match unit {
             "mm" => 1e-3,
             "cm" => 1e-2,
@@ -1304,7 +1307,12 @@ impl Painter<'_> {
                     ring.pop();
                 }
                 ring.dedup_by(|a, b| crate::geom::dist(*a, *b) <= 1e-9);
-                (ring.len() >= 3).then_some(ring)
+                // Rings thinner than the 0.1 mm coordinates are written with have no area to fill.
+                let b = crate::doc::bounds_of(ring.iter());
+                let wide = b.is_some_and(|b| {
+                    b[2] - b[0] >= 2.0 * doc::ROUND_TO && b[3] - b[1] >= 2.0 * doc::ROUND_TO
+                });
+                (ring.len() >= 3 && wide).then_some(ring)
             })
             .collect();
         Ok(scene::from_rings(&rings, rule == FillRule::Evenodd))
@@ -1431,7 +1439,8 @@ impl Painter<'_> {
         let wall = self.polylines(&s.centreline, &item.source)?;
         for (mut pts, closed) in wall {
             crate::geom::dedup(&mut pts, 1e-6);
-            if pts.len() < 2 || crate::geom::polyline_length(&pts) <= 1e-6 {
+            // Shorter than the 0.1 mm coordinates are written with: a dot, not a line.
+            if pts.len() < 2 || crate::geom::polyline_length(&pts) < doc::ROUND_TO {
                 self.warnings.push(Warning::new(
                     element(&item.source),
                     "a zero-length stroke (a dot) was skipped",

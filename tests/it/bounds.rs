@@ -17,7 +17,10 @@ fn a_dash_pattern_of_a_hundred_thousandth_of_a_unit_is_one_warning_not_five_mill
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let err = stderr(&out);
     assert_eq!(err.lines().filter(|l| l.contains("warning")).count(), 1, "{err}");
-    assert!(err.contains("5000000 dashes") && err.contains("painted as a solid line"), "{err}");
+    assert!(
+        err.contains("5000000 dashes") && err.contains("painted as a solid line"),
+        "{err}"
+    );
     let d = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
     assert_eq!(d.paths.len(), 1);
     assert!((d.paths[0].length() - 10.0).abs() < 1e-9);
@@ -36,7 +39,10 @@ fn many_warnings_of_one_kind_print_three_lines_and_a_count() {
     let err = stderr(&out);
     let warnings: Vec<&str> = err.lines().filter(|l| l.contains(": warning: ")).collect();
     assert_eq!(warnings.len(), 4, "{err}");
-    assert!(warnings[0].ends_with("element 'd0': a zero-length stroke (a dot) was skipped"), "{err}");
+    assert!(
+        warnings[0].ends_with("element 'd0': a zero-length stroke (a dot) was skipped"),
+        "{err}"
+    );
     assert!(
         warnings[3].contains("a zero-length stroke (a dot) was skipped: 1997 more (<stdin>: element 'd3'"),
         "{err}"
@@ -51,7 +57,10 @@ fn infill_with_a_micrometre_spacing_is_refused_before_it_allocates() {
     assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.starts_with("infill: error: ") && err.contains("--spacing") && err.contains("too fine"), "{err}");
+    assert!(
+        err.starts_with("infill: error: ") && err.contains("--spacing") && err.contains("too fine"),
+        "{err}"
+    );
     assert!(out.stdout.is_empty());
 }
 
@@ -63,10 +72,22 @@ fn preview_with_a_huge_label_size_is_a_usage_error_not_an_abort() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.starts_with("preview: error: --label-size"), "{err}");
     // The largest label allowed still gives an image within the size limits.
-    let out = run(env!("CARGO_BIN_EXE_preview"), &["--label-size", "400", "--px-per-m", "1e5"], doc);
+    let out = run(
+        env!("CARGO_BIN_EXE_preview"),
+        &["--label-size", "400", "--px-per-m", "1e5"],
+        doc,
+    );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let svg = String::from_utf8(out.stdout).unwrap();
-    let width: f64 = svg.split("width=\"").nth(1).unwrap().split('"').next().unwrap().parse().unwrap();
+    let width: f64 = svg
+        .split("width=\"")
+        .nth(1)
+        .unwrap()
+        .split('"')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
     assert!(width <= muralist::render::preview::MAX_SIDE_PX, "{width}");
 }
 
@@ -84,11 +105,14 @@ fn interrupt_leaves_no_temporary(signal: &str) {
             x + 0.05
         ));
     }
-    let doc = format!(r#"{{"format":"muralist/paths","version":1,"units":"m","paths":[{}]}}"#, paths.join(","));
+    let doc = format!(
+        r#"{{"format":"muralist/paths","version":1,"units":"m","paths":[{}]}}"#,
+        paths.join(",")
+    );
     let (dir, input) = temp_file("in.json", doc.as_bytes());
     let out_dir = tempfile::tempdir().unwrap();
     let target = out_dir.path().join("sorted.json");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_sort-paths"))
+    let child = Command::new(env!("CARGO_BIN_EXE_sort-paths"))
         .args(["--objective", "travel", "--improve-seconds", "30", "-o"])
         .arg(&target)
         .arg(&input)
@@ -97,12 +121,23 @@ fn interrupt_leaves_no_temporary(signal: &str) {
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_millis(700));
-    let status = Command::new("kill").args([signal, &child.id().to_string()]).status().unwrap();
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
     assert!(status.success());
     let out = child.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130), "{}", stderr(&out));
-    assert!(stderr(&out).contains("sort-paths: interrupted"), "{}", stderr(&out));
-    let left: Vec<_> = std::fs::read_dir(out_dir.path()).unwrap().flatten().map(|e| e.path()).collect();
+    assert!(
+        stderr(&out).contains("sort-paths: interrupted"),
+        "{}",
+        stderr(&out)
+    );
+    let left: Vec<_> = std::fs::read_dir(out_dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .collect();
     assert!(left.is_empty(), "left behind: {left:?}");
     drop(dir);
 }
@@ -123,17 +158,31 @@ fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
     let bad = dir.path().join("no/such/dir/summary.json");
     let out = run(
         env!("CARGO_BIN_EXE_plan-spray"),
-        &["-o", plan.to_str().unwrap(), "--json-summary", bad.to_str().unwrap()],
+        &[
+            "-o",
+            plan.to_str().unwrap(),
+            "--json-summary",
+            bad.to_str().unwrap(),
+        ],
         doc,
     );
     assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
     assert!(stderr(&out).contains("summary.json"), "{}", stderr(&out));
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "nothing written");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing written"
+    );
     // The plan's target is a directory: the summary is not written either.
     let summary = dir.path().join("summary.json");
     let out = run(
         env!("CARGO_BIN_EXE_plan-spray"),
-        &["-o", dir.path().to_str().unwrap(), "--json-summary", summary.to_str().unwrap()],
+        &[
+            "-o",
+            dir.path().to_str().unwrap(),
+            "--json-summary",
+            summary.to_str().unwrap(),
+        ],
         doc,
     );
     assert_ne!(out.status.code(), Some(0));
@@ -141,12 +190,21 @@ fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
     // Both fine: both written.
     let out = run(
         env!("CARGO_BIN_EXE_plan-spray"),
-        &["-o", plan.to_str().unwrap(), "--json-summary", summary.to_str().unwrap()],
+        &[
+            "-o",
+            plan.to_str().unwrap(),
+            "--json-summary",
+            summary.to_str().unwrap(),
+        ],
         doc,
     );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(plan.exists() && summary.exists());
-    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2, "no temporary left");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        2,
+        "no temporary left"
+    );
     common::root(); // the helpers stay in use
 }
 
@@ -169,7 +227,13 @@ fn sim_checks_every_output_path_before_the_run() {
         );
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{flag}: {err}");
-        assert!(err.starts_with(&format!("sim: error: {flag} ")) && err.contains(want), "{flag}: {err}");
-        assert!(t.elapsed() < Duration::from_secs(5), "{flag}: refused before the run");
+        assert!(
+            err.starts_with(&format!("sim: error: {flag} ")) && err.contains(want),
+            "{flag}: {err}"
+        );
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "{flag}: refused before the run"
+        );
     }
 }

@@ -209,7 +209,9 @@ fn angle_hatches_in_that_direction_and_still_covers() {
             .atan2(p.end()[0] - p.start()[0])
             .to_degrees();
         let off = (a - 30.0).rem_euclid(180.0);
-        assert!(!(1e-6..=180.0 - 1e-6).contains(&off), "{} at {a} degrees", p.id);
+        // Ends written to 0.1 mm turn a line by at most atan(0.14 mm / its length).
+        let tol = (2.0 * muralist::doc::ROUND_TO / p.length()).atan().to_degrees() + 1e-6;
+        assert!(!(tol..=180.0 - tol).contains(&off), "{} at {a} degrees", p.id);
     }
 }
 

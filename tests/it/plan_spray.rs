@@ -10,21 +10,28 @@ use proptest::prelude::*;
 const EXE: &str = env!("CARGO_BIN_EXE_plan-spray");
 
 /// A wavy path from `x0` at height `y`, with a curved lead-in and a straight lead-out of `lead` m.
+/// A wavy line, its points on the 0.1 mm grid the tools write (so a tool's output compares
+/// exactly with it).
 fn wavy(id: &str, color: Color, cap: Cap, x0: f64, y: f64, len: f64, lead: Option<f64>) -> Path {
     let n = 40;
+    let grid = |v: f64| (v * 1e4).round() / 1e4;
     let pts: Vec<Point> = (0..=n)
         .map(|k| {
             let x = x0 + len * k as f64 / n as f64;
-            [x, y + 0.2 * (x * 2.0).sin()]
+            [grid(x), grid(y + 0.2 * (x * 2.0).sin())]
         })
         .collect();
     let mut p = Path::new(id, Role::Stroke, color, cap, 0.05, pts);
     if let Some(l) = lead {
         let s = p.start();
         // Two segments bending into the first point.
-        p.lead_in = Some(vec![[s[0] - l * 0.7, s[1] - l * 0.7], [s[0] - l * 0.5, s[1]], s]);
+        p.lead_in = Some(vec![
+            [grid(s[0] - l * 0.7), grid(s[1] - l * 0.7)],
+            [grid(s[0] - l * 0.5), s[1]],
+            s,
+        ]);
         let e = p.end();
-        p.lead_out = Some(vec![e, [e[0] + l, e[1]]]);
+        p.lead_out = Some(vec![e, [grid(e[0] + l), e[1]]]);
     }
     p
 }

@@ -22,11 +22,15 @@ fn closed(id: &str, pts: &[Point]) -> Path {
     p
 }
 
+/// A document of these paths, its coordinates on the 0.1 mm grid the tools write (so that the
+/// tool's output compares exactly with it).
 fn doc_of(paths: Vec<Path>) -> Document {
-    Document {
+    let mut d = Document {
         paths,
         ..Document::default()
-    }
+    };
+    d.round_coordinates();
+    d
 }
 
 fn json(d: &Document) -> Vec<u8> {

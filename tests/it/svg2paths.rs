@@ -320,16 +320,18 @@ fn fit_content_origin_and_wall_place_the_drawing() {
     // 104 units (50..150 and the wave's half widths) -> 2 m. The wave, 4 units = 7.7 cm thick, is
     // wider than the thin cap: its outline is a region, with butt ends where the line ends.
     let unit = 2.0 / 104.0;
+    // Coordinates are written to 0.1 mm.
+    let tol = muralist::doc::ROUND_TO;
     let wave = source(&d.regions, "wave", |r| r.source.as_deref()).unwrap();
     let b = muralist::doc::bounds_of(wave.rings.iter().flatten()).unwrap();
-    assert!((b[3] - b[1] - 4.0 * unit).abs() < 1e-6, "{b:?}");
-    assert!((b[0] - (1.0 + 2.0 * unit)).abs() < 1e-6, "{b:?}");
+    assert!((b[3] - b[1] - 4.0 * unit).abs() < tol, "{b:?}");
+    assert!((b[0] - (1.0 + 2.0 * unit)).abs() < tol, "{b:?}");
     assert!(
-        (b[1] - 0.5).abs() < 1e-6,
+        (b[1] - 0.5).abs() < tol,
         "the lowest thing sits on the origin: {b:?}"
     );
     let all = d.bounds().unwrap();
-    assert!((all[2] - 1.0 - 2.0 + 2.0 * unit).abs() < 1e-6, "{all:?}");
+    assert!((all[2] - 1.0 - 2.0 + 2.0 * unit).abs() < tol, "{all:?}");
     let wall = d.wall.unwrap();
     assert_eq!((wall.width, wall.height), (Some(6.0), Some(3.0)));
     assert_eq!(wall.background, Some(Color([0xf2, 0xef, 0xe9])));

@@ -1,0 +1,111 @@
+//! The docs are true where a test can tell: every default in the flag tables of docs/tools/*.md
+//! is the one the tool's `--help` shows (both come from the one definition of the options), and
+//! the paint-density figure of the plan-spray docs is what the tools compute.
+
+use crate::common::{root, run, stderr};
+
+/// `[default: X]` of each flag in a tool's `--help`.
+fn help_defaults(exe: &str) -> Vec<(String, String)> {
+    let out = run(exe, &["--help"], b"");
+    let help = String::from_utf8(out.stdout).unwrap();
+    let mut v = Vec::new();
+    // An option's block starts with its flag; its default ends the block.
+    let mut flag: Option<String> = None;
+    for line in help.lines() {
+        let t = line.trim_start();
+        if t.starts_with("--") || (t.starts_with('-') && t.contains(", --")) {
+            let f = t[t.find("--").unwrap()..].split([' ', '=']).next().unwrap().to_string();
+            flag = Some(f);
+        }
+        if let (Some(f), Some(i)) = (&flag, line.find("[default: ")) {
+            let d = line[i + 10..].split(']').next().unwrap().to_string();
+            v.push((f.clone(), d));
+            flag = None;
+        }
+    }
+    v
+}
+
+/// The numbers in a text (`cap x (1 - overlap) = 0.05` gives 1, 0.05).
+fn numbers(t: &str) -> Vec<f64> {
+    t.split(|c: char| !(c.is_ascii_digit() || c == '.' || c == '-'))
+        .filter_map(|w| w.trim_matches('.').parse::<f64>().ok())
+        .collect()
+}
+
+/// Whether a docs cell states `default`: the same word, or the default's first number (a
+/// derived default's help reads `22.9, what a 0.125 m radius turns over 0.05 m`) among its own.
+fn same(doc_cell: &str, default: &str) -> bool {
+    let c = doc_cell.trim().trim_matches('`');
+    if c == default {
+        return true;
+    }
+    match numbers(default).first() {
+        Some(&b) => numbers(c).iter().any(|&a| (a - b).abs() <= 1e-9 * b.abs().max(1.0)),
+        None => false,
+    }
+}
+
+#[test]
+fn every_documented_default_is_the_tools_default() {
+    let tools = [
+        ("erase", env!("CARGO_BIN_EXE_erase")),
+        ("extend-paths", env!("CARGO_BIN_EXE_extend-paths")),
+        ("infill", env!("CARGO_BIN_EXE_infill")),
+        ("plan-spray", env!("CARGO_BIN_EXE_plan-spray")),
+        ("preview", env!("CARGO_BIN_EXE_preview")),
+        ("score", env!("CARGO_BIN_EXE_score")),
+        ("sim", env!("CARGO_BIN_EXE_sim")),
+        ("sort-paths", env!("CARGO_BIN_EXE_sort-paths")),
+        ("split-corners", env!("CARGO_BIN_EXE_split-corners")),
+        ("svg2paths", env!("CARGO_BIN_EXE_svg2paths")),
+    ];
+    let mut checked = 0;
+    let mut wrong = Vec::new();
+    for (name, exe) in tools {
+        let md = std::fs::read_to_string(root().join(format!("docs/tools/{name}.md"))).unwrap();
+        for (flag, default) in help_defaults(exe) {
+            let rows: Vec<&str> = md
+                .lines()
+                .filter(|l| {
+                    l.starts_with(&format!("| `{flag} "))
+                        || l.starts_with(&format!("| `{flag}`"))
+                        || l.starts_with(&format!("| `{flag}="))
+                })
+                .collect();
+            // A default in words with no number ("order of first appearance") is prose: only
+            // numbers and single words are compared.
+            if rows.is_empty() || (numbers(&default).is_empty() && default.contains(' ')) {
+                continue;
+            }
+            checked += 1;
+            let stated = rows.iter().any(|row| row.split('|').skip(2).any(|c| same(c, &default)));
+            if !stated {
+                wrong.push(format!("{name} {flag}: --help says {default}, docs say: {}", rows.join(" / ")));
+            }
+        }
+    }
+    assert!(wrong.is_empty(), "documented defaults differ:\n{}", wrong.join("\n"));
+    assert!(checked >= 40, "only {checked} documented defaults found");
+}
+
+#[test]
+fn the_documented_fill_density_is_what_the_tools_plan() {
+    // A 2 x 2 m square, filled and planned at the defaults.
+    let doc = br##"{"format":"muralist/paths","version":1,"units":"m","wall":{"width":10,"height":6,"origin_height":0.5},"regions":[{"id":"r0","color":"#2040a0","fill_rule":"nonzero","rings":[[[2,1],[4,1],[4,3],[2,3]]]}]}"##;
+    let filled = run(env!("CARGO_BIN_EXE_infill"), &[], doc);
+    assert!(filled.status.success(), "{}", stderr(&filled));
+    let extended = run(env!("CARGO_BIN_EXE_extend-paths"), &[], &filled.stdout);
+    let dir = tempfile::tempdir().unwrap();
+    let sum = dir.path().join("summary.json");
+    let planned = run(env!("CARGO_BIN_EXE_plan-spray"), &["--json-summary", sum.to_str().unwrap()], &extended.stdout);
+    assert!(planned.status.success(), "{}", stderr(&planned));
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
+    let density = s["paint_g"].as_f64().unwrap() / 4.0;
+    assert!((density - 93.0).abs() < 1.0, "{density} g/m2");
+    for doc in ["docs/tools/plan-spray.md", "docs/workflow.md"] {
+        let text = std::fs::read_to_string(root().join(doc)).unwrap();
+        assert!(text.contains("~93 g/m²"), "{doc} states the fill density");
+        assert!(!text.contains("~60 g/m²") && !text.contains("~62 g/m²"), "{doc}");
+    }
+}
