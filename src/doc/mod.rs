@@ -99,34 +99,53 @@ impl Document {
     /// and readable. A lead still ends exactly at its path's end, a closed path still ends at its
     /// first point; spray arc lengths are left as computed.
     pub fn round_coordinates(&mut self) {
-        let r = |v: &mut f64| {
-            let q = (*v * PER_METRE).round() / PER_METRE;
+        let r = |v: f64| {
+            let q = (v * PER_METRE).round() / PER_METRE;
             // No -0: it would print as "-0.0".
-            *v = if q == 0.0 { 0.0 } else { q };
+            if q == 0.0 { 0.0 } else { q }
         };
-        let pts = |ps: &mut Vec<Point>| ps.iter_mut().flatten().for_each(r);
+        let round = |ps: &[Point]| -> Vec<Point> { ps.iter().map(|p| [r(p[0]), r(p[1])]).collect() };
         for p in &mut self.paths {
-            pts(&mut p.points);
+            // A path shorter than the grid keeps its exact points: rounding would leave it without
+            // length (an invalid document), and dropping it would move every later index.
+            let pts = round(&p.points);
+            if crate::geom::polyline_length(&pts) > validate::SAME_POINT {
+                p.points = pts;
+            }
             if let Some(l) = &mut p.lead_in {
-                pts(l);
+                *l = round(l);
                 if let Some(last) = l.last_mut() {
                     *last = p.points[0];
                 }
             }
             if let Some(l) = &mut p.lead_out {
-                pts(l);
+                *l = round(l);
                 if let (Some(first), Some(end)) = (l.first_mut(), p.points.last()) {
                     *first = *end;
                 }
             }
             for c in [&mut p.erases, &mut p.repaints].into_iter().flatten() {
                 if let Covers::Box(b) = c {
-                    b.rect.iter_mut().for_each(r);
+                    b.rect = b.rect.map(r);
                 }
             }
         }
         for reg in &mut self.regions {
-            reg.rings.iter_mut().for_each(pts);
+            for ring in &mut reg.rings {
+                // A ring the grid would flatten (fewer than three distinct points, or no area)
+                // keeps its exact points, for the same reasons.
+                let rounded = round(ring);
+                let mut distinct = rounded.clone();
+                distinct.dedup_by(|a, b| crate::geom::dist(*a, *b) <= validate::SAME_POINT);
+                if distinct.len() > 1
+                    && crate::geom::dist(distinct[0], distinct[distinct.len() - 1]) <= validate::SAME_POINT
+                {
+                    distinct.pop();
+                }
+                if distinct.len() >= 3 && twice_area(&rounded) > 1e-12 {
+                    *ring = rounded;
+                }
+            }
         }
     }
 
@@ -139,6 +158,18 @@ impl Document {
             .chain(self.regions.iter().flat_map(|r| r.rings.iter().flatten()));
         bounds_of(pts)
     }
+}
+
+/// Twice the absolute signed area of a ring (shoelace), square metres.
+fn twice_area(ring: &[Point]) -> f64 {
+    let n = ring.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (ring[i], ring[(i + 1) % n]);
+            a[0] * b[1] - b[0] * a[1]
+        })
+        .sum::<f64>()
+        .abs()
 }
 
 /// Bounding box `[min_x, min_y, max_x, max_y]` of points, `None` when there are none.
@@ -664,5 +695,70 @@ mod tests {
             extra: Extra::new(),
         });
         assert_eq!(d.bounds(), Some([-1.0, 0.0, 2.0, 5.0]));
+    }
+
+    #[test]
+    fn rounding_keeps_every_document_valid() {
+        let mut d = Document::default();
+        // Ends that straddle a rounding boundary: the path's and the leads' round apart.
+        let mut p = Path::new(
+            "p",
+            Role::Stroke,
+            Color::BLACK,
+            Cap::Thin,
+            0.02,
+            vec![[1.0000499999, 2.0], [3.00006, 2.0]],
+        );
+        p.lead_in = Some(vec![[0.7, 2.0], [1.0000500001, 2.0]]);
+        p.lead_out = Some(vec![[3.0000600001, 2.0], [3.3, 2.0]]);
+        d.paths.push(p);
+        // 30 micrometres long: rounding would leave it no length.
+        d.paths.push(Path::new(
+            "dot",
+            Role::Stroke,
+            Color::BLACK,
+            Cap::Thin,
+            0.02,
+            vec![[5.00001, 1.0], [5.00004, 1.0]],
+        ));
+        // A triangle 30 micrometres across, and a normal square.
+        d.regions.push(Region::new(
+            "tiny",
+            Color::BLACK,
+            FillRule::Nonzero,
+            vec![vec![[1.00001, 1.00001], [1.00003, 1.00001], [1.00002, 1.00004]]],
+        ));
+        d.regions.push(Region::new(
+            "sq",
+            Color::BLACK,
+            FillRule::Nonzero,
+            vec![vec![[0.123456, 0.0], [1.0, 0.0], [1.0, 1.0], [-0.00001, 1.0]]],
+        ));
+        super::validate(&d).unwrap();
+        d.round_coordinates();
+        super::validate(&d).unwrap();
+        let p = &d.paths[0];
+        assert_eq!(p.points, vec![[1.0, 2.0], [3.0001, 2.0]]);
+        assert_eq!(
+            p.lead_in.as_ref().unwrap().last(),
+            Some(&[1.0, 2.0]),
+            "the lead still meets the path"
+        );
+        assert_eq!(p.lead_out.as_ref().unwrap()[0], [3.0001, 2.0]);
+        assert_eq!(
+            d.paths[1].points,
+            vec![[5.00001, 1.0], [5.00004, 1.0]],
+            "a dot keeps its exact points"
+        );
+        assert_eq!(
+            d.regions[0].rings[0][0],
+            [1.00001, 1.00001],
+            "a speck keeps its exact points"
+        );
+        assert_eq!(
+            d.regions[1].rings[0],
+            vec![[0.1235, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
+        );
+        assert!(d.regions[1].rings[0][3][0].is_sign_positive(), "no -0");
     }
 }

@@ -9,7 +9,7 @@ use std::collections::HashMap;
 pub const MAX_COORD: f64 = 1.0e5;
 
 /// Distance under which two points count as the same, metres.
-const SAME_POINT: f64 = 1e-6;
+pub(crate) const SAME_POINT: f64 = 1e-6;
 
 /// Validates a parsed document, its flights included: flights that no longer fit the paths
 /// (see [`super::flights`]) are an error.

@@ -734,6 +734,7 @@ pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(D
         report.advance(1);
     }
     report.finish();
+    check_reach(&doc, p)?;
     let split = split_long(&mut doc, p, area.as_ref(), &mut adj)?;
     for w in adjustment_warnings(&adj, p) {
         report.warn(w);
@@ -1007,14 +1008,11 @@ struct FlightInfo {
     limit: Limit,
 }
 
-/// Cuts the planned paths into flights (greedy, in drawing order).
-fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightInfo>)> {
+/// Refuses a take-off point from which no flight even reaches the nearest path and comes back
+/// within the battery: that, not any path, is what the crew must fix.
+fn check_reach(doc: &Document, p: &Params) -> Result<()> {
     let budget = p.budget_s();
     let h = home(doc, p);
-    let n = doc.paths.len();
-    let times: Vec<f64> = doc.paths.iter().map(|x| path_time(x, p)).collect();
-    let paints: Vec<f64> = doc.paths.iter().map(|x| paint_g(x, p)).collect();
-    let back = |pos: Point| transit_time(pos, h, p) + p.landing_s;
     // A take-off point so far away that no flight can even reach the nearest path and come back
     // is the problem to name, not the first path.
     if let Some((i, reach)) = doc
@@ -1052,6 +1050,17 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             ),
         });
     }
+    Ok(())
+}
+
+/// Cuts the planned paths into flights (greedy, in drawing order).
+fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightInfo>)> {
+    let budget = p.budget_s();
+    let h = home(doc, p);
+    let n = doc.paths.len();
+    let times: Vec<f64> = doc.paths.iter().map(|x| path_time(x, p)).collect();
+    let paints: Vec<f64> = doc.paths.iter().map(|x| paint_g(x, p)).collect();
+    let back = |pos: Point| transit_time(pos, h, p) + p.landing_s;
     let mut flights = Vec::new();
     let mut info = Vec::new();
     let mut cans: BTreeMap<Color, usize> = BTreeMap::new();

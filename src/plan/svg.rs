@@ -1004,6 +1004,7 @@ impl Collector<'_> {
             if o * a > 1e-3 {
                 let width = f64::from(s.width().get()) * t.determinant().abs().sqrt();
                 let mut centreline = user.clone();
+                let mut style = s.to_tiny_skia();
                 if let Some(d) = s.dasharray() {
                     let dashes: Vec<f64> = d.iter().map(|v| f64::from(*v)).collect();
                     let period: f64 = dashes.iter().sum();
@@ -1023,6 +1024,8 @@ impl Collector<'_> {
                                 )
                                 .of_kind("dash pattern too fine to paint: painted solid"),
                             );
+                            // The outline of a wide stroke is solid too.
+                            style.dash = None;
                         } else {
                             let els = kurbo::dash(user.iter(), f64::from(s.dashoffset()), &dashes);
                             centreline = BezPath::from_vec(els.collect());
@@ -1035,7 +1038,7 @@ impl Collector<'_> {
                     width,
                     centreline: t * centreline,
                     user: p.data().clone(),
-                    style: s.to_tiny_skia(),
+                    style,
                     transform: t,
                 });
             }
@@ -1307,12 +1310,7 @@ impl Painter<'_> {
                     ring.pop();
                 }
                 ring.dedup_by(|a, b| crate::geom::dist(*a, *b) <= 1e-9);
-                // Rings thinner than the 0.1 mm coordinates are written with have no area to fill.
-                let b = crate::doc::bounds_of(ring.iter());
-                let wide = b.is_some_and(|b| {
-                    b[2] - b[0] >= 2.0 * doc::ROUND_TO && b[3] - b[1] >= 2.0 * doc::ROUND_TO
-                });
-                (ring.len() >= 3 && wide).then_some(ring)
+                (ring.len() >= 3).then_some(ring)
             })
             .collect();
         Ok(scene::from_rings(&rings, rule == FillRule::Evenodd))

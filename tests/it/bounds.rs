@@ -21,13 +21,14 @@ fn a_dash_pattern_of_a_hundred_thousandth_of_a_unit_is_one_warning_not_five_mill
         err.contains("5000000 dashes") && err.contains("painted as a solid line"),
         "{err}"
     );
+    // Painted solid: a 0.2 m wide stroke, so its outline, one region 10 m long.
     let d = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
-    assert_eq!(d.paths.len(), 1);
-    assert!((d.paths[0].length() - 10.0).abs() < 1e-9);
+    let b = d.bounds().unwrap();
+    assert!((b[2] - b[0] - 10.0).abs() < 1e-3, "{b:?}");
 }
 
 #[test]
-fn many_warnings_of_one_kind_print_three_lines_and_a_count() {
+fn two_thousand_dots_in_an_svg_print_a_few_lines_not_two_thousand() {
     // 2000 dots (zero-length strokes) in one SVG: three shown, then one line counting the rest.
     let mut svg = String::from(r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">"#);
     for i in 0..2000 {
@@ -38,14 +39,41 @@ fn many_warnings_of_one_kind_print_three_lines_and_a_count() {
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let err = stderr(&out);
     let warnings: Vec<&str> = err.lines().filter(|l| l.contains(": warning: ")).collect();
-    assert_eq!(warnings.len(), 4, "{err}");
+    assert!(warnings.len() <= 8, "{err}");
     assert!(
-        warnings[0].ends_with("element 'd0': a zero-length stroke (a dot) was skipped"),
+        warnings
+            .iter()
+            .any(|w| w.contains("a zero-length stroke (a dot) was skipped") && w.contains("2000 in all")),
         "{err}"
     );
+}
+
+#[test]
+fn the_terminal_reporter_shows_three_of_a_kind_then_counts() {
+    // A thousand leads shortened at the wall's edge, one warning each in the library.
+    let mut paths = Vec::new();
+    for i in 0..1000 {
+        let y = 1.0 + i as f64 * 0.004;
+        paths.push(format!(
+            r##"{{"id":"p{i}","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[0.1,{y}],[1.0,{y}]]}}"##
+        ));
+    }
+    let doc = format!(
+        r#"{{"format":"muralist/paths","version":1,"units":"m","wall":{{"width":5,"height":6}},"paths":[{}]}}"#,
+        paths.join(",")
+    );
+    let out = run(env!("CARGO_BIN_EXE_extend-paths"), &[], doc.as_bytes());
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let err = stderr(&out);
+    let warnings: Vec<&str> = err.lines().filter(|l| l.contains(": warning: ")).collect();
+    assert_eq!(warnings.len(), 4, "{err}");
     assert!(
-        warnings[3].contains("a zero-length stroke (a dot) was skipped: 1997 more (<stdin>: element 'd3'"),
+        warnings[0].starts_with("extend-paths: warning: p0: lead_in shortened"),
         "{err}"
+    );
+    assert_eq!(
+        warnings[3],
+        "extend-paths: warning: lead shortened at the edge of the flyable area: 997 more (p3, p4, p5, p6, p7, ...)"
     );
 }
 

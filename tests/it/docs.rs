@@ -14,7 +14,11 @@ fn help_defaults(exe: &str) -> Vec<(String, String)> {
     for line in help.lines() {
         let t = line.trim_start();
         if t.starts_with("--") || (t.starts_with('-') && t.contains(", --")) {
-            let f = t[t.find("--").unwrap()..].split([' ', '=']).next().unwrap().to_string();
+            let f = t[t.find("--").unwrap()..]
+                .split([' ', '='])
+                .next()
+                .unwrap()
+                .to_string();
             flag = Some(f);
         }
         if let (Some(f), Some(i)) = (&flag, line.find("[default: ")) {
@@ -41,7 +45,9 @@ fn same(doc_cell: &str, default: &str) -> bool {
         return true;
     }
     match numbers(default).first() {
-        Some(&b) => numbers(c).iter().any(|&a| (a - b).abs() <= 1e-9 * b.abs().max(1.0)),
+        Some(&b) => numbers(c)
+            .iter()
+            .any(|&a| (a - b).abs() <= 1e-9 * b.abs().max(1.0)),
         None => false,
     }
 }
@@ -79,13 +85,22 @@ fn every_documented_default_is_the_tools_default() {
                 continue;
             }
             checked += 1;
-            let stated = rows.iter().any(|row| row.split('|').skip(2).any(|c| same(c, &default)));
+            let stated = rows
+                .iter()
+                .any(|row| row.split('|').skip(2).any(|c| same(c, &default)));
             if !stated {
-                wrong.push(format!("{name} {flag}: --help says {default}, docs say: {}", rows.join(" / ")));
+                wrong.push(format!(
+                    "{name} {flag}: --help says {default}, docs say: {}",
+                    rows.join(" / ")
+                ));
             }
         }
     }
-    assert!(wrong.is_empty(), "documented defaults differ:\n{}", wrong.join("\n"));
+    assert!(
+        wrong.is_empty(),
+        "documented defaults differ:\n{}",
+        wrong.join("\n")
+    );
     assert!(checked >= 40, "only {checked} documented defaults found");
 }
 
@@ -98,7 +113,11 @@ fn the_documented_fill_density_is_what_the_tools_plan() {
     let extended = run(env!("CARGO_BIN_EXE_extend-paths"), &[], &filled.stdout);
     let dir = tempfile::tempdir().unwrap();
     let sum = dir.path().join("summary.json");
-    let planned = run(env!("CARGO_BIN_EXE_plan-spray"), &["--json-summary", sum.to_str().unwrap()], &extended.stdout);
+    let planned = run(
+        env!("CARGO_BIN_EXE_plan-spray"),
+        &["--json-summary", sum.to_str().unwrap()],
+        &extended.stdout,
+    );
     assert!(planned.status.success(), "{}", stderr(&planned));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
     let density = s["paint_g"].as_f64().unwrap() / 4.0;

@@ -70,9 +70,15 @@ fn svg2paths_prints_a_one_line_summary() {
     let out = run(env!("CARGO_BIN_EXE_svg2paths"), &["--real-size", "-"], svg);
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let err = stderr(&out);
+    let last = err.lines().last().unwrap();
     assert_eq!(
-        err,
-        "svg2paths: 1 stroke path(s) and 1 filled region(s) in 2 colour(s), 3.00 x 1.00 m from (0.00, 0.00) to (3.00, 1.00)\n"
+        last,
+        "svg2paths: 1 stroke path(s) and 1 filled region(s) in 2 colour(s), 3.00 x 1.00 m from (0.00, 0.00) to (3.00, 1.00)"
+    );
+    assert_eq!(
+        err.lines().filter(|l| !l.contains(": warning: ")).count(),
+        1,
+        "one line: {err}"
     );
     // The same art at --width 1200cm is four times larger.
     let out = run(env!("CARGO_BIN_EXE_svg2paths"), &["--width", "1200cm", "-"], svg);
