@@ -359,14 +359,27 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
     };
     let (mut w, mut h, _, _) = size(k);
     if w > MAX_SIDE_PX || h > MAX_SIDE_PX || w * h > MAX_AREA_PX {
-        // The margins in pixels do not shrink with the scale: shrink until the image fits
-        // (the label size is bounded, so the fixed part alone always fits).
-        while w > MAX_SIDE_PX || h > MAX_SIDE_PX || w * h > MAX_AREA_PX {
+        // The margins and the legend in pixels do not shrink with the scale: shrink until the
+        // image fits, a bounded number of times (each at least 2 %); if the fixed part alone is
+        // too large (a large label size with many legend keys), say so.
+        let too_large = |w: f64, h: f64| w > MAX_SIDE_PX || h > MAX_SIDE_PX || w * h > MAX_AREA_PX;
+        for _ in 0..200 {
+            if !too_large(w, h) {
+                break;
+            }
             let shrink = (MAX_SIDE_PX / w)
                 .min(MAX_SIDE_PX / h)
                 .min((MAX_AREA_PX / (w * h)).sqrt());
             k *= shrink * 0.98;
             (w, h, _, _) = size(k);
+        }
+        if too_large(w, h) {
+            return Err(Error::Usage(format!(
+                "--label-size {} px: the labels and legend alone need {w} x {h} px, more than the \
+                 largest image ({MAX_SIDE_PX} px a side, {} Mpx); give a smaller --label-size",
+                opts.label_px,
+                MAX_AREA_PX / 1e6
+            )));
         }
         warnings.push(Warning::new(
             "",
