@@ -1,9 +1,13 @@
 //! `preview`: a path document drawn the way an operator needs to see it, as SVG (and PNG through
 //! resvg).
 //!
-//! What is drawn, bottom to top:
-//! - a legend band at the top; the wall (its `wall.width` x `wall.height` rectangle from the
-//!   origin, filled with `wall.background` when known, with a grey outline);
+//! What is drawn, bottom to top (docs/tools/preview.md has the colours):
+//! - a legend band at the top, its keys flowed into as many lines as the image's width needs;
+//! - the wall ([`crate::inspect::wall_rect`]: from the ground, `origin_height` below the frame's
+//!   origin, to its top), filled with `wall.background` when known, with a grey outline;
+//! - a metre grid numbered along the bottom and left, and the minimum-height line
+//!   ([`Options::grid`], [`Options::min_height`]), under the paint;
+//! - the documents of [`svg_over`]'s `under` (the plan an eraser patch covers), faded;
 //! - regions, shaded: their colour at 35 % opacity, by their fill rule, with a thin outline;
 //! - lead-ins and lead-outs as thin orange lines (`#ff7f00`), under the paths;
 //! - paths in their colour as their cap paints them ([`crate::footprint`], the simulator's
@@ -11,14 +15,19 @@
 //!   bars it sweeps (a band with straight ends moving sideways, a thin line moving up), in drawing
 //!   order. The drawing order is shown as saturation: path `i` of `n` is its colour mixed with
 //!   white, from 30 % colour for the first path to full colour for the last, so early paths look
-//!   pale and later ones cover them at full strength;
+//!   pale and later ones cover them at full strength. Eraser patches keep their own colour inside
+//!   a dark dashed edge, visible over the wall and over the art they hide. Paths outside
+//!   [`Options::focus`] (`--flight`, `--paths`) are light grey, with no leads, travel or labels;
 //! - travel between consecutive paths (from the end of one flown line, lead-out included, to the
 //!   start of the next, lead-in included) as thin yellow lines (`#e6c200`); no travel is drawn
 //!   between paths of different `flights` (the drone lands in between);
 //! - a dot at each path's start and its index in `paths` next to it, so the operator can pick
 //!   `fly --paths 12..30`. Labels that would overlap one already placed (an R-tree of label boxes)
 //!   try the four corners around the start and are skipped when all collide; they are placed by
-//!   priority: flight starts, then multiples of 100, of 10, of 5, then the rest, each by index.
+//!   priority: flight starts, then multiples of 100, of 10, of 5, then the rest, each by index. A
+//!   flight's first path is always labelled (`120 (F3)`, bold), over others if it must be.
+//!
+//! The true-colour proof for the artist is [`crate::render::proof`].
 //!
 //! The SVG uses pixels (`--px-per-m`, default [`PX_PER_M`]: a 30 m wall is about 3000 px wide),
 //! one `<path>` per document path with coordinates rounded to 0.1 px and repeated pixels left
