@@ -82,9 +82,12 @@ pub fn main(tool: &'static str, body: impl FnOnce(&mut Cli) -> Result<()>) -> Ex
 /// writes the document and the stage's other outputs all or none.
 pub fn stage<S: Stage>(about: &'static str, after_help: &'static str) -> ExitCode {
     main(S::NAME, |cli| {
-        let cmd = S::Options::augment_args(InOut::augment_args(
-            command(S::NAME).about(about).after_help(after_help),
-        ));
+        // The about is set after the options are added: a flattened `Args` struct's doc comment
+        // would otherwise replace it as the first line of `--help`.
+        let cmd = S::Options::augment_args(InOut::augment_args(command(S::NAME)))
+            .about(about)
+            .long_about(None)
+            .after_help(after_help);
         let m = cli.matches(cmd)?;
         let io = InOut::from_arg_matches(&m).map_err(|e| cli.clap_error(e))?;
         let opts = S::Options::from_arg_matches(&m).map_err(|e| cli.clap_error(e))?;

@@ -121,6 +121,10 @@ fn tools() -> Vec<Tool> {
 fn all_tools() -> Vec<(&'static str, &'static str)> {
     let mut v: Vec<_> = tools().into_iter().map(|t| (t.name, t.exe)).collect();
     v.push(("svg2paths", env!("CARGO_BIN_EXE_svg2paths")));
+    // The localization tools read photos, frames and serial data, not path documents.
+    v.push(("calibrate", env!("CARGO_BIN_EXE_calibrate")));
+    v.push(("track", env!("CARGO_BIN_EXE_track")));
+    v.push(("overlay", env!("CARGO_BIN_EXE_overlay")));
     v
 }
 
@@ -405,6 +409,16 @@ fn every_tool_has_one_version_format_and_help_on_stdout() {
         let help = String::from_utf8_lossy(&out.stdout);
         assert!(help.contains(&format!("Usage: {name}")), "{name}: {help}");
         assert!(out.stderr.is_empty(), "{name}: help goes to stdout");
+        // The first line says what the tool does, the same in -h and --help: not the doc comment
+        // of its options struct (clap's flatten puts that there unless the tool sets its own).
+        let first = help.lines().next().unwrap_or_default().to_string();
+        let short = run(exe, &["-h"], b"");
+        let short = String::from_utf8_lossy(&short.stdout);
+        assert_eq!(short.lines().next(), Some(first.as_str()), "{name}");
+        assert!(
+            !first.contains("options") && !first.contains("[`") && !first.starts_with("Usage"),
+            "{name}: the first line of --help is {first:?}"
+        );
     }
 }
 
