@@ -23,6 +23,7 @@
 //! assert!(i.text("plan.json").contains("1 path: 1 stroke"));
 //! ```
 
+use crate::show::fixed;
 use crate::doc::flights::StaleFlights;
 use crate::doc::{Cap, Color, Document, Path, Role, bounds_of};
 use crate::plan::extend::DEFAULT_MIN_HEIGHT;
@@ -465,7 +466,7 @@ pub fn inspect(doc: &Document, stale: Option<&StaleFlights>, opts: &Options) -> 
     if paths_below_min_height > 0 {
         findings.push(format!(
             "{paths_below_min_height} path(s) fly below the minimum height of {} m above ground",
-            fmt_num(opts.min_height, 2)
+            fixed(opts.min_height, 2)
         ));
     }
     if name == "partly planned" {
@@ -505,26 +506,9 @@ fn join(it: impl Iterator<Item = String>) -> String {
     it.collect::<Vec<_>>().join(", ")
 }
 
-/// A number with `decimals` decimals, never `-0.00`.
-pub fn fmt_num(v: f64, decimals: usize) -> String {
-    let s = format!("{v:.decimals$}");
-    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') {
-        s[1..].to_string()
-    } else {
-        s
-    }
-}
-
-/// A duration for a crew: `45 s`, `12.5 min`, `1 h 05 min`.
-pub fn fmt_duration(seconds: f64) -> String {
-    if seconds < 60.0 {
-        format!("{} s", fmt_num(seconds, 0))
-    } else if seconds < 3600.0 {
-        format!("{} min", fmt_num(seconds / 60.0, 1))
-    } else {
-        let m = (seconds / 60.0).round() as u64;
-        format!("{} h {:02} min", m / 60, m % 60)
-    }
+/// A duration in seconds as a crew reads it: `45 s`, `12.5 min`, `1 h 05 min`.
+fn duration(seconds: f64) -> String {
+    crate::show::minutes(seconds / 60.0)
 }
 
 fn plural(n: usize, one: &str, many: &str) -> String {
@@ -570,20 +554,20 @@ impl Inspection {
         let _ = write!(
             s,
             "  painted    {} m ({} m2 at the planned widths), leads {} m",
-            fmt_num(t.painted_m, 1),
-            fmt_num(t.painted_m2, 2),
-            fmt_num(t.lead_m, 1)
+            fixed(t.painted_m, 1),
+            fixed(t.painted_m2, 2),
+            fixed(t.lead_m, 1)
         );
         if t.painting_s > 0.0 {
-            let _ = write!(s, ", {} painting", fmt_duration(t.painting_s));
+            let _ = write!(s, ", {} painting", duration(t.painting_s));
         }
         s.push('\n');
         if let (Some(g), Some(air)) = (t.paint_g, t.air_s) {
             let _ = writeln!(
                 s,
                 "  flights    {} g of paint, {} in the air",
-                fmt_num(g, 0),
-                fmt_duration(air)
+                fixed(g, 0),
+                duration(air)
             );
         }
 
@@ -601,10 +585,10 @@ impl Inspection {
                     r.color.to_string(),
                     r.paths,
                     r.regions,
-                    fmt_num(r.painted_m, 1),
-                    fmt_num(r.painted_m2, 2),
+                    fixed(r.painted_m, 1),
+                    fixed(r.painted_m2, 2),
                     r.flights,
-                    r.paint_g.map_or("-".to_string(), |g| fmt_num(g, 0))
+                    r.paint_g.map_or("-".to_string(), |g| fixed(g, 0))
                 );
             }
         }
@@ -618,10 +602,10 @@ impl Inspection {
                     let _ = writeln!(
                         s,
                         "  {label:<7} {:>8} {:>8} {:>8} {:>8}",
-                        fmt_num(b[0], 2),
-                        fmt_num(b[1], 2),
-                        fmt_num(b[2], 2),
-                        fmt_num(b[3], 2)
+                        fixed(b[0], 2),
+                        fixed(b[1], 2),
+                        fixed(b[2], 2),
+                        fixed(b[3], 2)
                     );
                 }
                 None if label == "wall" => {
@@ -634,10 +618,10 @@ impl Inspection {
             let _ = writeln!(
                 s,
                 "  margins  left {}, right {}, bottom {}, top {}{}",
-                fmt_num(m.left, 2),
-                fmt_num(m.right, 2),
-                fmt_num(m.bottom, 2),
-                fmt_num(m.top, 2),
+                fixed(m.left, 2),
+                fixed(m.right, 2),
+                fixed(m.bottom, 2),
+                fixed(m.top, 2),
                 if e.paths_outside_wall > 0 {
                     format!(" ({} path(s) outside the wall)", e.paths_outside_wall)
                 } else {
@@ -649,9 +633,9 @@ impl Inspection {
             let _ = writeln!(
                 s,
                 "  lowest   paint {} m, flown {} m above ground (minimum height {} m{})",
-                e.lowest_paint_above_ground.map_or("-".into(), |v| fmt_num(v, 2)),
-                fmt_num(low, 2),
-                fmt_num(e.min_height, 2),
+                e.lowest_paint_above_ground.map_or("-".into(), |v| fixed(v, 2)),
+                fixed(low, 2),
+                fixed(e.min_height, 2),
                 if e.paths_below_min_height > 0 {
                     format!(": {} path(s) below it", e.paths_below_min_height)
                 } else {
@@ -689,9 +673,9 @@ impl Inspection {
                     f.can.map_or("-".into(), |c| c.to_string()),
                     f.fresh_can.map_or("-", |b| if b { "yes" } else { "no" }),
                     f.limit.as_deref().unwrap_or("-"),
-                    fmt_num(f.paint_g, 0),
-                    fmt_duration(f.time_s),
-                    fmt_num(f.painted_m, 1),
+                    fixed(f.paint_g, 0),
+                    duration(f.time_s),
+                    fixed(f.painted_m, 1),
                     f.first,
                     f.last
                 );
@@ -865,11 +849,11 @@ mod tests {
 
     #[test]
     fn numbers_read_well() {
-        assert_eq!(fmt_num(-0.001, 2), "0.00");
-        assert_eq!(fmt_num(-0.01, 2), "-0.01");
-        assert_eq!(fmt_duration(42.0), "42 s");
-        assert_eq!(fmt_duration(750.0), "12.5 min");
-        assert_eq!(fmt_duration(3600.0 * 2.0 + 5.0 * 60.0), "2 h 05 min");
+        assert_eq!(fixed(-0.001, 2), "0.00");
+        assert_eq!(fixed(-0.01, 2), "-0.01");
+        assert_eq!(duration(42.0), "42 s");
+        assert_eq!(duration(750.0), "12.5 min");
+        assert_eq!(duration(3600.0 * 2.0 + 5.0 * 60.0), "2 h 05 min");
     }
 
     #[test]

@@ -322,7 +322,7 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
     if opts.grid {
         keys.push(Key {
             swatch: Some((MIN_HEIGHT.to_string(), Some("6 3"))),
-            text: format!("min height {} m", crate::inspect::fmt_num(opts.min_height, 2)),
+            text: format!("min height {} m", crate::show::fixed(opts.min_height, 2)),
         });
     }
     keys.push(Key {
@@ -466,7 +466,7 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
         let bottom = view.px([0.0, grid_area[1]])[1] + gs + 2.0;
         for &x in &xs {
             let p = view.px([x, 0.0]);
-            let t = crate::inspect::fmt_num(x, 0);
+            let t = crate::show::fixed(x, 0);
             s.push_str("<text x=\"");
             num(&mut s, p[0] - text_px(&t, gs) / 2.0);
             s.push_str("\" y=\"");
@@ -476,7 +476,7 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
         let left = view.px([grid_area[0], 0.0])[0] - 3.0;
         for &y in &ys {
             let p = view.px([0.0, y]);
-            let t = crate::inspect::fmt_num(y, 0);
+            let t = crate::show::fixed(y, 0);
             s.push_str("<text x=\"");
             num(&mut s, left - text_px(&t, gs));
             s.push_str("\" y=\"");
