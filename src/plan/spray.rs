@@ -841,11 +841,29 @@ fn split_long(
         let mut n = (need.ceil() as usize).max(2);
         let parts = loop {
             if n > 100_000 || len / n as f64 <= 1e-3 {
+                // Say what the options make of the whole path, so the one at fault shows.
+                use crate::show::{fixed, metres, seconds};
+                let (there, back) = (
+                    transit_time(h, flown_start(&path), p),
+                    transit_time(flown_end(&path), h, p),
+                );
                 return Err(Error::invalid(
                     format!("paths[{i}]"),
                     format!(
-                        "path {} cannot be split into parts that fit a battery flight (--flight-minutes minus --reserve-minutes) and a can (--can-grams): even 1 mm of it does not",
-                        path.id
+                        "path {} cannot be split into parts that fit a battery flight of {} \
+                         (--flight-minutes minus --reserve-minutes) and a can of {} g \
+                         (--can-grams): even 1 mm of it does not. Alone, its {} at {} m/s \
+                         take {} with its leads and {} g of paint, plus {} to and from home \
+                         (--travel-speed, --accel) and {} for take-off and landing",
+                        path.id,
+                        seconds(p.budget_s()),
+                        fixed(p.can_grams, 0),
+                        metres(len),
+                        path.speed.unwrap_or(p.speed),
+                        seconds(path_time(&path, p)),
+                        fixed(paint_g(&path, p), 1),
+                        seconds(there + back),
+                        seconds(p.takeoff_s + p.landing_s),
                     ),
                 ));
             }

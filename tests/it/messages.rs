@@ -28,6 +28,18 @@ fn a_far_home_is_named_as_the_take_off_point_not_as_a_path_to_split() {
 }
 
 #[test]
+fn a_path_no_flight_can_hold_names_the_speed_and_times_that_make_it_so() {
+    // 1 m at a nanometre a second: the fault is the speed, and the message shows it.
+    let out = run(env!("CARGO_BIN_EXE_plan-spray"), &["--speed", "1e-9"], ONE);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("plan-spray: error: <stdin>: paths[0]: path p cannot be split"), "{err}");
+    assert!(err.contains("battery flight of 8.5 min"), "{err}");
+    assert!(err.contains("its 1.000 m at 0.000000001 m/s take 27777"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
+
+#[test]
 fn a_duplicate_key_and_a_three_number_point_are_named_as_such() {
     let exe = env!("CARGO_BIN_EXE_sort-paths");
     let dup = br#"{"format":"muralist/paths","version":1,"units":"m","version":1}"#;
