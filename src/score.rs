@@ -121,7 +121,8 @@ pub struct Overspray {
     /// Plan area that was painted, m².
     pub covered_area_m2: f64,
     /// Resolution the areas were measured at, px/m: [`Options::px_per_m`], or lower when the
-    /// plan and the paint together span more than 16384 pixels (a stray far sample).
+    /// plan and the paint together span more than 16384 pixels a side or 64 Mpx (a stray far
+    /// sample).
     pub area_px_per_m: f64,
 }
 

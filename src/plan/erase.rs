@@ -168,15 +168,10 @@ pub fn parse_segments(text: &str) -> Result<Vec<Segment>> {
 }
 
 /// Parses a box `X0,Y0,X1,Y1` (metres); the corners may come in any order.
+///
+/// Each corner is a length as [`crate::args::metres`] reads it (a unit allowed, at most 100 km).
 pub fn parse_box(s: &str) -> std::result::Result<[f64; 4], String> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| format!("'{s}' is not X0,Y0,X1,Y1 in metres"))?;
-    if v.len() != 4 || v.iter().any(|x| !x.is_finite()) {
-        return Err(format!("'{s}' is not X0,Y0,X1,Y1 in metres"));
-    }
+    let v = crate::args::numbers::<4>(s)?;
     let b = [v[0].min(v[2]), v[1].min(v[3]), v[0].max(v[2]), v[1].max(v[3])];
     if b[2] - b[0] <= 0.0 || b[3] - b[1] <= 0.0 {
         return Err(format!("box '{s}' has no area"));
@@ -226,6 +221,16 @@ pub fn erase(
             ));
         }
     };
+    // Bounded by design: a box as large as a city, or a stroke as thin as a hair, would need
+    // more strokes than any patch (a 100 m x 50 m wall at the default width needs ~420).
+    let strokes: f64 = boxes.iter().map(|b| box_stroke_count(*b, p)).sum();
+    if strokes > MAX_BOX_STROKES {
+        return Err(Error::Usage(format!(
+            "--box: covering the boxes would take {strokes:.0} strokes {} wide (at most \
+             {MAX_BOX_STROKES}): check the box corners and --box-width",
+            crate::show::metres(p.box_width)
+        )));
+    }
     let mut warnings = Vec::new();
     let mut paths = Vec::new();
     let ids = Ids::new(doc);
@@ -437,6 +442,20 @@ fn cover_points(src: &Path, from: f64, to: f64, margin: f64) -> (Vec<Point>, boo
         line = vec![[c[0] - margin.max(1e-3), c[1]], [c[0] + margin.max(1e-3), c[1]]];
     }
     (line, false)
+}
+
+/// Most strokes all the boxes of one patch may take.
+pub const MAX_BOX_STROKES: f64 = 1.0e5;
+
+/// How many strokes [`box_strokes`] lays over box `b` (as a float: it may be huge).
+fn box_stroke_count(b: [f64; 4], p: &Params) -> f64 {
+    let h = b[3] - b[1] + 2.0 * p.margin;
+    let w = p.box_width;
+    if h <= w {
+        1.0
+    } else {
+        ((h - w) / (w * (1.0 - p.box_overlap))).ceil() + 1.0
+    }
 }
 
 /// Horizontal strokes covering box `b` grown by the margin, alternating direction.

@@ -28,18 +28,23 @@ pub struct Frame {
     pub height: u32,
 }
 
+/// Most pixels of a raster frame (`sim --wall-png`, `score`'s areas, proofs): 64 Mpx, 256 MB of
+/// RGBA, as [`crate::render::preview::MAX_AREA_PX`].
+pub const MAX_FRAME_PX: f64 = crate::render::preview::MAX_AREA_PX;
+
 impl Frame {
     /// A frame over `bounds` = `[min_x, min_y, max_x, max_y]` with `margin_m` metres all round.
     ///
-    /// The image is at least 1 x 1 pixel and at most 16384 pixels on a side (the resolution is
-    /// lowered to fit).
+    /// The image is at least 1 x 1 pixel, at most 16384 pixels on a side and at most
+    /// [`MAX_FRAME_PX`] pixels in all, as large as preview's (the resolution is lowered to fit).
     pub fn around(bounds: [f64; 4], px_per_m: f64, margin_m: f64) -> Frame {
         let w_m = (bounds[2] - bounds[0]).max(0.0) + 2.0 * margin_m;
         let h_m = (bounds[3] - bounds[1]).max(0.0) + 2.0 * margin_m;
         let max_side = 16384.0;
         let ppm = px_per_m
             .min(max_side / w_m.max(1e-9))
-            .min(max_side / h_m.max(1e-9));
+            .min(max_side / h_m.max(1e-9))
+            .min((MAX_FRAME_PX / (w_m * h_m).max(1e-18)).sqrt());
         Frame {
             min_x: bounds[0] - margin_m,
             max_y: bounds[3] + margin_m,

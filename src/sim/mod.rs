@@ -209,9 +209,9 @@ impl Config {
     }
 
     /// Refuses values the simulation cannot run with, naming the `sim` flag that sets each:
-    /// a step above 0.05 s, non-positive rates and sizes, a start closer to the wall than the
-    /// reach of its guard, an unordered valve latency range (or one over 2 s), a valve jitter
-    /// outside 0-0.1 s, a
+    /// a step above 0.05 s or below 0.0001 s, non-positive rates and sizes, a start closer to
+    /// the wall than the reach of its guard, an unordered valve latency range (or one over 2 s),
+    /// a valve jitter outside 0-0.1 s, a
     /// valve servo that drives a motor (1-6), equal pressed and released PWMs and a `--param`
     /// that is not `NAME=VALUE` of a served parameter.
     pub fn check(&self) -> Result<()> {
@@ -219,6 +219,13 @@ impl Config {
         positive(self.dt, "dt")?;
         if self.dt > 0.05 {
             return Err(Error::Usage("--dt must be at most 0.05 s".into()));
+        }
+        // Bounded by design: the airframe's delay line holds delay/dt steps (5 GB at 1e-9 s).
+        if self.dt < 1e-4 {
+            return Err(Error::Usage(format!(
+                "--dt {} s is below 0.0001 s (10 kHz, 25 times ArduPilot's 400 Hz loop)",
+                self.dt
+            )));
         }
         if !(self.gust.is_finite() && self.gust >= 0.0) {
             return Err(Error::Usage("--gust must be >= 0".into()));

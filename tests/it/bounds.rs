@@ -93,6 +93,38 @@ fn infill_with_a_micrometre_spacing_is_refused_before_it_allocates() {
 }
 
 #[test]
+fn erase_over_a_city_sized_box_or_with_hair_thin_strokes_is_refused_before_it_allocates() {
+    // Each took 5 GB to 200 GB (an abort) before: one stroke per box_width of the box's height.
+    let doc = br##"{"format":"muralist/paths","version":1,"units":"m","wall":{"background":"#ffffff"},"paths":[]}"##;
+    let erase = env!("CARGO_BIN_EXE_erase");
+    let t = Instant::now();
+    let out = run(erase, &["--box", "0,0,10,6", "--box-width", "1e-6"], doc);
+    assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("erase: error: --box: covering the boxes would take 7575000 strokes")
+            && err.contains("--box-width"),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    let out = run(erase, &["--box", "0,0,1e9,1e9"], doc);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("1e9 is more than 100 km: check the unit"), "{err}");
+    // 50 km high is a length, but no patch.
+    let out = run(erase, &["--box", "0,0,1,50000"], doc);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    // A box on a real wall: its strokes cover it, edge to edge with the margin.
+    let out = run(erase, &["--box", "1,1,2,1.5"], doc);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let patch = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    let b = patch.bounds().unwrap();
+    assert!((b[0] - 0.97).abs() < 1e-9 && (b[2] - 2.03).abs() < 1e-9, "{b:?}");
+    assert!(patch.paths.len() >= 4, "{}", patch.paths.len());
+}
+
+#[test]
 fn preview_with_a_huge_label_size_is_a_usage_error_not_an_abort() {
     let doc = br##"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"p","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[0,0],[1,0]]}]}"##;
     let out = run(env!("CARGO_BIN_EXE_preview"), &["--label-size", "1e6"], doc);
@@ -264,4 +296,46 @@ fn sim_checks_every_output_path_before_the_run() {
             "{flag}: refused before the run"
         );
     }
+}
+
+#[test]
+fn sim_refuses_a_nanosecond_step_and_keeps_its_wall_image_within_64_megapixels() {
+    // --dt 1e-9 allocated 5 GB (the airframe's delay line) and aborted.
+    let sim = env!("CARGO_BIN_EXE_sim");
+    let t = Instant::now();
+    let out = run(sim, &["--listen", "udpin:127.0.0.1:0", "--duration", "1", "--dt", "1e-9"], b"");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("sim: error: --dt 0.000000001 s is below 0.0001 s"), "{err}");
+    assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
+    // A 20 m x 10 m wall at a million pixels a metre: drawn smaller, not 1 GB.
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("wall.png");
+    let out = run(
+        sim,
+        &[
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--duration",
+            "0.1",
+            "--speedup",
+            "10",
+            "--wall-bounds",
+            "0,0,20,10",
+            "--px-per-m",
+            "1e6",
+            "--wall-png",
+            png.to_str().unwrap(),
+        ],
+        b"",
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let (w, h) = (
+        u32::from_be_bytes(bytes[16..20].try_into().unwrap()) as f64,
+        u32::from_be_bytes(bytes[20..24].try_into().unwrap()) as f64,
+    );
+    assert!(w * h <= 64.1e6 && w * h > 60e6, "{w} x {h}");
+    assert!((w / h - 2.0).abs() < 0.01, "{w} x {h}: the wall's shape");
 }
