@@ -4,7 +4,7 @@
 //! not cost one; [`write()`] writes each file atomically after it.
 
 use super::Sim;
-use crate::atomic::write_atomic;
+use crate::atomic::Batch;
 use crate::doc::{Color, Document};
 use crate::error::{Error, Result};
 use std::path::PathBuf;
@@ -79,13 +79,15 @@ impl Outputs {
     }
 }
 
-/// Writes each output that `out` names from the finished `sim`.
+/// Writes each output that `out` names from the finished `sim`, all or none (the wall image is
+/// drawn before any file appears).
 pub fn write(out: &Outputs, sim: &Sim) -> Result<()> {
+    let mut batch = Batch::new();
     if let Some(p) = &out.paint_log {
-        write_atomic(p, super::paint::write_log(sim.paint_log()).as_bytes())?;
+        batch.add(p, super::paint::write_log(sim.paint_log()).as_bytes())?;
     }
     if let Some(p) = &out.trace {
-        write_atomic(p, sim.trace_jsonl().as_bytes())?;
+        batch.add(p, sim.trace_jsonl().as_bytes())?;
     }
     if let Some(p) = &out.wall_png {
         let background = out
@@ -94,13 +96,13 @@ pub fn write(out: &Outputs, sim: &Sim) -> Result<()> {
             .and_then(|d| d.wall.as_ref())
             .and_then(|w| w.background)
             .unwrap_or(Color([255, 255, 255]));
-        write_atomic(p, &sim.wall.png(out.frame(sim), out.px_per_m, background)?)?;
+        batch.add(p, &sim.wall.png(out.frame(sim), out.px_per_m, background)?)?;
     }
     if let Some(p) = &out.summary_json {
         let json = serde_json::to_string_pretty(&sim.summary()).expect("the summary serialises");
-        write_atomic(p, format!("{json}\n").as_bytes())?;
+        batch.add(p, format!("{json}\n").as_bytes())?;
     }
-    Ok(())
+    batch.commit()
 }
 
 #[cfg(test)]
