@@ -47,7 +47,7 @@ struct Args {
     #[arg(long, value_name = "X,Y", value_parser = muralist::args::pair, default_value = "0,0", allow_hyphen_values = true)]
     origin: [f64; 2],
     /// Maximum distance between a curve and its flattened polyline on the wall, metres.
-    #[arg(long, value_name = "M", default_value = "0.002", value_parser = muralist::args::positive_metres)]
+    #[arg(long, value_name = "M", default_value_t = svg::DEFAULT_TOLERANCE, value_parser = muralist::args::positive_metres)]
     tolerance: f64,
     /// Keep only this Inkscape layer (label or id); repeat for more.
     #[arg(long, value_name = "NAME")]
@@ -71,8 +71,8 @@ struct Args {
     #[arg(long)]
     no_system_fonts: bool,
     /// Width the thin cap paints, metres: wider strokes become filled regions (their outline),
-    /// narrower ones are painted this wide (with a warning).
-    #[arg(long, value_name = "M", default_value_t = svg::DEFAULT_THIN_CAP)]
+    /// narrower ones are painted this wide (with a warning). A unit may be given: 4cm.
+    #[arg(long, value_name = "M", default_value_t = svg::DEFAULT_THIN_CAP, value_parser = muralist::args::positive_metres)]
     thin_cap: f64,
     /// Also paint shapes in the wall's colour (--background); by default they are left out where
     /// nothing lies beneath them.

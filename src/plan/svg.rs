@@ -80,6 +80,8 @@ pub struct Options {
     pub strict: bool,
 }
 
+/// Default `--tolerance`: largest distance between a curve and its polyline on the wall, metres.
+pub const DEFAULT_TOLERANCE: f64 = 0.002;
 /// Default width the thin cap paints, metres (a fine round cap at the drone's standoff).
 pub const DEFAULT_THIN_CAP: f64 = 0.04;
 /// Default `--merge-delta-e`: about the step between neighbouring shades of a spray-can range;
@@ -94,7 +96,7 @@ impl Default for Options {
             sizing: Sizing::Scale(0.01),
             fit_content: false,
             origin: [0.0, 0.0],
-            tolerance: 0.002,
+            tolerance: DEFAULT_TOLERANCE,
             layers: Vec::new(),
             ids: Vec::new(),
             wall: None,
