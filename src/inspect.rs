@@ -23,10 +23,10 @@
 //! assert!(i.text("plan.json").contains("1 path: 1 stroke"));
 //! ```
 
-use crate::show::fixed;
 use crate::doc::flights::StaleFlights;
 use crate::doc::{Cap, Color, Document, Path, Role, bounds_of};
 use crate::plan::extend::DEFAULT_MIN_HEIGHT;
+use crate::show::fixed;
 use serde::Serialize;
 use std::fmt::Write as _;
 

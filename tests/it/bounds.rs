@@ -303,10 +303,17 @@ fn sim_refuses_a_nanosecond_step_and_keeps_its_wall_image_within_64_megapixels()
     // --dt 1e-9 allocated 5 GB (the airframe's delay line) and aborted.
     let sim = env!("CARGO_BIN_EXE_sim");
     let t = Instant::now();
-    let out = run(sim, &["--listen", "udpin:127.0.0.1:0", "--duration", "1", "--dt", "1e-9"], b"");
+    let out = run(
+        sim,
+        &["--listen", "udpin:127.0.0.1:0", "--duration", "1", "--dt", "1e-9"],
+        b"",
+    );
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.starts_with("sim: error: --dt 0.000000001 s is below 0.0001 s"), "{err}");
+    assert!(
+        err.starts_with("sim: error: --dt 0.000000001 s is below 0.0001 s"),
+        "{err}"
+    );
     assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
     // A 20 m x 10 m wall at a million pixels a metre: drawn smaller, not 1 GB.
     let dir = tempfile::tempdir().unwrap();

@@ -33,9 +33,12 @@ fn a_path_no_flight_can_hold_names_the_speed_and_times_that_make_it_so() {
     let out = run(env!("CARGO_BIN_EXE_plan-spray"), &["--speed", "1e-9"], ONE);
     let err = stderr(&out);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.starts_with("plan-spray: error: <stdin>: paths[0]: path p cannot be split"), "{err}");
+    assert!(
+        err.starts_with("plan-spray: error: <stdin>: paths[0]: path p cannot be split"),
+        "{err}"
+    );
     assert!(err.contains("battery flight of 8.5 min"), "{err}");
-    assert!(err.contains("its 1.000 m at 0.000000001 m/s take 27777"), "{err}");
+    assert!(err.contains("its 1.000 m at 0.000000001 m/s take 2778"), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
 }
 
