@@ -383,15 +383,42 @@ fn areas(plan: &Document, samples: &[PaintSample], opts: &Options, over: &mut Ov
     over.covered_area_m2 = plan_mask.and_count(&paint_mask) as f64 * px;
 }
 
+/// Most path rows in [`Report::table`].
+pub const TABLE_ROWS: usize = 40;
+
 impl Report {
-    /// A table for the terminal, one row per path, then the totals.
+    /// A table for the terminal, one row per path (at most [`TABLE_ROWS`]: the least covered),
+    /// then the totals.
     pub fn table(&self) -> String {
         let mut s = format!(
             "{:<12} {:>8} {:>8} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>6}\n",
             "path", "length", "painted", "cover", "xt_rms", "xt_p95", "xt_max", "start", "end", "spd_cv"
         );
-        let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:+.3}"));
-        for p in &self.paths {
+        let opt = |v: Option<f64>| {
+            v.map_or("-".to_string(), |v| {
+                let t = crate::show::fixed(v, 3);
+                if t.starts_with('-') { t } else { format!("+{t}") }
+            })
+        };
+        // Bounded: a big mural's thousands of paths would flood the terminal; the table shows
+        // the TABLE_ROWS least covered (in plan order) and counts the rest (all are in the JSON).
+        let mut hidden_floor = None;
+        let shown: Vec<&PathScore> = if self.paths.len() > TABLE_ROWS {
+            let mut order: Vec<usize> = (0..self.paths.len()).collect();
+            order.sort_by(|&a, &b| {
+                self.paths[a]
+                    .coverage
+                    .total_cmp(&self.paths[b].coverage)
+                    .then(a.cmp(&b))
+            });
+            hidden_floor = Some(self.paths[order[TABLE_ROWS]].coverage);
+            order.truncate(TABLE_ROWS);
+            order.sort_unstable();
+            order.iter().map(|&i| &self.paths[i]).collect()
+        } else {
+            self.paths.iter().collect()
+        };
+        for p in &shown {
             s.push_str(&format!(
                 "{:<12} {:>8.3} {:>8.3} {:>5.0}% {:>8.4} {:>8.4} {:>8.4} {:>8} {:>8} {:>6.3}\n",
                 p.id,
@@ -404,6 +431,14 @@ impl Report {
                 opt(p.start_offset),
                 opt(p.end_offset),
                 p.speed.cv
+            ));
+        }
+        if let Some(floor) = hidden_floor {
+            s.push_str(&format!(
+                "... {} more paths, each at least {}% covered (the {TABLE_ROWS} least covered are \
+                 shown; every path is in the JSON)\n",
+                self.paths.len() - shown.len(),
+                crate::show::fixed(100.0 * floor, 0)
             ));
         }
         s.push_str(&format!(

@@ -202,3 +202,61 @@ fn score(plan: &std::path::Path, log: &std::path::Path) -> std::process::Output 
     let (plan, log) = (plan.to_str().unwrap(), log.to_str().unwrap());
     common::run(env!("CARGO_BIN_EXE_score"), &[plan, "--paint-log", log], b"")
 }
+
+#[test]
+fn the_stderr_table_of_a_big_plan_shows_the_least_covered_paths_and_counts_the_rest() {
+    // 60 one-metre strokes, path i painted along its first 1.5 i cm (1.5 i % covered): the 40
+    // least covered are p0..p39, shown in plan order; the 20 others are counted on one line.
+    let red = Color([208, 48, 32]);
+    let mut d = Document::default();
+    let mut log = Vec::new();
+    for i in 0..60 {
+        let y = i as f64 * 0.1;
+        d.paths.push(Path::new(
+            format!("p{i}"),
+            Role::Stroke,
+            red,
+            Cap::Thin,
+            0.04,
+            vec![[0.0, y], [1.0, y]],
+        ));
+        let covered = 0.015 * i as f64;
+        if covered > 0.02 {
+            log.extend(paint(
+                [0.0, y],
+                [1.0, y],
+                0.0,
+                0.0,
+                covered - 1.0,
+                10.0 * i as f64,
+            ));
+        }
+    }
+    let (_d, plan_file) = common::temp_file("plan.json", doc::write_string(&d).as_bytes());
+    let (_d2, log_file) = common::temp_file("paint.jsonl", write_log(&log).as_bytes());
+    let out = score(&plan_file, &log_file);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let table = common::stderr(&out);
+    let rows: Vec<&str> = table
+        .lines()
+        .filter(|l| l.starts_with('p') && !l.starts_with("path "))
+        .collect();
+    assert_eq!(rows.len(), muralist::score::TABLE_ROWS, "{table}");
+    for (k, row) in rows.iter().enumerate() {
+        assert!(row.starts_with(&format!("p{k} ")), "{table}");
+    }
+    let more = table
+        .lines()
+        .find(|l| l.starts_with("... 20 more paths, each at least "))
+        .unwrap_or_else(|| panic!("{table}"));
+    let floor: f64 = more["... 20 more paths, each at least ".len()..]
+        .split('%')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((58.0..=61.0).contains(&floor), "{more}");
+    // The JSON still has every path.
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(r["paths"].as_array().unwrap().len(), 60);
+}
