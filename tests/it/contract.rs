@@ -504,3 +504,125 @@ fn svg2paths_refuses_bad_input_naming_the_file_and_writes_history() {
     assert!(d.paths.is_empty() && d.regions.is_empty());
     assert_eq!(d.history.last().map(|h| h.tool.as_str()), Some("svg2paths"));
 }
+
+/// The options of a `--help` text: (flag, value name, description), the description gathered
+/// from the option's line and the indented lines after it.
+fn help_options(help: &str) -> Vec<(String, String, String)> {
+    let mut out: Vec<(String, String, String)> = Vec::new();
+    let mut in_options = false;
+    for line in help.lines() {
+        if !line.starts_with(' ') {
+            in_options = line.starts_with("Options:");
+            continue;
+        }
+        if !in_options {
+            continue;
+        }
+        let t = line.trim_start();
+        let t = t
+            .strip_prefix("-")
+            .filter(|r| r.chars().nth(1) == Some(','))
+            .map_or(t, |r| r[2..].trim_start());
+        if let Some(rest) = t.strip_prefix("--") {
+            let flag = rest.split([' ', '<']).next().unwrap_or_default().to_string();
+            let value = rest
+                .split_once('<')
+                .and_then(|(_, v)| v.split_once('>'))
+                .map_or(String::new(), |(v, _)| v.to_string());
+            let desc = rest.split_once('>').map_or(rest, |(_, d)| d).trim().to_string();
+            out.push((flag, value, desc));
+        } else if let Some(last) = out.last_mut() {
+            last.2.push(' ');
+            last.2.push_str(t);
+        }
+    }
+    out
+}
+
+#[test]
+fn every_numeric_flag_says_its_unit_in_its_help() {
+    // Value names that are quantities; names of files, ids, modes and counts are not.
+    const QUANTITIES: &[&str] = &[
+        "M",
+        "S",
+        "M/S",
+        "M/S2",
+        "DEG",
+        "G",
+        "G/S",
+        "G/M2",
+        "MIN",
+        "HZ",
+        "PX",
+        "W",
+        "US",
+        "KG",
+        "AH",
+        "X,Y",
+        "X,Y,D",
+        "X0,Y0,X1,Y1",
+        "W,H",
+        "N,E,D",
+        "F,R,U",
+        "MIN,MAX",
+        "MEAN",
+        "STD",
+        "M_PER_UNIT",
+        "FRACTION",
+        "DELTA_E",
+    ];
+    const UNITS: &[&str] = &[
+        "metre",
+        " m ",
+        " m,",
+        " m.",
+        " m)",
+        " m;",
+        "m/s",
+        "m²",
+        "second",
+        "degree",
+        "radian",
+        "minute",
+        "gram",
+        "g/s",
+        "g/m",
+        "pixel",
+        "px",
+        "fraction",
+        "hz",
+        "kg",
+        "ah",
+        " w ",
+        " w,",
+        "w)",
+        "µs",
+        "dimensionless",
+        "ciede2000",
+        "per second",
+    ];
+    let mut checked = 0;
+    let mut missing = Vec::new();
+    for (name, exe) in all_tools() {
+        let help = String::from_utf8_lossy(&run(exe, &["--help"], b"").stdout).to_string();
+        for (flag, value, desc) in help_options(&help) {
+            if !QUANTITIES.contains(&value.as_str()) {
+                continue;
+            }
+            checked += 1;
+            let d = format!(" {} ", desc.to_lowercase());
+            if !UNITS.iter().any(|u| d.contains(u)) {
+                missing.push(format!("{name} --{flag} <{value}>: {desc}"));
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "flags whose help names no unit:\n{}",
+        missing.join("\n")
+    );
+    assert!(
+        checked >= 50,
+        "only {checked} quantity flags found: is the help parsed?"
+    );
+}
