@@ -229,6 +229,25 @@ pub fn range(s: &str) -> Result<Range<usize>, String> {
     Ok(r)
 }
 
+/// A cap: `thin` or `wide` (`select --cap`, `sim --cap`).
+pub fn cap(s: &str) -> Result<crate::doc::Cap, String> {
+    match s.trim() {
+        "thin" => Ok(crate::doc::Cap::Thin),
+        "wide" => Ok(crate::doc::Cap::Wide),
+        _ => Err(format!("'{s}' is not a cap: thin or wide")),
+    }
+}
+
+/// A path's role: `stroke`, `fill` or `erase` (`select --role`).
+pub fn role(s: &str) -> Result<crate::doc::Role, String> {
+    match s.trim() {
+        "stroke" => Ok(crate::doc::Role::Stroke),
+        "fill" => Ok(crate::doc::Role::Fill),
+        "erase" => Ok(crate::doc::Role::Erase),
+        _ => Err(format!("'{s}' is not a role: stroke, fill or erase")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

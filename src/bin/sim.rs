@@ -5,7 +5,7 @@ use muralist::doc::Color;
 use muralist::error::{Error, Result};
 use muralist::mav::Link;
 use muralist::mav::frame::WallFrame;
-use muralist::sim::flags::numbers;
+use muralist::sim::flags;
 use muralist::sim::outputs::Outputs;
 use muralist::sim::paint::Nozzle;
 use muralist::sim::physics::Airframe;
@@ -55,12 +55,13 @@ struct Args {
         long,
         value_name = "X,Y,D",
         default_value = "0,0,2",
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = muralist::args::numbers::<3>
     )]
-    start: String,
+    start: [f64; 3],
     /// Mean wind, m/s: X,Y,D in the wall frame, or one number along x.
-    #[arg(long, value_name = "MEAN", default_value = "0", allow_hyphen_values = true)]
-    wind: String,
+    #[arg(long, value_name = "MEAN", default_value = "0", allow_hyphen_values = true, value_parser = flags::wind)]
+    wind: [f64; 3],
     /// Gust standard deviation, m/s (vertical gusts are half).
     #[arg(long, value_name = "STD", default_value_t = 0.0)]
     gust: f64,
@@ -90,11 +91,11 @@ struct Args {
     flow: f64,
     /// The can's colour, #rrggbb.
     #[arg(long, value_name = "#RRGGBB", default_value = "#000000")]
-    color: String,
+    color: Color,
     /// The valve unit's latency, seconds: S sets it, MIN,MAX draws it once per run from the seed
     /// (servo travel and paint onset; the mean delay from the servo output to paint on the wall).
-    #[arg(long, value_name = "S|MIN,MAX", default_value = "0.1,0.2")]
-    valve_latency: String,
+    #[arg(long, value_name = "S|MIN,MAX", default_value = "0.1,0.2", value_parser = flags::latency)]
+    valve_latency: [f64; 2],
     /// Each valve event's own variation beyond the 50 Hz PWM frame (+-10 ms), standard
     /// deviation in seconds (cut at 2 sigma).
     #[arg(long, value_name = "S", default_value_t = 0.002)]
@@ -104,13 +105,14 @@ struct Args {
         long,
         value_name = "F,R,U",
         default_value = "0.6,0,0",
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = muralist::args::numbers::<3>
     )]
-    nozzle: String,
+    nozzle: [f64; 3],
     /// The cap on the can: thin (a round cone: 4 cm at the 7.5 cm standoff) or wide (the flat
     /// vertical fan: a 10 cm bar, 6 mm thick, at 7.5 cm). docs/rig.md.
-    #[arg(long, value_name = "CAP", default_value = "thin")]
-    cap: String,
+    #[arg(long, value_name = "CAP", default_value = "thin", value_parser = muralist::args::cap)]
+    cap: muralist::doc::Cap,
     /// Servo output that drives the valve, 7-16.
     #[arg(long, value_name = "N", default_value_t = 9)]
     spray_servo: u8,
@@ -144,9 +146,10 @@ struct Args {
         long,
         value_name = "N,E,D",
         default_value = "0,0,0",
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = muralist::args::numbers::<3>
     )]
-    wall_origin: String,
+    wall_origin: [f64; 3],
     /// NED heading of the wall's x axis, degrees (0: x points north, flight.md's frame).
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true)]
     wall_heading: f64,
@@ -162,8 +165,8 @@ struct Args {
     px_per_m: f64,
     /// Part of the wall in --wall-png, X0,Y0,X1,Y1 metres (default: --plan's paths, else the paint,
     /// with 0.25 m all round).
-    #[arg(long, value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true)]
-    wall_bounds: Option<String>,
+    #[arg(long, value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true, value_parser = muralist::args::numbers::<4>)]
+    wall_bounds: Option<[f64; 4]>,
     /// A path document whose wall colour and extent frame --wall-png.
     #[arg(long, value_name = "FILE")]
     plan: Option<PathBuf>,
@@ -185,32 +188,15 @@ struct Args {
 }
 
 fn config(args: &Args) -> Result<Config> {
-    let s = numbers(&args.start, "start", 3)?;
-    let w = if args.wind.contains(',') {
-        numbers(&args.wind, "wind", 3)?
-    } else {
-        vec![numbers(&args.wind, "wind", 1)?[0], 0.0, 0.0]
-    };
-    let color = Color::parse(&args.color)
-        .ok_or_else(|| Error::Usage(format!("--color {}: expected #rrggbb", args.color)))?;
-    let l = if args.valve_latency.contains(',') {
-        numbers(&args.valve_latency, "valve-latency", 2)?
-    } else {
-        let v: f64 = args.valve_latency.trim().parse().map_err(|_| {
-            Error::Usage(format!(
-                "--valve-latency {}: expected seconds S or MIN,MAX",
-                args.valve_latency
-            ))
-        })?;
-        vec![v, v]
-    };
-    let n = numbers(&args.nozzle, "nozzle", 3)?;
-    let cap = match args.cap.as_str() {
-        "thin" => muralist::doc::Cap::Thin,
-        "wide" => muralist::doc::Cap::Wide,
-        other => return Err(Error::Usage(format!("--cap {other}: expected thin or wide"))),
-    };
-    let o = numbers(&args.wall_origin, "wall-origin", 3)?;
+    let (s, w, l, n, color, cap) = (
+        args.start,
+        args.wind,
+        args.valve_latency,
+        args.nozzle,
+        args.color,
+        args.cap,
+    );
+    let o = args.wall_origin;
     if !args.wall_heading.is_finite() {
         return Err(Error::Usage("--wall-heading must be a number of degrees".into()));
     }
@@ -272,10 +258,7 @@ fn outputs(cli: &muralist::cli::Cli, args: &Args) -> Result<Outputs> {
         wall_bounds: None,
         plan: None,
     };
-    if let Some(b) = &args.wall_bounds {
-        let v = numbers(b, "wall-bounds", 4)?;
-        out.wall_bounds = Some([v[0], v[1], v[2], v[3]]);
-    }
+    out.wall_bounds = args.wall_bounds;
     out.check()?;
     if let Some(f) = &args.plan {
         out.plan = Some(cli.read_document_at(f)?);

@@ -89,10 +89,10 @@ pub struct Options {
     #[arg(long, value_name = "ID,..", value_delimiter = ',')]
     pub source: Vec<String>,
     /// Paths by role: stroke, fill or erase, comma-separated.
-    #[arg(long, value_name = "ROLE,..", value_delimiter = ',', value_parser = role)]
+    #[arg(long, value_name = "ROLE,..", value_delimiter = ',', value_parser = args::role)]
     pub role: Vec<Role>,
     /// Paths by cap: thin or wide, comma-separated.
-    #[arg(long, value_name = "CAP,..", value_delimiter = ',', value_parser = cap)]
+    #[arg(long, value_name = "CAP,..", value_delimiter = ',', value_parser = args::cap)]
     pub cap: Vec<Cap>,
     /// Keep what the criteria do not pick.
     #[arg(long)]
@@ -116,23 +116,6 @@ pub fn flight_range(s: &str) -> std::result::Result<Range<usize>, String> {
     }
     let end = if r.end == usize::MAX { r.end } else { r.end - 1 };
     Ok(r.start.saturating_sub(1)..end)
-}
-
-fn role(s: &str) -> std::result::Result<Role, String> {
-    match s.trim() {
-        "stroke" => Ok(Role::Stroke),
-        "fill" => Ok(Role::Fill),
-        "erase" => Ok(Role::Erase),
-        _ => Err(format!("'{s}' is not a role: stroke, fill or erase")),
-    }
-}
-
-fn cap(s: &str) -> std::result::Result<Cap, String> {
-    match s.trim() {
-        "thin" => Ok(Cap::Thin),
-        "wide" => Ok(Cap::Wide),
-        _ => Err(format!("'{s}' is not a cap: thin or wide")),
-    }
 }
 
 /// Whether `id` matches `pattern`: exactly, or by prefix when the pattern ends in `*`.

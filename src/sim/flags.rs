@@ -12,18 +12,36 @@ pub fn positive(v: f64, flag: &str) -> Result<f64> {
     }
 }
 
-/// `s` as exactly `n` finite comma-separated numbers, else a usage error naming `--flag`.
-pub fn numbers(s: &str, flag: &str, n: usize) -> Result<Vec<f64>> {
-    let bad = || Error::Usage(format!("--{flag} {s}: expected {n} comma-separated numbers"));
-    let v: Vec<f64> = s
+/// `--wind`: `X,Y,D` m/s in the wall frame, or one number along x (a clap value parser).
+pub fn wind(s: &str) -> std::result::Result<[f64; 3], String> {
+    let v = s
         .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| bad())?;
-    if v.len() != n || !v.iter().all(|x| x.is_finite()) {
-        return Err(bad());
+        .map(crate::args::number)
+        .collect::<std::result::Result<Vec<f64>, String>>()?;
+    match v[..] {
+        [x] => Ok([x, 0.0, 0.0]),
+        [x, y, d] => Ok([x, y, d]),
+        _ => Err(format!(
+            "expected X,Y,D (m/s, wall frame) or one number along x, found {} numbers: '{s}'",
+            v.len()
+        )),
     }
-    Ok(v)
+}
+
+/// `--valve-latency`: `S` seconds, or a range `MIN,MAX` to draw from (a clap value parser).
+pub fn latency(s: &str) -> std::result::Result<[f64; 2], String> {
+    let v = s
+        .split(',')
+        .map(crate::args::seconds)
+        .collect::<std::result::Result<Vec<f64>, String>>()?;
+    match v[..] {
+        [l] => Ok([l, l]),
+        [lo, hi] => Ok([lo, hi]),
+        _ => Err(format!(
+            "expected S or MIN,MAX seconds, found {} numbers: '{s}'",
+            v.len()
+        )),
+    }
 }
 
 #[cfg(test)]
@@ -56,17 +74,14 @@ mod tests {
     }
 
     #[test]
-    fn numbers_wants_exactly_n_finite_values() {
-        assert_eq!(numbers(" 1, -2.5 ,3", "start", 3).unwrap(), vec![1.0, -2.5, 3.0]);
-        let msg = "--start 1,2: expected 3 comma-separated numbers";
-        assert_eq!(usage(numbers("1,2", "start", 3)), msg);
-        assert_eq!(
-            usage(numbers("1,x,3", "start", 3)),
-            "--start 1,x,3: expected 3 comma-separated numbers"
-        );
-        assert_eq!(
-            usage(numbers("1,inf", "valve-latency", 2)),
-            "--valve-latency 1,inf: expected 2 comma-separated numbers"
-        );
+    fn wind_and_latency_take_one_value_or_the_full_set() {
+        assert_eq!(wind("1.5").unwrap(), [1.5, 0.0, 0.0]);
+        assert_eq!(wind(" 1, -2.5 ,3").unwrap(), [1.0, -2.5, 3.0]);
+        assert!(wind("1,2").unwrap_err().contains("found 2 numbers"));
+        assert!(wind("1,x,3").is_err() && wind("inf").is_err());
+        assert_eq!(latency("0.15").unwrap(), [0.15, 0.15]);
+        assert_eq!(latency("0.1,0.2").unwrap(), [0.1, 0.2]);
+        assert!(latency("120ms").is_err());
+        assert!(latency("1,2,3").unwrap_err().contains("found 3 numbers"));
     }
 }
