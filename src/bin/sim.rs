@@ -185,6 +185,8 @@ struct Args {
     /// Write the exit summary as JSON to FILE.
     #[arg(long, value_name = "FILE")]
     summary_json: Option<PathBuf>,
+    #[command(flatten)]
+    sensors: muralist::sim::devices::SensorArgs,
 }
 
 fn config(args: &Args) -> Result<Config> {
@@ -281,6 +283,11 @@ fn main() -> ExitCode {
         }
         let address = listen_address(&args.listen, args.allow_remote)?;
         let out = outputs(cli, &args)?;
+        let read = |p: &std::path::Path| -> Result<String> {
+            String::from_utf8(cli.read_bytes(p)?)
+                .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&p.display().to_string()))
+        };
+        let sensors = args.sensors.options(args.seed, &read)?;
         let link = Link::open(&address, 1, 1)?;
         let local = link
             .local_addr()
@@ -294,8 +301,23 @@ fn main() -> ExitCode {
         // The autopilot has been powered for --uptime seconds before anyone connects.
         sim.run_until(args.uptime);
         sim.take_outbox();
-        let why = muralist::sim::run(&mut sim, &link, &opts, &stop)?;
+        let mut devices = match sensors {
+            Some(o) => {
+                let d = muralist::sim::devices::Devices::start(o, &sim, opts.speedup)?;
+                cli.note(d.describe());
+                Some(d)
+            }
+            None => None,
+        };
+        let why = muralist::sim::run::run_with(&mut sim, &link, &opts, &stop, &mut |s| {
+            if let Some(d) = devices.as_mut() {
+                d.step(s);
+            }
+        })?;
         link.close();
+        if let Some(d) = &devices {
+            cli.note(d.summary());
+        }
         muralist::sim::outputs::write(&out, &sim)?;
         for line in sim.summary().to_string().lines() {
             cli.note(line);

@@ -49,6 +49,7 @@
 //! [`Config::start`].
 
 pub mod autopilot;
+pub mod devices;
 pub mod fault;
 pub mod flags;
 pub mod measure;

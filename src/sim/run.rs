@@ -64,6 +64,17 @@ pub enum Stop {
 
 /// Runs until the duration, a crash, a disarm after flight (if asked) or `stop` is set.
 pub fn run(sim: &mut Sim, link: &Link, opts: &RunOptions, stop: &AtomicBool) -> Result<Stop> {
+    run_with(sim, link, opts, stop, &mut |_| {})
+}
+
+/// [`run`], calling `each_step` after every step (the real sensors, [`super::devices`]).
+pub fn run_with(
+    sim: &mut Sim,
+    link: &Link,
+    opts: &RunOptions,
+    stop: &AtomicBool,
+    each_step: &mut dyn FnMut(&Sim),
+) -> Result<Stop> {
     let start = Instant::now();
     let t0 = sim.t;
     let mut flew = false;
@@ -79,6 +90,7 @@ pub fn run(sim: &mut Sim, link: &Link, opts: &RunOptions, stop: &AtomicBool) -> 
         let end = opts.duration.map_or(due, |d| due.min(t0 + d));
         while sim.t + sim.cfg.dt <= end + 1e-9 && !sim.finished() {
             sim.step();
+            each_step(sim);
             flew |= sim.ap.armed && !sim.ap.landed;
             if flew && !sim.ap.armed && opts.exit_on_disarm {
                 // Run on long enough for a heartbeat to tell the client.

@@ -355,3 +355,207 @@ pub fn ir_frame(cam: &Camera, s: &IrScene, deg: Degrade) -> Gray {
     }
     finish(img, w, h, deg)
 }
+
+/// IR frames of one camera for a stream (the simulator's tracking camera at 60 Hz or more): the
+/// scene of [`ir_frame`], rendered in about a millisecond instead of tens.
+///
+/// Equivalent by construction rather than pixel for pixel: the background varies linearly across
+/// the frame, which the optical blur leaves unchanged; a Gaussian spot blurred by a Gaussian is a
+/// Gaussian of the combined sigma with the same energy, so every spot (LED, reflection, glint) is
+/// drawn already blurred (a glint smaller than a pixel is integrated, not point-sampled as
+/// [`ir_frame`] does); and the sensor noise comes from a table of Gaussian draws entered at a
+/// random row for each frame, so one pixel's noise is independent from frame to frame. A frame
+/// is then the table's quantised background-plus-noise copied whole, with only the spots' boxes
+/// computed.
+#[derive(Debug, Clone)]
+pub struct IrStream {
+    w: usize,
+    h: usize,
+    blur: f64,
+    rows: usize,
+    noise: Vec<f32>,
+    base: Vec<u8>,
+    light: (f64, f64),
+    background: Vec<f32>,
+    draw: Noise,
+    spots: Vec<f32>,
+    boxes: Vec<[usize; 4]>,
+}
+
+impl IrStream {
+    /// A stream for `cam`'s image size, degraded by `deg` (blur, noise, seed).
+    pub fn new(cam: &Camera, deg: Degrade) -> IrStream {
+        let (w, h) = (cam.k.width as usize, cam.k.height as usize);
+        let mut g = Noise::new(deg.seed ^ 0x5EED_1A5E);
+        // A table of the frame plus 251 rows (a prime, against patterns).
+        let rows = h + 251;
+        let noise = (0..w * rows)
+            .map(|_| {
+                if deg.noise > 0.0 {
+                    g.gauss(deg.noise) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        IrStream {
+            w,
+            h,
+            blur: deg.blur.max(0.0),
+            rows,
+            noise,
+            base: Vec::new(),
+            light: (f64::NAN, f64::NAN),
+            background: Vec::new(),
+            draw: g,
+            spots: vec![0.0; w * h],
+            boxes: Vec::new(),
+        }
+    }
+
+    fn spot(&mut self, c: [f64; 2], sigma: f64, peak: f64) {
+        let s2 = sigma * sigma + self.blur * self.blur;
+        let s = s2.sqrt();
+        let r = (4.5 * s).ceil();
+        let (w, h) = (self.w as f64, self.h as f64);
+        let (x0, x1) = ((c[0] - r).floor().max(0.0), (c[0] + r).ceil().min(w - 1.0));
+        let (y0, y1) = ((c[1] - r).floor().max(0.0), (c[1] + r).ceil().min(h - 1.0));
+        if x1 < x0 || y1 < y0 {
+            return;
+        }
+        self.boxes
+            .push([x0 as usize, y0 as usize, x1 as usize, y1 as usize]);
+        add_spot(&mut self.spots, self.w, self.h, c, s, peak * sigma * sigma / s2);
+    }
+
+    /// Renders one frame of scene `s` as `cam` sees it.
+    pub fn frame(&mut self, cam: &Camera, s: &IrScene) -> Gray {
+        let (w, h) = (self.w, self.h);
+        if self.light != (s.background, s.sun) {
+            self.light = (s.background, s.sun);
+            self.background = (0..w)
+                .map(|x| (s.background + s.sun * x as f64 / w as f64) as f32)
+                .collect();
+            let bg = &self.background;
+            self.base = self
+                .noise
+                .iter()
+                .enumerate()
+                .map(|(i, n)| quantise(bg[i % w] + n))
+                .collect();
+        }
+        for (c, sigma, peak) in glints(w, h, s) {
+            self.spot(c, sigma, peak);
+        }
+        if s.on {
+            const SUB: usize = 7;
+            let mut lights: Vec<([f64; 3], f64)> = s.leds.iter().map(|&p| (p, s.led_peak)).collect();
+            if let Some(f) = s.reflection {
+                lights.extend(s.leds.iter().map(|&p| ([p[0], p[1], -p[2]], s.led_peak * f)));
+            }
+            for (p, peak) in lights {
+                for i in 0..SUB {
+                    let f = (i as f64 + 0.5) / SUB as f64 - 0.5;
+                    let q = [
+                        p[0] + s.velocity[0] * s.exposure * f,
+                        p[1] + s.velocity[1] * s.exposure * f,
+                        p[2] + s.velocity[2] * s.exposure * f,
+                    ];
+                    if let Some(px) = cam.project(q) {
+                        self.spot(px, s.led_sigma, peak / SUB as f64);
+                    }
+                }
+            }
+        }
+        let off = w * (self.draw.uniform() * (self.rows - h) as f64) as usize;
+        let mut out = Gray::new(w, h);
+        out.data.copy_from_slice(&self.base[off..off + w * h]);
+        for &[x0, y0, x1, y1] in &self.boxes {
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let i = y * w + x;
+                    out.data[i] = quantise(self.background[x] + self.noise[off + i] + self.spots[i]);
+                }
+            }
+        }
+        for [x0, y0, x1, y1] in self.boxes.drain(..) {
+            for y in y0..=y1 {
+                self.spots[y * w + x0..=y * w + x1].fill(0.0);
+            }
+        }
+        out
+    }
+}
+
+/// A grey level: clamped, then rounded by truncation (`f32::round` is a library call here).
+fn quantise(v: f32) -> u8 {
+    (v.clamp(0.0, 255.0) + 0.5) as u8
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::camera::{Intrinsics, Pose};
+    use super::*;
+
+    fn camera() -> Camera {
+        Camera {
+            k: Intrinsics {
+                fx: 800.0,
+                fy: 800.0,
+                cx: 319.5,
+                cy: 239.5,
+                dist: vec![-0.04, 0.0, 0.0, 0.0, 0.0],
+                width: 640,
+                height: 480,
+            },
+            pose: Pose::looking([2.0, 1.5, 6.0], [0.0, 0.1, -1.0]),
+        }
+    }
+
+    #[test]
+    fn the_stream_renders_the_scene_of_the_slow_renderer() {
+        let cam = camera();
+        let scene = IrScene {
+            leds: vec![[1.85, 2.0, 0.6], [2.0, 2.0, 0.6], [2.15, 2.0, 0.6]],
+            velocity: [0.5, 0.0, 0.0],
+            reflection: Some(0.3),
+            // Glints are point-sampled by the slow renderer (aliased below a pixel's sigma).
+            glints: 0,
+            ..IrScene::default()
+        };
+        let deg = Degrade {
+            noise: 0.0,
+            ..Degrade::default()
+        };
+        let slow = ir_frame(&cam, &scene, deg);
+        let fast = IrStream::new(&cam, deg).frame(&cam, &scene);
+        // Away from the frame's edges (where the slow blur clamps) the two agree to a grey level
+        // or two; the spots are where they differ most.
+        let mut worst = 0i32;
+        for y in 4..476 {
+            for x in 4..636 {
+                let d = i32::from(slow.at(x, y)) - i32::from(fast.at(x, y));
+                worst = worst.max(d.abs());
+            }
+        }
+        assert!(worst <= 3, "the renderers differ by {worst} grey levels");
+        // And the LEDs are lit where the camera model puts them.
+        for p in led_pixels(&cam, &scene).into_iter().flatten() {
+            assert_eq!(fast.at(p[0].round() as usize, p[1].round() as usize), 255);
+        }
+    }
+
+    #[test]
+    fn consecutive_frames_have_independent_noise() {
+        let cam = camera();
+        let deg = Degrade::default();
+        let mut s = IrStream::new(&cam, deg);
+        let a = s.frame(&cam, &IrScene::default());
+        let b = s.frame(&cam, &IrScene::default());
+        let same = a.data.iter().zip(&b.data).filter(|(p, q)| p == q).count();
+        // Noise sigma 2 grey levels: two independent draws round to the same level ~14% of the
+        // time (the same noise: every pixel).
+        let f = same as f64 / a.data.len() as f64;
+        assert!((0.1..0.2).contains(&f), "{f} of the pixels equal");
+    }
+}

@@ -18,6 +18,7 @@ mod proof;
 mod schema;
 mod score;
 mod select;
+mod sensors;
 mod sim;
 mod sort_paths;
 mod split_corners;
