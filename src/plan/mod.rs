@@ -29,6 +29,7 @@ pub mod select;
 pub mod sort;
 pub mod spray;
 pub mod svg;
+pub mod svg2paths;
 
 /// A planning stage: a tool that reads a path document and writes one.
 pub trait Stage {
