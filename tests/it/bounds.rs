@@ -156,9 +156,10 @@ fn preview_with_a_huge_label_size_is_a_usage_error_not_an_abort() {
 #[cfg(unix)]
 fn interrupt_leaves_no_temporary(signal: &str) {
     use std::process::{Command, Stdio};
-    // A document big enough that sort-paths --objective travel works for seconds on it.
+    // A document big enough that sort-paths --objective travel works for seconds on it, even
+    // on a fast machine (3000 paths converged in under 0.7 s on an idle one).
     let mut paths = Vec::new();
-    for i in 0..3000 {
+    for i in 0..20_000 {
         let (x, y) = ((i * 7919 % 997) as f64 * 0.01, (i * 104_729 % 991) as f64 * 0.01);
         paths.push(format!(
             r##"{{"id":"p{i}","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[{x},{y}],[{},{y}]]}}"##,
@@ -180,7 +181,12 @@ fn interrupt_leaves_no_temporary(signal: &str) {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    let mut child = child;
     std::thread::sleep(Duration::from_millis(700));
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "sort-paths finished before the signal: the test needs a bigger document"
+    );
     let status = Command::new("kill")
         .args([signal, &child.id().to_string()])
         .status()
