@@ -82,6 +82,8 @@ pub struct Options {
 
 /// Default `--tolerance`: largest distance between a curve and its polyline on the wall, metres.
 pub const DEFAULT_TOLERANCE: f64 = 0.002;
+/// Finest `--tolerance`, metres: half the 0.1 mm to which coordinates are written.
+pub const MIN_TOLERANCE: f64 = 5e-5;
 /// Default width the thin cap paints, metres (a fine round cap at the drone's standoff).
 pub const DEFAULT_THIN_CAP: f64 = 0.04;
 /// Default `--merge-delta-e`: about the step between neighbouring shades of a spray-can range;
@@ -285,6 +287,15 @@ fn check_options(o: &Options) -> Result<()> {
     if !(o.tolerance.is_finite() && o.tolerance > 0.0) {
         return Err(Error::Usage(format!(
             "--tolerance must be positive metres, not {}",
+            o.tolerance
+        )));
+    }
+    // Bounded by design: the points grow as 1/sqrt(tolerance) (1e-9 m made a 12 m mural 60 MB),
+    // and a document's coordinates are written to 0.1 mm, so a finer tolerance buys nothing.
+    if o.tolerance < MIN_TOLERANCE {
+        return Err(Error::Usage(format!(
+            "--tolerance {} m is finer than {MIN_TOLERANCE} m: the document's coordinates are \
+             written to 0.1 mm, so a finer tolerance only adds points",
             o.tolerance
         )));
     }

@@ -28,6 +28,33 @@ fn a_dash_pattern_of_a_hundred_thousandth_of_a_unit_is_one_warning_not_five_mill
 }
 
 #[test]
+fn a_tolerance_finer_than_the_written_coordinates_is_refused_at_once() {
+    // A nanometre took 22 s and wrote 60 MB for a 12 m mural; coordinates are written to 0.1 mm.
+    let svg = br#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100"><circle cx="50" cy="50" r="40" fill="black"/></svg>"#;
+    let t = Instant::now();
+    let out = run(SVG2PATHS, &["--width", "12", "--tolerance", "1e-9", "-"], svg);
+    assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("svg2paths: error: --tolerance 0.000000001 m is finer than 0.00005 m"),
+        "{err}"
+    );
+    // The finest allowed works: the outline is within it of usvg's four-cubic circle (which
+    // itself departs from the true circle by 0.027 % of the radius).
+    let out = run(SVG2PATHS, &["--width", "12", "--tolerance", "0.05mm", "-"], svg);
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    let d = muralist::doc::read_str(&String::from_utf8(out.stdout).unwrap()).unwrap();
+    let ring = &d.regions[0].rings[0];
+    let worst = ring
+        .iter()
+        .map(|p| (((p[0] - 6.0).powi(2) + (p[1] - 6.0).powi(2)).sqrt() - 4.8).abs())
+        .fold(0.0, f64::max);
+    assert!(worst < 4.8 * 2.8e-4 + 5e-5 + 5e-5, "{worst}");
+    assert!(ring.len() > 500, "{} points", ring.len());
+}
+
+#[test]
 fn two_thousand_dots_in_an_svg_print_a_few_lines_not_two_thousand() {
     // 2000 dots (zero-length strokes) in one SVG: three shown, then one line counting the rest.
     let mut svg = String::from(r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">"#);
