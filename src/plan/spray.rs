@@ -40,9 +40,12 @@
 //! Paint flows only while the valve is open: `flow * len(points) / v` grams per path (`flow` by
 //! cap: `flow` for thin caps, `fill_flow` for wide ones). A flight carries one can with one cap,
 //! and a cap swap means landing, so first, within each run of consecutive paths of one colour,
-//! the wide-cap paths are moved (in their order) before the thin-cap ones: fills under strokes,
-//! one cap swap per colour that uses both caps, and no change to the picture (only paint of the
-//! same colour is reordered; no other colour is painted in between). Then flights are cut
+//! the paths of one cap are put together (each group in its order): in a colour's first run the
+//! wide-cap paths before the thin-cap ones (fills under strokes), in a run of a colour that comes
+//! back (layers split colours into runs) first those with the cap its can had at the end of the
+//! last run, so the can goes on without a swap. At most one cap swap per run of a colour that uses
+//! both caps, and no change to the picture (only paint of the same colour is reordered; no other
+//! colour is painted in between). Then flights are cut
 //! greedily in drawing order: a flight holds one colour and one cap, never splits a path, and
 //! ends when the next path would
 //! exceed the battery budget (`flight_minutes - reserve_minutes`, including the flight back to
@@ -770,16 +773,26 @@ pub fn run(mut doc: Document, p: &Options, report: &mut dyn Report) -> Result<(D
     Ok((doc, summary))
 }
 
-/// Within each run of consecutive same-colour paths, moves the wide-cap paths before the
-/// thin-cap ones, each group in its order (see the module docs).
+/// Within each run of consecutive same-colour paths, puts the paths of one cap together, each
+/// group in its order: a colour's first run wide first (fills under strokes), a run of a colour
+/// that comes back first with the cap its can had at the end of the last run (see the module
+/// docs).
 fn caps_together(doc: &mut Document) {
     let paths = std::mem::take(&mut doc.paths);
     let mut out = Vec::with_capacity(paths.len());
     let mut run: Vec<Path> = Vec::new();
-    let flush = |run: &mut Vec<Path>, out: &mut Vec<Path>| {
-        let (wide, thin): (Vec<Path>, Vec<Path>) = run.drain(..).partition(|p| p.cap == Cap::Wide);
-        out.extend(wide);
-        out.extend(thin);
+    let mut can_cap: BTreeMap<Color, Cap> = BTreeMap::new();
+    let mut flush = |run: &mut Vec<Path>, out: &mut Vec<Path>| {
+        let Some(color) = run.first().map(|p| p.color) else {
+            return;
+        };
+        let first = can_cap.get(&color).copied().unwrap_or(Cap::Wide);
+        let (lead, rest): (Vec<Path>, Vec<Path>) = run.drain(..).partition(|p| p.cap == first);
+        out.extend(lead);
+        out.extend(rest);
+        if let Some(last) = out.last() {
+            can_cap.insert(color, last.cap);
+        }
     };
     for p in paths {
         if run.last().is_some_and(|l| l.color != p.color) {
@@ -1509,6 +1522,34 @@ mod tests {
         );
         assert_eq!((s.flights[0].cap, s.flights[1].cap), (Cap::Wide, Cap::Thin));
         assert!(!s.flights[1].fresh_can, "the same can, another cap");
+    }
+
+    #[test]
+    fn a_colour_that_comes_back_starts_with_the_cap_its_can_has() {
+        let red = Color([200, 0, 0]);
+        let mut d = Document::default();
+        // Black wide + thin, red over it, black again wide + thin (a layer split black's run).
+        for (id, color, cap, y) in [
+            ("b0", Color::BLACK, Cap::Wide, 0.0),
+            ("b1", Color::BLACK, Cap::Thin, 1.0),
+            ("r0", red, Cap::Thin, 2.0),
+            ("b2", Color::BLACK, Cap::Wide, 3.0),
+            ("b3", Color::BLACK, Cap::Thin, 4.0),
+        ] {
+            d.paths.push(line(id, color, cap, 0.0, y, 2.0, 0.5));
+        }
+        let (out, s, _) = plan(d, &Params::default()).unwrap();
+        let ids: Vec<&str> = out.paths.iter().map(|p| p.id.as_str()).collect();
+        assert_eq!(
+            ids,
+            ["b0", "b1", "r0", "b3", "b2"],
+            "black's can still has the thin cap"
+        );
+        let caps: Vec<Cap> = s.flights.iter().map(|f| f.cap).collect();
+        assert_eq!(caps, [Cap::Wide, Cap::Thin, Cap::Thin, Cap::Thin, Cap::Wide]);
+        assert!(!s.flights[3].fresh_can, "black's can carries on");
+        // Wide first again would have swapped twice on black's return (thin -> wide -> thin).
+        assert_eq!(s.cap_swaps, 2);
     }
 
     #[test]
