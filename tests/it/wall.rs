@@ -19,8 +19,9 @@ const TOLERANCE: u8 = 48;
 /// cap at 0.4 m/s over lines 0.05 m apart.
 const FILL_G_PER_M2: f64 = 100.0;
 const WALL: &str = "#ffffff";
-/// Least paint, as a share of the visible area's need, measured on these murals (edges).
-const PAINT_FLOOR: f64 = 0.78;
+/// Least paint, as a share of the visible area's need: the issue's 10%. (0.91-0.95 measured
+/// under the flat fan's 3 mm end inset; 0.80-0.89 with the round footprint's half-cap inset.)
+const PAINT_FLOOR: f64 = 0.90;
 
 fn stage(name: &str) -> String {
     match name {
@@ -138,10 +139,10 @@ fn check(name: &str, m: &Measured) {
         m.hidden_m
     );
     assert!(a.right() >= 0.97, "{name}: {:.2}% right", 100.0 * a.right());
-    // No paint goes on hidden parts, so the plan never needs more than the visible area (the
-    // issue's goal is within 10% either way). It needs less where the wide cap's lines stop half
-    // a cap inside every edge: the lower bound is what the corpus measures today, the gap to 0.9
-    // is left for the fan cap's own end inset (issue 10); see docs/benchmarks.md.
+    // No paint goes on hidden parts, so the plan never needs more than the visible area; within
+    // 10% of it either way (the issue's goal). What is short is the edges: the fan's lines stop
+    // half its thickness inside them and thin detail lines paint less per square metre than the
+    // fill; see docs/benchmarks.md.
     assert!(
         (PAINT_FLOOR..=1.1).contains(&m.paint_ratio),
         "{name}: paint {:.3}x the visible area's need",
