@@ -1,12 +1,14 @@
 //! Coverage of `infill` on the simple-icons corpus: every icon is converted with svg2paths at a
-//! given width, filled with the default options, and rasterised (fill lines at their width, round
-//! caps; regions by their fill rule). Prints, per width, the share of icons that meet the goals
+//! given width, filled with the default options, and rasterised with the shared cap footprint
+//! (`render::raster::stroke_path`: wide fill lines as the flat vertical fan's bars, thin detail
+//! lines as discs; regions by their fill rule). Prints, per width, the share of icons that meet the goals
 //! (coverage >= 98%, paint outside <= 2% of the region's area), the median and 5th/95th
 //! percentiles, the total over all icons, and the fill time against the raster time of the same
 //! icons (a peer measured in the same run).
 //!
 //! `cargo bench --bench infill` (env `INFILL_LIMIT=N` to take every k-th icon so that N are used,
-//! `INFILL_WIDTHS=2,4` for the widths in metres). Needs ../shared/corpus; skips without it.
+//! `INFILL_WIDTHS=2,4` for the widths in metres, `INFILL_NO_DETAIL=1` without the thin-cap detail
+//! lines). Needs ../shared/corpus; skips without it.
 
 use muralist::doc::Document;
 use muralist::plan::{infill, svg};
@@ -45,6 +47,7 @@ fn measure(doc: &Document, f: &mut Figures) {
         thin: env("INFILL_THIN"),
         overlap: env("INFILL_OVERLAP").unwrap_or(infill::DEFAULT_OVERLAP),
         outline: std::env::var("INFILL_OUTLINE").is_ok(),
+        no_detail: std::env::var("INFILL_NO_DETAIL").is_ok(),
         ..Default::default()
     };
     let (out, _) = infill::run(doc.clone(), &opts, &mut muralist::report::Quiet)
@@ -141,9 +144,16 @@ fn main() {
         .split(',')
         .filter_map(|s| s.trim().parse().ok())
         .collect();
+    let o = infill::Options::default();
     println!(
-        "infill on {} simple-icons, default options (cap 0.10 m, spacing 0.05 m, inset 0.05 m, thin 0.08 m), {PX_PER_M} px/m",
-        files.len()
+        "infill on {} simple-icons, default options (the flat fan: cap {} m, spacing {} m, inset {:.4} m, thin {:.3} m, band {:.4} m; detail lines at the thin cap {} m), {PX_PER_M} px/m, wide paths rasterised as the fan's bars",
+        files.len(),
+        o.cap_width,
+        o.spacing(),
+        o.inset(),
+        o.thin(),
+        o.band(),
+        o.detail_width
     );
     for w in widths {
         let mut f = Figures {

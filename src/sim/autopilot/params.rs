@@ -367,7 +367,14 @@ impl Params {
 
     /// The index of `name`, if served.
     pub fn index(name: &str) -> Option<usize> {
-        TABLE.iter().position(|r| r.0 == name)
+        // Looked up every physics step (the motors' and valve's outputs, the loops' gains): by
+        // hash, not by comparing names down the table.
+        static INDEX: std::sync::OnceLock<std::collections::HashMap<&'static str, usize>> =
+            std::sync::OnceLock::new();
+        INDEX
+            .get_or_init(|| TABLE.iter().enumerate().map(|(i, r)| (r.0, i)).collect())
+            .get(name)
+            .copied()
     }
 
     /// The value of `name`; panics on a name the table lacks (a bug in the simulator).
@@ -409,7 +416,16 @@ impl Params {
 
     /// The function of servo output `n` (1-16), SERVOn_FUNCTION.
     pub fn servo_function(&self, n: u8) -> i32 {
-        self.get(&format!("SERVO{n}_FUNCTION")) as i32
+        static AT: std::sync::OnceLock<Vec<Option<usize>>> = std::sync::OnceLock::new();
+        let at = AT.get_or_init(|| {
+            (0..=16)
+                .map(|n| Params::index(&format!("SERVO{n}_FUNCTION")))
+                .collect()
+        });
+        match at.get(usize::from(n)).copied().flatten() {
+            Some(i) => self.values[i] as i32,
+            None => panic!("no parameter SERVO{n}_FUNCTION"),
+        }
     }
 
     /// The Copter mode of switch position `pos` (1-6), FLTMODEn.
