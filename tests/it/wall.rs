@@ -19,7 +19,7 @@ const TOLERANCE: u8 = 48;
 /// cap at 0.4 m/s over lines 0.05 m apart.
 const FILL_G_PER_M2: f64 = 100.0;
 const WALL: &str = "#ffffff";
-/// Least paint, as a share of the visible area's need: the 10%. (0.91-0.95 measured
+/// Least paint, as a share of the visible area's need: the 10%. (0.91-0.94 measured
 /// under the flat fan's 3 mm end inset; 0.80-0.89 with the round footprint's half-cap inset.)
 const PAINT_FLOOR: f64 = 0.90;
 
