@@ -82,6 +82,16 @@ struct Args {
 
 /// Frame files of a folder, sorted by name (hidden files, such as a writer's temporaries, left out).
 fn list_frames(dir: &Path) -> muralist::Result<Vec<PathBuf>> {
+    {
+        use std::os::unix::fs::FileTypeExt;
+        if std::fs::metadata(dir).is_ok_and(|m| m.file_type().is_char_device()) {
+            return Err(Error::Usage(format!(
+                "--frames {}: a device, not a folder: live V4L2 capture is not built in; run a \
+                 capture program that writes frames into a folder, and --watch it",
+                dir.display()
+            )));
+        }
+    }
     let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => Error::Usage(format!("--frames {}: no such folder", dir.display())),
         _ => Error::io(dir, e),

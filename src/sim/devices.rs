@@ -317,11 +317,9 @@ pub struct Devices {
     /// Settings.
     pub opts: Options,
     clock: Clock,
-    stream: IrStream,
+    cam: SimCamera,
     noise: Noise,
-    next_frame: f64,
     index: u64,
-    pending: VecDeque<(f64, f64, Gray)>,
     written: VecDeque<PathBuf>,
     lidar: Option<X4Pty>,
     /// What happened.
@@ -407,18 +405,10 @@ impl Devices {
             None
         };
         Ok(Devices {
-            stream: IrStream::new(
-                &opts.camera,
-                Degrade {
-                    seed: opts.seed,
-                    ..opts.degrade
-                },
-            ),
+            cam: SimCamera::new(&opts, t),
             noise: Noise::new(opts.seed ^ 0xC0FF_EE00),
             clock,
-            next_frame: t,
             index: 0,
-            pending: VecDeque::new(),
             written: VecDeque::new(),
             lidar,
             stats: Stats::default(),
@@ -486,54 +476,22 @@ impl Devices {
 
     /// Where the LEDs are now, wall frame.
     pub fn led_positions(&self, sim: &Sim) -> Vec<[f64; 3]> {
-        let b = &sim.body;
-        self.opts
-            .leds
-            .iter()
-            .map(|o| {
-                let v = body_to_wall(*o, b.roll, b.pitch, b.yaw);
-                [b.pos[0] + v[0], b.pos[1] + v[1], b.pos[2] + v[2]]
-            })
-            .collect()
+        led_positions(&self.opts.leds, sim)
     }
 
     /// Where the LiDAR is now.
     pub fn lidar_pose(&self, sim: &Sim) -> LidarPose {
-        let b = &sim.body;
-        let v = body_to_wall(self.opts.lidar_offset, b.roll, b.pitch, b.yaw);
-        LidarPose {
-            x: b.pos[0] + v[0],
-            y: b.pos[1] + v[1],
-            d: b.pos[2] + v[2],
-            yaw: crate::mav::frame::wrap(b.yaw + std::f64::consts::FRAC_PI_2),
-        }
+        lidar_pose(self.opts.lidar_offset, sim)
     }
 
     /// Advances the sensors to the simulation's time: captures the frames due, writes those
     /// whose latency has passed, serves the LiDAR.
     pub fn step(&mut self, sim: &Sim) {
-        let t = sim.t;
-        while self.next_frame <= t + 1e-9 {
-            let at = self.next_frame;
-            self.next_frame += 1.0 / self.opts.fps;
-            if self.noise.uniform() < self.opts.drop {
-                self.stats.dropped += 1;
-                continue;
-            }
-            let scene = IrScene {
-                leds: self.led_positions(sim),
-                velocity: sim.body.vel,
-                on: true,
-                ..self.opts.scene.clone()
-            };
-            let img = self.stream.frame(&self.opts.camera, &scene);
-            self.pending
-                .push_back((at + self.opts.latency, self.clock.unix(at), img));
-        }
-        while self.pending.front().is_some_and(|p| p.0 <= t + 1e-9) {
-            let (_, stamp, img) = self.pending.pop_front().expect("a pending frame");
+        for (at, img) in self.cam.step(sim) {
+            let stamp = self.clock.unix(at);
             self.write_frame(&img, stamp);
         }
+        self.stats.dropped = self.cam.dropped;
         self.serve_lidar(sim);
     }
 
@@ -613,6 +571,100 @@ impl Devices {
             }
         }
         self.stats.lidar_lost_bytes += (bytes.len() - done) as u64;
+    }
+}
+
+/// Where LEDs at body offsets `leds` are for the simulated drone now, wall frame.
+pub fn led_positions(leds: &[[f64; 3]], sim: &Sim) -> Vec<[f64; 3]> {
+    let b = &sim.body;
+    leds.iter()
+        .map(|o| {
+            let v = body_to_wall(*o, b.roll, b.pitch, b.yaw);
+            [b.pos[0] + v[0], b.pos[1] + v[1], b.pos[2] + v[2]]
+        })
+        .collect()
+}
+
+/// Where a LiDAR at body offset `offset` is for the simulated drone now.
+pub fn lidar_pose(offset: [f64; 3], sim: &Sim) -> LidarPose {
+    let b = &sim.body;
+    let v = body_to_wall(offset, b.roll, b.pitch, b.yaw);
+    LidarPose {
+        x: b.pos[0] + v[0],
+        y: b.pos[1] + v[1],
+        d: b.pos[2] + v[2],
+        yaw: crate::mav::frame::wrap(b.yaw + std::f64::consts::FRAC_PI_2),
+    }
+}
+
+/// The ground camera on the simulated world: captures at the frame rate (dropping some), and
+/// delivers each frame its latency later.
+#[derive(Debug, Clone)]
+pub struct SimCamera {
+    camera: Camera,
+    scene: IrScene,
+    leds: [[f64; 3]; 3],
+    fps: f64,
+    latency: f64,
+    drop: f64,
+    stream: IrStream,
+    noise: Noise,
+    next: f64,
+    pending: VecDeque<(f64, f64, Gray)>,
+    /// Frames dropped.
+    pub dropped: u64,
+}
+
+impl SimCamera {
+    /// The camera of `opts`, first capturing at simulated time `t`.
+    pub fn new(opts: &Options, t: f64) -> SimCamera {
+        SimCamera {
+            camera: opts.camera.clone(),
+            scene: opts.scene.clone(),
+            leds: opts.leds,
+            fps: opts.fps,
+            latency: opts.latency,
+            drop: opts.drop,
+            stream: IrStream::new(
+                &opts.camera,
+                Degrade {
+                    seed: opts.seed,
+                    ..opts.degrade
+                },
+            ),
+            noise: Noise::new(opts.seed ^ 0xCA3E_7A00),
+            next: t,
+            pending: VecDeque::new(),
+            dropped: 0,
+        }
+    }
+
+    /// Captures the frames due at the simulation's time and returns those delivered by now,
+    /// with their capture times (simulated), oldest first.
+    pub fn step(&mut self, sim: &Sim) -> Vec<(f64, Gray)> {
+        let t = sim.t;
+        while self.next <= t + 1e-9 {
+            let at = self.next;
+            self.next += 1.0 / self.fps;
+            if self.noise.uniform() < self.drop {
+                self.dropped += 1;
+                continue;
+            }
+            let scene = IrScene {
+                leds: led_positions(&self.leds, sim),
+                velocity: sim.body.vel,
+                on: true,
+                ..self.scene.clone()
+            };
+            let img = self.stream.frame(&self.camera, &scene);
+            self.pending.push_back((at + self.latency, at, img));
+        }
+        let mut out = Vec::new();
+        while self.pending.front().is_some_and(|p| p.0 <= t + 1e-9) {
+            let (_, at, img) = self.pending.pop_front().expect("a pending frame");
+            out.push((at, img));
+        }
+        out
     }
 }
 
@@ -729,6 +781,7 @@ mod tests {
         let (mut sim, mut dev) = hovering(dir.path(), false);
         dev.opts.drop = 0.0;
         dev.opts.keep = 5;
+        dev.cam = SimCamera::new(&dev.opts, 0.0);
         let mut tracker = Tracker::new(
             dev.opts.camera.clone(),
             TrackerConfig {

@@ -429,6 +429,12 @@ fn track_refuses_bad_input() {
             "no such folder",
         ),
         (
+            // A camera device (any character device) is not a folder of frames.
+            vec!["--camera", s(&camfile), "--frames", "/dev/null", "--watch", "1"],
+            2,
+            "/dev/null: a device, not a folder: live V4L2 capture is not built in",
+        ),
+        (
             vec!["--camera", s(&camfile), "--frames", s(&empty), "--watch", "0.3"],
             1,
             "no frames arrived in 0.3 s",
