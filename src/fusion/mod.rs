@@ -16,6 +16,9 @@
 //! fixes go stale, Wi-Fi again when they have been back for [`Links::recover`] seconds; each
 //! switch is an event for the flight log and the operator's voice.
 
+pub mod chain;
+pub mod sensors;
+
 use std::collections::VecDeque;
 
 /// The fused pose.
