@@ -151,6 +151,13 @@ impl Options {
         if !(0.0..1.0).contains(&self.drop) {
             return bad("frame-drop", "must be a fraction 0 to below 1");
         }
+        // Bounded by design: each glint is drawn in every frame (1e9 allocated 32 GB).
+        if self.scene.glints > MAX_GLINTS {
+            return bad(
+                "glints",
+                &format!("{} is more than {MAX_GLINTS}", self.scene.glints),
+            );
+        }
         self.camera.k.check()?;
         let (w, h) = (self.camera.k.width as usize, self.camera.k.height as usize);
         if w > crate::vision::gray::MAX_SIDE || h > crate::vision::gray::MAX_SIDE || w * h > 16 << 20 {
@@ -172,6 +179,9 @@ pub enum SensorMode {
     // Also render the real sensors into `--sensors-dir` for `calibrate`, `track` and `fly`.
     Real,
 }
+
+/// Most sunlight glints in a frame (`--glints`).
+pub const MAX_GLINTS: usize = 1000;
 
 /// `sim`'s flags for the real sensors (flattened into its arguments).
 #[derive(Debug, Clone, clap::Args)]
@@ -207,7 +217,7 @@ pub struct SensorArgs {
     /// Fraction of camera frames dropped, 0-1.
     #[arg(long, value_name = "FRACTION", default_value_t = 0.02)]
     pub frame_drop: f64,
-    /// Sunlight glints on the wall in the IR frames.
+    /// Sunlight glints on the wall in the IR frames (at most 1000).
     #[arg(long, value_name = "N", default_value_t = 12)]
     pub glints: usize,
     /// A window reflects the LEDs at this fraction of their brightness, 0-1 (default none).

@@ -379,3 +379,34 @@ fn sim_refuses_a_nanosecond_step_and_keeps_its_wall_image_within_64_megapixels()
     assert!(w * h <= 64.1e6 && w * h > 60e6, "{w} x {h}");
     assert!((w / h - 2.0).abs() < 0.01, "{w} x {h}: the wall's shape");
 }
+
+#[test]
+fn sim_refuses_a_billion_glints_before_it_renders() {
+    // --glints 1e9 allocated 32 GB and aborted.
+    let dir = tempfile::tempdir().unwrap();
+    let sensors = dir.path().join("sensors");
+    let t = Instant::now();
+    let out = run(
+        env!("CARGO_BIN_EXE_sim"),
+        &[
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--duration",
+            "0.1",
+            "--sensors",
+            "real",
+            "--sensors-dir",
+            sensors.to_str().unwrap(),
+            "--glints",
+            "1000000000",
+        ],
+        b"",
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("sim: error: --glints 1000000000 is more than 1000"),
+        "{err}"
+    );
+    assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
+}
