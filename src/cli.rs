@@ -32,7 +32,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::{IsTerminal, Read, Write};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU8, AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -202,6 +202,16 @@ impl Cli {
             *s = Some(flag.clone());
         }
         flag
+    }
+
+    /// For a tool that must never stop abruptly (`fly`: the drone is in the air): every SIGINT
+    /// and SIGTERM only counts here, and the tool decides what each means.
+    pub fn signal_counter(&self) -> Arc<AtomicU32> {
+        let c = Arc::new(AtomicU32::new(0));
+        if let Ok(mut s) = COUNT.lock() {
+            *s = Some(c.clone());
+        }
+        c
     }
 
     /// Reads a whole input file, or stdin for `-`.
@@ -412,11 +422,19 @@ impl Report for Terminal {
 static STOP: Mutex<Option<Arc<AtomicBool>>> = Mutex::new(None);
 /// Signals received.
 static SIGNALS: AtomicU8 = AtomicU8::new(0);
+/// The counter of a tool that handles every signal itself ([`Cli::signal_counter`]).
+static COUNT: Mutex<Option<Arc<AtomicU32>>> = Mutex::new(None);
 
 fn install_signal_handler(tool: &'static str) {
     // Fails only when a handler is already installed (a second `main` in one process, as in a
     // test): that one does the same.
     let _ = ctrlc::set_handler(move || {
+        if let Ok(c) = COUNT.lock()
+            && let Some(c) = c.as_ref()
+        {
+            c.fetch_add(1, Ordering::SeqCst);
+            return;
+        }
         let n = SIGNALS.fetch_add(1, Ordering::SeqCst);
         if n == 0
             && let Ok(s) = STOP.lock()

@@ -22,6 +22,7 @@ pub mod error;
 pub mod fixlink;
 pub mod footprint;
 pub mod fusion;
+pub mod fly;
 pub mod geom;
 pub mod inspect;
 pub mod lidar;

@@ -9,6 +9,7 @@ mod corpus;
 mod docs;
 mod erase;
 mod extend_paths;
+mod fly;
 mod infill;
 mod inspect;
 mod messages;

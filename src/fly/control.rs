@@ -1,0 +1,317 @@
+//! The control law while painting, and the waypoint-chasing baseline it is measured against.
+//!
+//! [`Tracker`] flies one pass along a [`Line`] with velocity setpoints (flight.md's "control
+//! while painting"):
+//! - **along the path**, the tangential speed follows a profile: a ramp from rest up to the
+//!   plan's `speed` over the run-up, constant while the valve is open, and a brake to rest at
+//!   the end of the lead-out; the command is the profile plus a feed-forward of its
+//!   acceleration times the velocity loop's time constant, plus a proportional term on the
+//!   measured speed error (the autopilot's velocity loop lags; this keeps the speed, hence the
+//!   line width, uniform). The direction is the tangent a little ahead (`preview`), so curves
+//!   are entered on time.
+//! - **across the path** in the wall plane, a PID on the cross-track error of the spray point
+//!   (where the nozzle's axis meets the wall), its derivative from the measured velocity;
+//! - **to the wall**, a PID on the distance error, derivative from the measured velocity.
+//!
+//! [`Chaser`] is the baseline: a position setpoint moving along the path at the same speed,
+//! which the autopilot's position controller chases (the waypoint approach).
+
+use super::line::{Line, Projection};
+use crate::mav::frame::Wall3;
+
+/// Gains and limits of the tracker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Gains {
+    /// Cross-track proportional gain, 1/s.
+    pub kp: f64,
+    /// Cross-track derivative gain (on the measured lateral velocity), dimensionless.
+    pub kd: f64,
+    /// Cross-track integral gain, 1/s².
+    pub ki: f64,
+    /// Wall-distance proportional gain, 1/s.
+    pub kp_d: f64,
+    /// Wall-distance derivative gain.
+    pub kd_d: f64,
+    /// Wall-distance integral gain, 1/s².
+    pub ki_d: f64,
+    /// Speed error gain along the path.
+    pub k_speed: f64,
+    /// Time constant of the autopilot's velocity loop assumed by the feed-forward, s.
+    pub tau: f64,
+    /// How far ahead the direction of travel is taken, s.
+    pub preview: f64,
+    /// Acceleration of the run-up ramp, m/s².
+    pub accel: f64,
+    /// Largest correction speed across the path and to the wall, m/s.
+    pub max_correction: f64,
+}
+
+impl Default for Gains {
+    fn default() -> Self {
+        Gains {
+            kp: 2.5,
+            kd: 0.5,
+            ki: 1.5,
+            kp_d: 2.0,
+            kd_d: 0.4,
+            ki_d: 0.8,
+            k_speed: 0.8,
+            tau: 0.25,
+            preview: 0.15,
+            accel: 1.0,
+            max_correction: 0.6,
+        }
+    }
+}
+
+/// What the tracker measured and commanded on one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Step {
+    /// The spray point's place on the line.
+    pub proj: Projection,
+    /// Speed along the path, m/s.
+    pub along: f64,
+    /// Profile speed, m/s.
+    pub v_ref: f64,
+    /// Wall-distance error (measured minus wanted), m.
+    pub d_err: f64,
+    /// The velocity setpoint, wall frame, m/s.
+    pub cmd: Wall3,
+}
+
+/// One pass along a line with velocity setpoints.
+#[derive(Debug, Clone)]
+pub struct Tracker {
+    /// The gains.
+    pub gains: Gains,
+    /// Painting speed, m/s.
+    pub speed: f64,
+    /// Wanted wall distance, m.
+    pub standoff: f64,
+    /// Arc length where the pass ends (at rest), m.
+    pub s_stop: f64,
+    /// Arc length from which the brake may begin, m (the paint must have stopped by then).
+    pub s_brake: f64,
+    s: f64,
+    t0: f64,
+    last_t: Option<f64>,
+    i_ct: f64,
+    i_d: f64,
+}
+
+impl Tracker {
+    /// A pass starting at rest at arc length `s_begin` at vehicle time `t0`.
+    pub fn new(
+        gains: Gains,
+        speed: f64,
+        standoff: f64,
+        s_begin: f64,
+        s_brake: f64,
+        s_stop: f64,
+        t0: f64,
+    ) -> Tracker {
+        Tracker {
+            gains,
+            speed,
+            standoff,
+            s_stop,
+            s_brake,
+            s: s_begin,
+            t0,
+            last_t: None,
+            i_ct: 0.0,
+            i_d: 0.0,
+        }
+    }
+
+    /// The arc length reached, m.
+    pub fn s(&self) -> f64 {
+        self.s
+    }
+
+    /// The speed profile at arc length `s`, time `t`: (speed, its acceleration).
+    fn profile(&self, s: f64, t: f64) -> (f64, f64) {
+        let g = &self.gains;
+        let ramp = g.accel * (t - self.t0).max(0.0);
+        let (mut v, mut a) = if ramp < self.speed {
+            (ramp, g.accel)
+        } else {
+            (self.speed, 0.0)
+        };
+        if s > self.s_brake {
+            let left = (self.s_stop - s).max(0.0);
+            let span = (self.s_stop - self.s_brake).max(1e-3);
+            let decel = (self.speed * self.speed / (2.0 * span)).max(0.2);
+            let vb = (2.0 * decel * left).sqrt();
+            if vb < v {
+                v = vb;
+                a = -decel;
+            }
+        }
+        (v, a)
+    }
+
+    /// True once the pass has come to its end.
+    pub fn done(&self, along: f64) -> bool {
+        self.s >= self.s_stop - 0.01 || (self.s > self.s_brake && along.abs() < 0.03)
+    }
+
+    /// One control step at vehicle time `t`: spray point `paint` (wall x, y), body velocity
+    /// `vel` and wall distance `d`; `hold_speed` keeps the profile from braking (the valve is
+    /// still open).
+    pub fn step(&mut self, line: &Line, t: f64, paint: [f64; 2], vel: Wall3, d: f64) -> Step {
+        let g = self.gains;
+        let dt = self.last_t.map_or(0.0, |l| (t - l).clamp(0.0, 0.1));
+        self.last_t = Some(t);
+        let proj = line.project(paint, self.s, 0.5);
+        self.s = proj.s;
+        let tn = proj.tangent;
+        let n = [-tn[1], tn[0]];
+        let along = vel[0] * tn[0] + vel[1] * tn[1];
+        let lat_v = vel[0] * n[0] + vel[1] * n[1];
+        let (v_ref, a_ref) = self.profile(proj.s, t);
+        let v_along =
+            (v_ref + g.tau * a_ref + g.k_speed * (v_ref - along)).clamp(-0.2, 1.6 * self.speed.max(0.1));
+        let look = line.tangent(proj.s + v_ref * g.preview);
+        let e = proj.lateral;
+        self.i_ct = (self.i_ct + e * dt).clamp(-0.05, 0.05);
+        let v_n = (-g.kp * e - g.kd * lat_v - g.ki * self.i_ct).clamp(-g.max_correction, g.max_correction);
+        let d_err = d - self.standoff;
+        self.i_d = (self.i_d + d_err * dt).clamp(-0.1, 0.1);
+        let v_d = (-g.kp_d * d_err - g.kd_d * vel[2] - g.ki_d * self.i_d)
+            .clamp(-g.max_correction, g.max_correction);
+        let cmd = [
+            v_along * look[0] + v_n * n[0],
+            v_along * look[1] + v_n * n[1],
+            v_d,
+        ];
+        Step {
+            proj,
+            along,
+            v_ref,
+            d_err,
+            cmd,
+        }
+    }
+}
+
+/// The baseline: a position setpoint moving along the line at the painting speed.
+#[derive(Debug, Clone)]
+pub struct Chaser {
+    speed: f64,
+    standoff: f64,
+    accel: f64,
+    s_begin: f64,
+    s_stop: f64,
+    t0: f64,
+    s_proj: f64,
+}
+
+impl Chaser {
+    /// A setpoint starting at rest at `s_begin` at time `t0`, stopping at `s_stop`.
+    pub fn new(speed: f64, standoff: f64, accel: f64, s_begin: f64, s_stop: f64, t0: f64) -> Chaser {
+        Chaser {
+            speed,
+            standoff,
+            accel,
+            s_begin,
+            s_stop,
+            t0,
+            s_proj: s_begin,
+        }
+    }
+
+    /// The setpoint's arc length at time `t`.
+    pub fn s_ref(&self, t: f64) -> f64 {
+        let dt = (t - self.t0).max(0.0);
+        let t_ramp = self.speed / self.accel;
+        let s = if dt < t_ramp {
+            0.5 * self.accel * dt * dt
+        } else {
+            0.5 * self.speed * t_ramp + self.speed * (dt - t_ramp)
+        };
+        (self.s_begin + s).min(self.s_stop)
+    }
+
+    /// The position setpoint `[x, y, d]` at time `t`, and where the spray point is on the line.
+    pub fn step(&mut self, line: &Line, t: f64, paint: [f64; 2]) -> (Wall3, Projection) {
+        let p = line.at(self.s_ref(t));
+        let proj = line.project(paint, self.s_proj, 0.5);
+        self.s_proj = proj.s;
+        ([p[0], p[1], self.standoff], proj)
+    }
+
+    /// True when the setpoint has stopped and the drone has caught up.
+    pub fn done(&self, t: f64) -> bool {
+        self.s_ref(t) >= self.s_stop && self.s_proj >= self.s_stop - 0.05
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A first-order velocity loop (time constant `tau`) and a steady push across the path.
+    fn fly(tau: f64, push: [f64; 3]) -> Vec<(f64, Step)> {
+        let line = Line::through(&[[0.0, 1.0], [4.0, 1.0]]);
+        let mut tr = Tracker::new(Gains::default(), 0.5, 0.6, 0.0, 3.0, 3.5, 0.0);
+        let (mut p, mut v) = ([0.0, 1.0, 0.6], [0.0; 3]);
+        let dt = 0.02;
+        let mut out = Vec::new();
+        for k in 0..600 {
+            let t = k as f64 * dt;
+            let st = tr.step(&line, t, [p[0], p[1]], v, p[2]);
+            for i in 0..3 {
+                v[i] += (st.cmd[i] - v[i]) * dt / tau;
+                p[i] += (v[i] + push[i]) * dt;
+            }
+            out.push((t, st));
+        }
+        out
+    }
+
+    #[test]
+    fn in_calm_air_the_pass_reaches_speed_and_tracks_the_line() {
+        let run = fly(0.25, [0.0; 3]);
+        let steady: Vec<&Step> = run
+            .iter()
+            .filter(|(t, _)| *t > 2.0 && *t < 5.0)
+            .map(|r| &r.1)
+            .collect();
+        assert!(!steady.is_empty());
+        for s in &steady {
+            assert!((s.along - 0.5).abs() < 0.01, "speed {}", s.along);
+            assert!(s.proj.lateral.abs() < 1e-3, "cross-track {}", s.proj.lateral);
+        }
+        let last = run.last().unwrap().1;
+        assert!(
+            last.proj.s > 3.3 && last.along.abs() < 0.05,
+            "stops at the end: {last:?}"
+        );
+    }
+
+    #[test]
+    fn a_steady_push_across_the_path_is_integrated_away() {
+        let run = fly(0.25, [0.0, 0.05, 0.03]);
+        let late: Vec<&Step> = run
+            .iter()
+            .filter(|(t, _)| *t > 4.0 && *t < 6.0)
+            .map(|r| &r.1)
+            .collect();
+        for s in &late {
+            assert!(s.proj.lateral.abs() < 0.004, "cross-track {}", s.proj.lateral);
+            assert!(s.d_err.abs() < 0.006, "distance {}", s.d_err);
+        }
+    }
+
+    #[test]
+    fn the_chaser_moves_its_setpoint_at_the_speed() {
+        let line = Line::through(&[[0.0, 1.0], [4.0, 1.0]]);
+        let mut c = Chaser::new(0.5, 0.6, 1.0, 0.0, 3.0, 0.0);
+        assert!((c.s_ref(0.5) - 0.125).abs() < 1e-12);
+        assert!((c.s_ref(2.5) - (0.125 + 1.0)).abs() < 1e-12);
+        assert_eq!(c.s_ref(100.0), 3.0);
+        let (p, _) = c.step(&line, 2.5, [1.0, 1.0]);
+        assert!((p[0] - 1.125).abs() < 1e-12 && p[2] == 0.6);
+    }
+}

@@ -1,0 +1,2306 @@
+//! The mission executive: one state machine from the first heartbeat to the last disarm.
+//!
+//! [`Executive`] does no I/O and reads no clock: the runner hands it every message from the
+//! vehicle with the vehicle time ([`Executive::on_message`]), ticks it at least 20 times a
+//! vehicle second ([`Executive::tick`], and on every position), and carries out the
+//! [`Effect`]s it asks for (send a MAVLink message, say something, save the state file, log,
+//! ask the operator). The same executive therefore runs against the real `sim` binary, against
+//! a [`crate::sim::Sim`] in lock-step (tests, benchmarks) and against ArduPilot.
+//!
+//! The sequence (flight.md's facts about ArduPilot are in brackets):
+//! 1. wait for the vehicle's heartbeat; release the valve; request every stream with
+//!    SET_MESSAGE_INTERVAL, again until it arrives [nothing but HEARTBEAT is streamed unasked];
+//!    read the parameters it checks (SERVOn_FUNCTION, FLTMODE_CH);
+//! 2. preflight: wait for a fresh position estimate at rate [no LOCAL_POSITION_NED before the
+//!    EKF is ready], relaying `PreArm:` texts; check the wall distance, battery and paint for the
+//!    first path and the way home, the plan inside the wall block, the spray servo free of a
+//!    function [DO_SET_SERVO acts only then];
+//! 3. the operator confirms (or `--yes`);
+//! 4. GUIDED by MAV_CMD_DO_SET_MODE, confirmed in the heartbeat and retried [SET_MODE is not
+//!    acked; the RC switch can revert a mode]; arm, relaying the `Arm:` reasons and retrying
+//!    while the EKF settles; GUIDED checked again; take off clear of the wall;
+//! 5. per path: back off to the transit distance, move along the wall, approach the standoff
+//!    at the run-up start, settle, fly the pass with velocity setpoints and the valve timed from
+//!    the measured position and speed, brake, back off; then home and LAND [never LOITER or
+//!    ALT_HOLD as a pause: holds are GUIDED with zero velocity; every setpoint carries a yaw].
+//!
+//! Abnormal events are in [`Executive::tick`] and `on_message`: the pilot taking over, stale
+//! position or wall distance, link loss, battery and paint, the operator's stop.
+
+use super::control::{Chaser, Gains, Tracker};
+use super::line::Line;
+use super::safety::{BatteryLimits, Energy, Paint};
+use super::source::{PoseSource, spray_point};
+use super::state::{Open, State};
+use super::telemetry::Telemetry;
+use crate::doc::{Cap, Document};
+use crate::mav::dialect::{self, MavCmd, MavMessage, MavResult};
+use crate::mav::frame::{Wall3, WallFrame};
+use crate::mav::{command_long, copter, gcs_heartbeat};
+use serde_json::json;
+use std::collections::{BTreeMap, VecDeque};
+
+/// SET_POSITION_TARGET_LOCAL_NED type mask: position and yaw (flight.md: 2552).
+pub const MASK_POSITION_YAW: u16 = 2552;
+/// Velocity and yaw (2503).
+pub const MASK_VELOCITY_YAW: u16 = crate::mav::typemask::VELOCITY_YAW;
+
+/// The control law while painting.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Controller {
+    /// fly's: velocity setpoints at constant tangential speed, PID across the path and to the
+    /// wall, the valve timed from the measured position and speed.
+    Fly,
+    /// The baseline: a position setpoint moving along the path at the speed, the valve at the
+    /// plan's `spray.on`/`off` as the measured position passes them.
+    Waypoint,
+}
+
+/// Everything that shapes a flight. Units: metres, seconds, radians.
+#[derive(Debug, Clone)]
+pub struct Options {
+    /// Where the wall frame sits in the autopilot's local frame.
+    pub frame: WallFrame,
+    /// Spray nozzle offset from the centre of mass, body forward/right/up, m.
+    pub nozzle: [f64; 3],
+    /// Nozzle to wall while painting, m.
+    pub spray_distance: f64,
+    /// Centre of mass to wall while moving between paths, m.
+    pub transit_distance: f64,
+    /// Take-off height above the ground, m.
+    pub takeoff_height: f64,
+    /// Lowest height above the ground for any flown line, m.
+    pub min_height: f64,
+    /// Speed between paths, m/s.
+    pub travel_speed: f64,
+    /// Speed of the last approach to the wall, m/s.
+    pub approach_speed: f64,
+    /// Servo output of the valve.
+    pub spray_servo: u8,
+    /// PWM pressing the valve, µs.
+    pub pwm_pressed: u16,
+    /// PWM releasing it, µs.
+    pub pwm_released: u16,
+    /// Retries of a path before it is skipped.
+    pub retries: u32,
+    /// Largest cross-track error at the trigger and while painting, m.
+    pub max_cross_track: f64,
+    /// Largest wall-distance error at the trigger and while painting, m.
+    pub max_distance_error: f64,
+    /// Largest speed error at the trigger, a fraction of the speed.
+    pub max_speed_error: f64,
+    /// A position older than this is stale, s.
+    pub stale_after: f64,
+    /// A wall distance older than this is stale, s.
+    pub wall_stale_after: f64,
+    /// Land when the data stays stale this long, s.
+    pub stale_land_after: f64,
+    /// No message for this long is a lost link, s.
+    pub link_timeout: f64,
+    /// A link lost longer than this ends the flight (home and land) when it returns, s.
+    pub link_land_after: f64,
+    /// Wait this long for the position estimate (EKF) and arming, s.
+    pub ekf_timeout: f64,
+    /// Paint in the can at take-off, g.
+    pub paint_g: f64,
+    /// Flow of the thin cap, g/s.
+    pub flow: f64,
+    /// Flow of the wide cap, g/s.
+    pub fill_flow: f64,
+    /// Battery limits.
+    pub battery: BatteryLimits,
+    /// The control law.
+    pub controller: Controller,
+    /// Its gains.
+    pub gains: Gains,
+    /// Gaps shorter than this are left (painting them would overlap), m.
+    pub min_gap: f64,
+    /// Skip the operator's confirmation.
+    pub yes: bool,
+    /// LiDAR latency, s.
+    pub lidar_latency: f64,
+    /// Use roll and pitch (not only yaw) for where the spray lands.
+    pub tilt_compensation: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            frame: WallFrame::default(),
+            nozzle: [0.3, 0.0, 0.0],
+            spray_distance: 0.3,
+            transit_distance: 1.2,
+            takeoff_height: 1.5,
+            min_height: 0.3,
+            travel_speed: 1.0,
+            approach_speed: 0.3,
+            spray_servo: 9,
+            pwm_pressed: 1900,
+            pwm_released: 1100,
+            retries: 2,
+            max_cross_track: 0.02,
+            max_distance_error: 0.04,
+            max_speed_error: 0.15,
+            stale_after: 0.3,
+            wall_stale_after: 0.6,
+            stale_land_after: 8.0,
+            link_timeout: 1.5,
+            link_land_after: 10.0,
+            ekf_timeout: 120.0,
+            paint_g: 300.0,
+            flow: 1.0,
+            fill_flow: 2.0,
+            battery: BatteryLimits::default(),
+            controller: Controller::Fly,
+            gains: Gains::default(),
+            min_gap: 0.01,
+            yes: false,
+            lidar_latency: 0.05,
+            tilt_compensation: false,
+        }
+    }
+}
+
+impl Options {
+    /// Centre of mass to wall while painting, m.
+    pub fn standoff(&self) -> f64 {
+        self.nozzle[0] + self.spray_distance
+    }
+}
+
+/// How loud a message is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Level {
+    /// Progress.
+    Info,
+    /// Something fly does on its own account (spoken).
+    Action,
+    /// Something wrong (spoken).
+    Warning,
+}
+
+/// What the executive asks the runner to do.
+#[derive(Debug, Clone)]
+pub enum Effect {
+    /// Send a message to the vehicle.
+    Send(MavMessage),
+    /// Tell the crew (stderr with a timestamp; spoken for actions and warnings).
+    Say(Level, String),
+    /// Write the state file now.
+    SaveState,
+    /// A flight-log record on a topic.
+    Log(&'static str, serde_json::Value),
+    /// Ask the operator to confirm the flight described.
+    Confirm(String),
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    /// Done as asked (every path painted or skipped and recorded, or the operator ended it and
+    /// the drone landed): exit 0.
+    Finished(String),
+    /// Could not go on (takeover, failsafe, battery, paint, a refusal): exit 1.
+    Aborted(String),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    WaitHeartbeat,
+    Setup { since: f64 },
+    Preflight { since: f64, said: f64 },
+    Confirm,
+    Guided { sent: f64, tries: u32, then_arm: bool },
+    Arm { sent: f64, tries: u32, since: f64 },
+    Takeoff { sent: f64, tries: u32, since: f64 },
+    Fly,
+    Landing { sent: f64, tries: u32 },
+    Done,
+}
+
+#[derive(Debug, Clone)]
+enum Leg {
+    Move {
+        to: Wall3,
+        speed: f64,
+        start: Option<(Wall3, f64)>,
+        tol: f64,
+    },
+    Settle {
+        at: Wall3,
+        since: Option<f64>,
+        still: Option<f64>,
+    },
+    Pass(Box<Pass>),
+    Brake {
+        since: Option<f64>,
+    },
+    Land,
+}
+
+#[derive(Debug, Clone)]
+struct Pass {
+    path: usize,
+    from: f64,
+    to: f64,
+    speed: f64,
+    s_on: f64,
+    s_off: f64,
+    lat_on: f64,
+    lat_off: f64,
+    tracker: Tracker,
+    chaser: Option<Chaser>,
+    started: bool,
+    opened: bool,
+    closing: bool,
+    over: u32,
+    last_progress_save: f64,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Mark {
+    at: f64,
+    path: usize,
+    end: bool,
+    s_hint: f64,
+    planned: Option<f64>,
+}
+
+/// A measured start or end of paint this close to the planned one is taken as planned: the
+/// measurement (position noise, valve jitter) is not better than that.
+const SNAP: f64 = 0.03;
+
+#[derive(Debug, Clone, Copy)]
+struct Hold {
+    since: f64,
+    fresh_since: Option<f64>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct LinkLost {
+    since: f64,
+    burst: Option<(usize, f64)>,
+}
+
+/// The mission executive.
+pub struct Executive {
+    /// The options.
+    pub opts: Options,
+    /// The plan.
+    pub doc: Document,
+    /// The state (painted intervals), saved by the runner on [`Effect::SaveState`].
+    pub state: State,
+    /// What the vehicle said.
+    pub tel: Telemetry,
+    /// How the run ended, once it has.
+    pub outcome: Option<Outcome>,
+    src: Box<dyn PoseSource>,
+    picked: Vec<usize>,
+    lines: BTreeMap<usize, Line>,
+    queue: VecDeque<usize>,
+    route: VecDeque<Leg>,
+    phase: Phase,
+    effects: Vec<Effect>,
+    vehicle: Option<u8>,
+    next_hb: f64,
+    streams: Vec<(u32, f32, f64, u32)>,
+    expected_mode: Option<u32>,
+    mode_sent: f64,
+    rc_ref: Option<u16>,
+    airborne_resume: bool,
+    home: Option<Wall3>,
+    ground_y: f64,
+    valve_open: bool,
+    valve_sent: f64,
+    valve_due: Option<(f64, bool)>,
+    valve_path: Option<(usize, f64)>,
+    valve_opened_at: Option<f64>,
+    marks: Vec<Mark>,
+    hold: Option<Hold>,
+    lost: Option<LinkLost>,
+    stops: u32,
+    energy: Energy,
+    paint: Paint,
+    warned: BTreeMap<&'static str, f64>,
+    last_tick: f64,
+    texts_seen: Vec<String>,
+    ending: Option<String>,
+    abort_after_land: bool,
+    started: Option<f64>,
+    closing_at: Option<f64>,
+}
+
+fn sub(a: Wall3, b: Wall3) -> Wall3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+fn norm(a: Wall3) -> f64 {
+    (a[0] * a[0] + a[1] * a[1] + a[2] * a[2]).sqrt()
+}
+
+/// The streams fly asks for: message id and interval, µs.
+const STREAMS: [(u32, f32); 11] = [
+    (32, 20_000.0),   // LOCAL_POSITION_NED 50 Hz
+    (30, 20_000.0),   // ATTITUDE 50 Hz
+    (132, 100_000.0), // DISTANCE_SENSOR 10 Hz
+    (1, 200_000.0),   // SYS_STATUS 5 Hz
+    (147, 500_000.0), // BATTERY_STATUS 2 Hz
+    (65, 200_000.0),  // RC_CHANNELS 5 Hz
+    (36, 200_000.0),  // SERVO_OUTPUT_RAW 5 Hz
+    (245, 500_000.0), // EXTENDED_SYS_STATE 2 Hz
+    (193, 500_000.0), // EKF_STATUS_REPORT 2 Hz
+    (2, 1_000_000.0), // SYSTEM_TIME 1 Hz
+    (253, 0.0),       // STATUSTEXT: default (on)
+];
+
+impl Executive {
+    /// An executive for the paths `picked` of `doc`, resuming `state`.
+    pub fn new(
+        opts: Options,
+        doc: Document,
+        picked: Vec<usize>,
+        state: State,
+        src: Box<dyn PoseSource>,
+    ) -> Executive {
+        let lines = picked.iter().map(|&i| (i, Line::of(&doc.paths[i]))).collect();
+        let paint = Paint {
+            grams: opts.paint_g,
+            used: 0.0,
+        };
+        let energy = Energy::new(opts.battery);
+        let queue = picked.iter().copied().collect();
+        Executive {
+            src,
+            picked,
+            lines,
+            queue,
+            route: VecDeque::new(),
+            phase: Phase::WaitHeartbeat,
+            effects: Vec::new(),
+            vehicle: None,
+            next_hb: 0.0,
+            streams: STREAMS
+                .iter()
+                .map(|&(id, iv)| (id, iv, f64::NEG_INFINITY, 0))
+                .collect(),
+            expected_mode: None,
+            mode_sent: f64::NEG_INFINITY,
+            rc_ref: None,
+            airborne_resume: false,
+            home: None,
+            ground_y: 0.0,
+            valve_open: false,
+            valve_sent: f64::NEG_INFINITY,
+            valve_due: None,
+            valve_path: None,
+            valve_opened_at: None,
+            marks: Vec::new(),
+            hold: None,
+            lost: None,
+            stops: 0,
+            energy,
+            paint,
+            warned: BTreeMap::new(),
+            last_tick: f64::NEG_INFINITY,
+            texts_seen: Vec::new(),
+            ending: None,
+            abort_after_land: false,
+            started: None,
+            closing_at: None,
+            opts,
+            doc,
+            state,
+            tel: Telemetry::default(),
+            outcome: None,
+        }
+    }
+
+    /// Takes the effects asked for since the last call.
+    pub fn take_effects(&mut self) -> Vec<Effect> {
+        std::mem::take(&mut self.effects)
+    }
+
+    /// The next vehicle time at which the executive must be ticked (a valve command due).
+    pub fn next_deadline(&self) -> Option<f64> {
+        self.valve_due.map(|v| v.0)
+    }
+
+    /// Grams of paint sprayed this flight.
+    pub fn paint_used(&self) -> f64 {
+        self.paint.used
+    }
+
+    fn say(&mut self, level: Level, text: impl Into<String>) {
+        let text = text.into();
+        self.effects.push(Effect::Log(
+            "/fly/events",
+            json!({"level": match level { Level::Info => "info", Level::Action => "action", Level::Warning => "warning" }, "text": text}),
+        ));
+        self.effects.push(Effect::Say(level, text));
+    }
+
+    fn send(&mut self, m: MavMessage) {
+        self.effects.push(Effect::Send(m));
+    }
+
+    fn command(&mut self, cmd: MavCmd, p: [f32; 7]) {
+        let mut m = command_long(cmd, p);
+        if let (MavMessage::COMMAND_LONG(c), Some(v)) = (&mut m, self.vehicle) {
+            c.target_system = v;
+        }
+        self.send(m);
+    }
+
+    fn save(&mut self) {
+        self.effects.push(Effect::SaveState);
+        let paths: serde_json::Value = serde_json::to_value(&self.state.paths).unwrap_or_default();
+        self.effects
+            .push(Effect::Log("/fly/state", json!({"paths": paths})));
+    }
+
+    fn finish(&mut self, o: Outcome) {
+        if self.outcome.is_none() {
+            let text = match &o {
+                Outcome::Finished(s) | Outcome::Aborted(s) => s.clone(),
+            };
+            self.effects
+                .push(Effect::Log("/fly/events", json!({"level": "end", "text": text})));
+            self.outcome = Some(o);
+            self.phase = Phase::Done;
+        }
+    }
+
+    fn set_mode(&mut self, now: f64, mode: u32) {
+        self.expected_mode = Some(mode);
+        self.mode_sent = now;
+        self.command(
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, mode as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // The valve.
+
+    fn valve_cmd(&mut self, now: f64, open: bool) {
+        let pwm = if open {
+            self.opts.pwm_pressed
+        } else {
+            self.opts.pwm_released
+        };
+        self.valve_open = open;
+        self.valve_sent = now;
+        self.command(
+            MavCmd::MAV_CMD_DO_SET_SERVO,
+            [
+                f32::from(self.opts.spray_servo),
+                f32::from(pwm),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+            ],
+        );
+        self.effects.push(Effect::Log(
+            "/fly/valve",
+            json!({"command": if open { "open" } else { "close" }, "pwm": pwm, "path": self.valve_path.map(|v| v.0)}),
+        ));
+    }
+
+    /// Closes the valve now (cancelling a scheduled command) and records where paint stopped
+    /// once the close latency has passed.
+    fn close_now(&mut self, now: f64) {
+        self.close_planned(now, None);
+    }
+
+    fn close_planned(&mut self, now: f64, planned: Option<f64>) {
+        self.valve_due = None;
+        let was_open = self.valve_open;
+        self.valve_cmd(now, false);
+        if was_open && let Some((path, s_hint)) = self.valve_path.take() {
+            let lat = self.doc.paths[path]
+                .spray
+                .as_ref()
+                .map_or(0.15, |s| s.close_latency());
+            self.marks.push(Mark {
+                at: now + lat,
+                path,
+                end: true,
+                s_hint,
+                planned,
+            });
+            self.count_paint(now + lat);
+        }
+    }
+
+    fn count_paint(&mut self, until: f64) {
+        if let Some(t0) = self.valve_opened_at.take()
+            && let Some(&(path, _)) =
+                self.valve_path
+                    .as_ref()
+                    .or(self.marks.last().map(|m| (m.path, 0.0)).as_ref())
+        {
+            let flow = match self.doc.paths[path].cap {
+                Cap::Thin => self.opts.flow,
+                Cap::Wide => self.opts.fill_flow,
+            };
+            self.paint.used += flow * (until - t0).max(0.0);
+            self.effects.push(Effect::Log(
+                "/fly/paint",
+                json!({"used_g": self.paint.used, "left_g": self.paint.left()}),
+            ));
+        }
+    }
+
+    /// The spray point's arc length along `path`'s `points` now, near `s_hint`.
+    fn painted_u(&self, now: f64, path: usize, s_hint: f64) -> Option<(f64, f64, f64)> {
+        self.painted_u_within(now, path, s_hint, 0.6)
+    }
+
+    /// As [`Executive::painted_u`], searching `window` metres of arc either side of the hint.
+    fn painted_u_within(&self, now: f64, path: usize, s_hint: f64, window: f64) -> Option<(f64, f64, f64)> {
+        let fix = self.src.position()?;
+        let att = self.attitude();
+        let p = spray_point(&self.opts.frame, fix.at(now), att, self.opts.nozzle)?;
+        let line = self.lines.get(&path)?;
+        let pr = line.project(p, s_hint, window);
+        let u = (pr.s - line.paint_start).clamp(0.0, line.painted_len());
+        Some((u, pr.s, pr.lateral))
+    }
+
+    fn attitude(&self) -> [f64; 3] {
+        let a = self
+            .tel
+            .attitude
+            .map_or([0.0, 0.0, self.opts.frame.facing_yaw()], |a| a.1);
+        if self.opts.tilt_compensation {
+            a
+        } else {
+            [0.0, 0.0, a[2]]
+        }
+    }
+
+    fn resolve_marks(&mut self, now: f64) {
+        let due: Vec<Mark> = self.marks.iter().copied().filter(|m| m.at <= now).collect();
+        self.marks.retain(|m| m.at > now);
+        for m in due {
+            let u = self.painted_u(now, m.path, m.s_hint).map(|u| match m.planned {
+                Some(p) if (u.0 - p).abs() < SNAP => p,
+                _ => u.0,
+            });
+            let st = self.state.path_mut(&self.doc, m.path);
+            if m.end {
+                if let Some(open) = st.open.take() {
+                    let end = u.unwrap_or(open.progress).max(open.from);
+                    st.painted.add(open.from, end);
+                    let id = st.id.clone();
+                    self.effects.push(Effect::Log(
+                        "/fly/valve",
+                        json!({"event": "paint stopped", "path": m.path, "id": id, "from": open.from, "to": end}),
+                    ));
+                }
+            } else if let (Some(open), Some(u)) = (st.open.as_mut(), u) {
+                open.from = u;
+                open.progress = u;
+                let id = st.id.clone();
+                self.effects.push(Effect::Log(
+                    "/fly/valve",
+                    json!({"event": "paint started", "path": m.path, "id": id, "at": u}),
+                ));
+            }
+            self.save();
+        }
+    }
+
+    fn valve_watch(&mut self, now: f64) {
+        if let Some((at, open)) = self.valve_due
+            && now >= at - 1e-6
+        {
+            self.valve_due = None;
+            if open {
+                self.valve_cmd(now, true);
+                self.valve_opened_at = Some(
+                    now + self.valve_path.map_or(0.15, |(p, _)| {
+                        self.doc.paths[p].spray.as_ref().map_or(0.15, |s| s.latency)
+                    }),
+                );
+                if let Some((path, s_hint)) = self.valve_path {
+                    let lat = self.doc.paths[path].spray.as_ref().map_or(0.15, |s| s.latency);
+                    let from = self.current_pass().map_or(0.0, |p| p.from);
+                    self.state.path_mut(&self.doc, path).open = Some(Open { from, progress: from });
+                    self.marks.push(Mark {
+                        at: now + lat,
+                        path,
+                        end: false,
+                        s_hint,
+                        planned: Some(from),
+                    });
+                    self.save();
+                }
+            } else {
+                let planned = self.closing_at.take();
+                self.close_planned(now, planned);
+            }
+        }
+        // Re-send a command the servo output does not show yet (UDP may drop it).
+        let want = if self.valve_open {
+            self.opts.pwm_pressed
+        } else {
+            self.opts.pwm_released
+        };
+        let shown = self.tel.servo.filter(|s| s.0 > self.valve_sent + 0.3).map(|s| {
+            s.1.get(usize::from(self.opts.spray_servo).saturating_sub(1))
+                .copied()
+                .unwrap_or(0)
+        });
+        if shown.is_some_and(|pwm| pwm != want) && now - self.valve_sent > 0.5 && self.vehicle.is_some() {
+            let open = self.valve_open;
+            self.valve_cmd(now, open);
+        }
+        // While paint flows, note how far it has come (for a resume after a hard stop).
+        if let Some((path, s_hint)) = self.valve_path
+            && self.valve_opened_at.is_none_or(|t| now >= t)
+            && let Some((u, s, _)) = self.painted_u(now, path, s_hint)
+        {
+            self.valve_path = Some((path, s));
+            if let Some(open) = self.state.path_mut(&self.doc, path).open.as_mut()
+                && u > open.progress
+            {
+                open.progress = u;
+            }
+        }
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // Messages.
+
+    /// Takes one message from the vehicle at vehicle time `now`.
+    pub fn on_message(&mut self, now: f64, header: &mavlink::MavHeader, msg: &MavMessage) {
+        if let MavMessage::HEARTBEAT(h) = msg
+            && self.vehicle.is_none()
+            && h.autopilot != dialect::MavAutopilot::MAV_AUTOPILOT_INVALID
+        {
+            self.vehicle = Some(header.system_id as u8);
+        }
+        if self.vehicle.is_none_or(|v| u32::from(v) != header.system_id) {
+            return;
+        }
+        self.tel.update(now, msg);
+        self.src.on_message(now, msg, &self.tel);
+        if let Some(lost) = self.lost.take() {
+            self.link_back(now, lost);
+        }
+        match msg {
+            MavMessage::HEARTBEAT(_) => self.check_mode(now),
+            MavMessage::RC_CHANNELS(_) => self.check_rc(now),
+            MavMessage::STATUSTEXT(_) => {
+                while let Some((_, sev, text)) = self.tel.texts.pop_front() {
+                    self.effects.push(Effect::Log(
+                        "/fly/statustext",
+                        json!({"severity": format!("{sev:?}"), "text": text}),
+                    ));
+                    if text.starts_with("PreArm:")
+                        || text.starts_with("Arm:")
+                        || text.contains("ailsafe")
+                        || text.starts_with("Crash")
+                        || text.contains("EKF")
+                    {
+                        if !self.texts_seen.contains(&text) || !text.starts_with("PreArm:") {
+                            self.say(Level::Info, format!("autopilot: {text}"));
+                        }
+                        if self.texts_seen.len() < 100 {
+                            self.texts_seen.push(text);
+                        }
+                    }
+                }
+            }
+            MavMessage::COMMAND_ACK(a)
+                if a.command == MavCmd::MAV_CMD_DO_SET_SERVO
+                    && !matches!(
+                        a.result,
+                        MavResult::MAV_RESULT_ACCEPTED | MavResult::MAV_RESULT_IN_PROGRESS
+                    ) =>
+            {
+                let why = format!(
+                    "the autopilot refused the valve command on servo output {} ({:?}): set SERVO{}_FUNCTION to 0 and check --spray-servo",
+                    self.opts.spray_servo, a.result, self.opts.spray_servo
+                );
+                self.valve_fault(now, why);
+            }
+            _ => {}
+        }
+    }
+
+    fn valve_fault(&mut self, now: f64, why: String) {
+        if self.ending.is_some() {
+            return;
+        }
+        self.say(Level::Warning, why.clone());
+        if self.in_air() {
+            self.close_now(now);
+            self.abort_after_land = true;
+            self.go_home(now, why);
+        } else {
+            self.finish(Outcome::Aborted(why));
+        }
+    }
+
+    fn commanding(&self) -> bool {
+        matches!(
+            self.phase,
+            Phase::Arm { .. } | Phase::Takeoff { .. } | Phase::Fly | Phase::Landing { .. }
+        )
+    }
+
+    fn in_air(&self) -> bool {
+        matches!(
+            self.phase,
+            Phase::Takeoff { .. } | Phase::Fly | Phase::Landing { .. }
+        )
+    }
+
+    fn check_mode(&mut self, now: f64) {
+        let Some((mode, armed)) = self.tel.mode() else {
+            return;
+        };
+        self.effects.push(Effect::Log(
+            "/fly/vehicle",
+            json!({"mode": copter::name(mode), "armed": armed}),
+        ));
+        if !self.commanding() || self.outcome.is_some() {
+            return;
+        }
+        let Some(expected) = self.expected_mode else {
+            return;
+        };
+        // A mode fly asked for shows in the heartbeat 0.4-0.8 s later (flight.md).
+        if mode != expected && now - self.mode_sent > 2.5 {
+            let why = self
+                .texts_seen
+                .iter()
+                .rev()
+                .find(|t| t.contains("ailsafe") || t.contains("EKF") || t.contains("Battery"))
+                .map(|t| format!(" (autopilot: {t})"))
+                .unwrap_or_default();
+            self.takeover(
+                now,
+                format!(
+                    "the mode changed to {} by someone else than fly{why}: the pilot has control",
+                    copter::name(mode)
+                ),
+            );
+        }
+    }
+
+    fn mode_channel(&self) -> usize {
+        self.tel
+            .param("FLTMODE_CH")
+            .filter(|v| (1.0..=16.0).contains(v))
+            .map_or(5, |v| v as usize)
+    }
+
+    fn check_rc(&mut self, now: f64) {
+        let Some((_, rc)) = self.tel.rc else {
+            return;
+        };
+        let pwm = rc[self.mode_channel() - 1];
+        if !self.commanding() || pwm == 0 || pwm == u16::MAX {
+            self.rc_ref = None;
+            return;
+        }
+        match self.rc_ref {
+            None => self.rc_ref = Some(pwm),
+            Some(r) if r.abs_diff(pwm) > 100 => {
+                let ch = self.mode_channel();
+                self.takeover(
+                    now,
+                    format!(
+                        "the RC mode switch (channel {ch}) moved from {r} to {pwm} µs: the pilot has control"
+                    ),
+                );
+            }
+            _ => {}
+        }
+    }
+
+    /// The pilot has control: release the valve, stop commanding, save, say, end (exit 1).
+    fn takeover(&mut self, now: f64, why: String) {
+        if self.outcome.is_some() {
+            return;
+        }
+        self.close_now(now);
+        // Record the paint at once: fly stops here.
+        let marks = std::mem::take(&mut self.marks);
+        for m in marks {
+            let u = self.painted_u(now, m.path, m.s_hint).map(|u| u.0);
+            let st = self.state.path_mut(&self.doc, m.path);
+            if m.end
+                && let Some(open) = st.open.take()
+            {
+                st.painted
+                    .add(open.from, u.unwrap_or(open.progress).max(open.from));
+            }
+        }
+        self.save();
+        self.say(
+            Level::Warning,
+            format!("{why}; valve released, fly stops commanding and exits"),
+        );
+        self.route.clear();
+        self.finish(Outcome::Aborted(why));
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // The operator.
+
+    /// The operator's answer to [`Effect::Confirm`].
+    pub fn confirm(&mut self, now: f64, yes: bool) {
+        if self.phase != Phase::Confirm {
+            return;
+        }
+        if yes {
+            self.say(Level::Action, "confirmed: taking control");
+            self.start_guided(now);
+        } else {
+            self.finish(Outcome::Finished(
+                "cancelled by the operator: nothing flown".into(),
+            ));
+        }
+    }
+
+    /// A key in fly's terminal or SIGINT: the first finishes the valve, flies home and lands;
+    /// the second lands where the drone is.
+    pub fn operator_stop(&mut self, now: f64) {
+        self.stops += 1;
+        if !self.in_air() {
+            if self.outcome.is_none() {
+                self.say(Level::Action, "stopped by the operator before take-off");
+                self.finish(Outcome::Finished(
+                    "stopped by the operator before take-off: nothing flown".into(),
+                ));
+            }
+            return;
+        }
+        if self.stops == 1 {
+            self.say(
+                Level::Action,
+                "operator: stop. Closing the valve, flying to the start and landing (again: land here)",
+            );
+            self.interrupt_pass(now, "stopped by the operator", false);
+            self.go_home(now, "stopped by the operator".into());
+        } else if !matches!(self.phase, Phase::Landing { .. }) {
+            self.say(Level::Action, "operator: land here now");
+            self.close_now(now);
+            self.route.clear();
+            self.hold = None;
+            self.start_landing(now);
+        }
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // The tick.
+
+    /// Runs the state machine at vehicle time `now`.
+    pub fn tick(&mut self, now: f64) {
+        if self.outcome.is_some() {
+            return;
+        }
+        let dt = now - self.last_tick;
+        self.last_tick = now;
+        if now >= self.next_hb {
+            self.next_hb = now + 1.0;
+            self.send(gcs_heartbeat());
+        }
+        let mut out = Vec::new();
+        self.src.poll(now, &mut out);
+        for m in out {
+            self.send(m);
+        }
+        if let Some((t, b)) = self.tel.battery {
+            let flying = self.in_air();
+            self.energy.reading(t, b, flying);
+        }
+        self.resolve_marks(now);
+        self.valve_watch(now);
+        // Link loss.
+        if self.lost.is_none()
+            && self.vehicle.is_some()
+            && self
+                .tel
+                .last_message
+                .is_some_and(|t| now - t > self.opts.link_timeout)
+        {
+            self.link_lost(now);
+        }
+        if let Some(lost) = self.lost {
+            // Nothing arrives; keep the valve closed and the drone braked for when it does.
+            if now - self.valve_sent > 0.5 {
+                self.valve_cmd(now, false);
+            }
+            if self.commanding() {
+                self.velocity([0.0; 3], now);
+            }
+            if !self.in_air() && now - lost.since > self.opts.link_land_after.max(30.0) {
+                self.finish(Outcome::Aborted(format!(
+                    "no link to the vehicle for {:.0} s",
+                    now - lost.since
+                )));
+            }
+            return;
+        }
+        self.warnings(now);
+        let _ = dt;
+        match self.phase {
+            Phase::WaitHeartbeat => {
+                let waited = now - *self.started.get_or_insert(now);
+                if self.vehicle.is_none() && waited > 30.0 {
+                    self.finish(Outcome::Aborted(
+                        "no heartbeat from the vehicle in 30 s: is the address right and the autopilot on?"
+                            .into(),
+                    ));
+                } else if self.vehicle.is_some() {
+                    self.say(
+                        Level::Info,
+                        "vehicle heartbeat: releasing the valve, requesting telemetry",
+                    );
+                    self.valve_cmd(now, false);
+                    for p in [
+                        format!("SERVO{}_FUNCTION", self.opts.spray_servo),
+                        "FLTMODE_CH".into(),
+                        "GUID_TIMEOUT".into(),
+                    ] {
+                        self.send(MavMessage::PARAM_REQUEST_READ(dialect::PARAM_REQUEST_READ_DATA {
+                            param_index: -1,
+                            target_system: self.vehicle.unwrap_or(1),
+                            target_component: 1,
+                            param_id: p.as_str().into(),
+                        }));
+                    }
+                    self.phase = Phase::Setup { since: now };
+                }
+            }
+            Phase::Setup { since } => {
+                self.request_streams(now);
+                if self.tel.heartbeat.is_some() && (self.tel.position.is_some() || now - since > 2.0) {
+                    self.phase = Phase::Preflight {
+                        since: now,
+                        said: now,
+                    };
+                }
+            }
+            Phase::Preflight { since, said } => self.preflight(now, since, said),
+            Phase::Confirm => {}
+            Phase::Guided {
+                sent,
+                tries,
+                then_arm,
+            } => {
+                if self.tel.mode().is_some_and(|m| m.0 == copter::GUIDED) && now - sent > 0.3 {
+                    if then_arm {
+                        self.say(Level::Info, "GUIDED (confirmed in the heartbeat); arming");
+                        self.arm(now, 0, now);
+                    } else {
+                        self.say(Level::Info, "GUIDED (confirmed in the heartbeat)");
+                        self.phase = Phase::Fly;
+                        self.hold = Some(Hold {
+                            since: now,
+                            fresh_since: None,
+                        });
+                    }
+                } else if now - sent > 2.0 {
+                    if tries >= 5 {
+                        self.finish(Outcome::Aborted(
+                            "the vehicle did not switch to GUIDED after 5 tries".into(),
+                        ));
+                    } else {
+                        self.set_mode(now, copter::GUIDED);
+                        self.phase = Phase::Guided {
+                            sent: now,
+                            tries: tries + 1,
+                            then_arm,
+                        };
+                    }
+                }
+            }
+            Phase::Arm { sent, tries, since } => self.arming(now, sent, tries, since),
+            Phase::Takeoff { sent, tries, since } => self.taking_off(now, sent, tries, since),
+            Phase::Fly => self.fly(now),
+            Phase::Landing { sent, tries } => self.landing(now, sent, tries),
+            Phase::Done => {}
+        }
+    }
+
+    fn request_streams(&mut self, now: f64) {
+        for i in 0..self.streams.len() {
+            let (id, iv, at, tries) = self.streams[i];
+            // Every stream once; again while it does not come (or, for the position, comes slow).
+            let slow = id == 32 && self.tel.position_rate() < 0.8e6 / f64::from(iv);
+            let missing = !self.tel.seen.contains(&id) || slow;
+            if tries == 0 || (missing && now - at > 3.0 && tries < 5) {
+                self.streams[i] = (id, iv, now, tries + 1);
+                self.command(
+                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                    [id as f32, iv, 0.0, 0.0, 0.0, 0.0, 0.0],
+                );
+            }
+        }
+    }
+
+    fn warnings(&mut self, now: f64) {
+        let mut ws: Vec<(&'static str, String)> = Vec::new();
+        if let Some((_, b)) = self.tel.battery
+            && self.in_air()
+        {
+            ws.extend(self.energy.warnings(&b));
+            self.effects.push(Effect::Log(
+                "/fly/battery",
+                json!({"voltage": b.voltage, "current": b.current, "remaining": b.remaining, "cell": self.energy.cell(&b)}),
+            ));
+        }
+        if self.in_air() {
+            if let Some((t, _)) = self.tel.position {
+                let age = now - t;
+                let rate = self.tel.position_rate();
+                if age > 0.15 || rate < 15.0 {
+                    ws.push((
+                        "position-lag",
+                        format!("position lagging: {:.0} ms old, {rate:.0} Hz", age * 1000.0),
+                    ));
+                }
+            }
+            if let Some(h) = self.tel.heartbeat
+                && now - h.0 > 1.6
+            {
+                ws.push((
+                    "link-lag",
+                    format!("link lagging: no heartbeat for {:.1} s", now - h.0),
+                ));
+            }
+        }
+        for (kind, text) in ws {
+            if self.warned.get(kind).is_none_or(|&t| now - t > 30.0) {
+                self.warned.insert(kind, now);
+                self.say(Level::Warning, text);
+            }
+        }
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // Preflight and take-off.
+
+    fn wall_block(&self) -> Option<[f64; 4]> {
+        let w = self.doc.wall.as_ref()?;
+        let oh = w.origin_height;
+        Some([
+            0.0,
+            self.opts.min_height - oh,
+            w.width.unwrap_or(f64::INFINITY),
+            w.height.map_or(f64::INFINITY, |h| h - oh),
+        ])
+    }
+
+    fn inside(&self, p: [f64; 2]) -> bool {
+        match self.wall_block() {
+            Some(b) => {
+                p[0] >= b[0] - 1e-6 && p[0] <= b[2] + 1e-6 && p[1] >= b[1] - 1e-6 && p[1] <= b[3] + 1e-6
+            }
+            None => true,
+        }
+    }
+
+    fn preflight(&mut self, now: f64, since: f64, said: f64) {
+        let fresh = self
+            .tel
+            .position
+            .is_some_and(|(t, _)| now - t < self.opts.stale_after)
+            && self.tel.position_rate() >= 15.0;
+        let unhealthy = self.tel.health.is_some_and(|h| h.1.0) || self.tel.ekf_ok.is_some_and(|e| !e.1);
+        if !fresh || unhealthy {
+            if now - since > self.opts.ekf_timeout {
+                let last = self
+                    .texts_seen
+                    .iter()
+                    .rev()
+                    .find(|t| t.starts_with("PreArm") || t.starts_with("Arm"))
+                    .cloned();
+                let why = match (self.tel.position, last) {
+                    (None, Some(t)) => {
+                        format!("no position estimate after {:.0} s (autopilot: {t})", now - since)
+                    }
+                    (None, None) => format!(
+                        "no position estimate (LOCAL_POSITION_NED) after {:.0} s",
+                        now - since
+                    ),
+                    (Some((t, _)), _) => format!(
+                        "the position estimate is not fresh: {:.0} ms old at {:.0} Hz (needs 15 Hz)",
+                        (now - t) * 1000.0,
+                        self.tel.position_rate()
+                    ),
+                };
+                self.finish(Outcome::Aborted(format!("preflight: {why}")));
+            } else if now - said > 10.0 {
+                self.say(Level::Info, "waiting for the position estimate (EKF)...");
+                self.phase = Phase::Preflight { since, said: now };
+            }
+            self.request_streams(now);
+            return;
+        }
+        // Airborne already (a resume after a hard stop)?
+        let (mode, armed) = self.tel.mode().unwrap_or((0, false));
+        self.airborne_resume = armed && !self.tel.on_ground();
+        let Some(fix) = self.src.position() else {
+            return;
+        };
+        self.recover_open(now);
+        if let Some(home) = self.state_home() {
+            self.home = Some(home);
+        }
+        let mut problems: Vec<String> = Vec::new();
+        let mut usage: Vec<String> = Vec::new();
+        // Wall distance.
+        match self.src.wall() {
+            None if self.src.has_wall_sensor() => {
+                if now - since < 3.0 {
+                    return;
+                }
+                problems.push("no forward DISTANCE_SENSOR from the vehicle: is the LiDAR connected? (--wall-distance position uses the position instead)".into())
+            }
+            Some(w) => {
+                if let Some(d) = w.sensor
+                    && (d - fix.pos[2]).abs() > 0.15
+                {
+                    problems.push(format!(
+                        "the LiDAR says {d:.2} m from the wall but the position says {:.2} m: check --wall-origin / --wall-heading",
+                        fix.pos[2]
+                    ));
+                }
+                if now - w.t > 2.0 {
+                    problems.push(format!("the wall distance is {:.1} s old", now - w.t));
+                }
+            }
+            None => {}
+        }
+        // The plan inside the wall block and reachable.
+        let first = self
+            .queue
+            .iter()
+            .copied()
+            .find(|&i| !self.state.remaining(&self.doc, i, self.opts.min_gap).is_empty());
+        for &i in &self.picked {
+            let line = &self.lines[&i];
+            let n = 20;
+            for k in 0..=n {
+                let s = line.len() * f64::from(k) / f64::from(n);
+                let p = line.at(s);
+                if !self.inside(p) {
+                    usage.push(format!(
+                        "path {i} ({}) leaves the wall block at ({:.2}, {:.2}) m",
+                        self.doc.paths[i].id, p[0], p[1]
+                    ));
+                    break;
+                }
+            }
+        }
+        if let Some(i) = first {
+            let p = self.lines[&i].at(self.lines[&i].paint_start);
+            let dist = ((p[0] - fix.pos[0]).powi(2) + (p[1] - fix.pos[1]).powi(2)).sqrt();
+            if dist > 200.0 {
+                usage.push(format!("the first path starts {dist:.0} m from the drone: is the wall frame placed right (--wall-origin)?"));
+            }
+        }
+        // Spray servo free of a function.
+        let fname = format!("SERVO{}_FUNCTION", self.opts.spray_servo);
+        if let Some(f) = self.tel.param(&fname) {
+            let f = f.round() as i32;
+            if !(f == 0 || f == 1 || f == 22 || f == 23 || (51..=66).contains(&f)) {
+                problems.push(format!(
+                    "{fname} is {f}: DO_SET_SERVO cannot drive that output; set it to 0 (or choose --spray-servo)"
+                ));
+            }
+        }
+        // Battery and paint for the first path and the way home.
+        let (secs, grams) = first.map_or((0.0, 0.0), |i| self.cost(i, fix.pos));
+        match self.tel.battery {
+            Some((_, b)) => {
+                if let Some(why) = self.energy.short_for(&b, secs + 60.0) {
+                    problems.push(format!("{why}; not enough for the first path and the way home"));
+                }
+                let cell = self.energy.cell(&b);
+                if cell < self.opts.battery.min_cell + 0.1 {
+                    problems.push(format!("battery at {:.2} V a cell: charge it", cell));
+                }
+            }
+            None => problems.push("no battery readings (SYS_STATUS / BATTERY_STATUS)".into()),
+        }
+        if let Some(why) = self.paint.short_for(grams) {
+            problems.push(format!("{why} (--paint-g)"));
+        }
+        if !usage.is_empty() {
+            for u in &usage {
+                self.say(Level::Warning, format!("preflight: {u}"));
+            }
+            self.finish(Outcome::Aborted(format!("preflight: {}", usage.join("; "))));
+            return;
+        }
+        if !problems.is_empty() {
+            for p in &problems {
+                self.say(Level::Warning, format!("preflight: {p}"));
+            }
+            self.finish(Outcome::Aborted(format!(
+                "preflight failed: {}",
+                problems.join("; ")
+            )));
+            return;
+        }
+        let ground = -self.doc.wall.as_ref().map_or(0.0, |w| w.origin_height);
+        if !self.airborne_resume && (fix.pos[1] - ground).abs() > 0.5 {
+            self.say(
+                Level::Warning,
+                format!(
+                    "the drone is at y = {:.2} m but the plan's ground is at y = {ground:.2} m: check the wall frame",
+                    fix.pos[1]
+                ),
+            );
+        }
+        let text = self.describe(mode, armed);
+        self.say(Level::Info, "preflight passed");
+        if self.opts.yes {
+            self.say(Level::Info, text);
+            self.start_guided(now);
+        } else {
+            self.phase = Phase::Confirm;
+            self.effects.push(Effect::Confirm(text));
+        }
+    }
+
+    /// A burst left open by a run that ended without closing it (`kill -9`, power cut): the
+    /// valve was released at connection; record where the paint went.
+    fn recover_open(&mut self, now: f64) {
+        let open: Vec<(usize, Open)> = self
+            .state
+            .paths
+            .iter()
+            .filter_map(|(&i, p)| p.open.map(|o| (i, o)))
+            .filter(|(i, _)| self.lines.contains_key(i))
+            .collect();
+        for (i, o) in open {
+            let line = self.lines[&i].clone();
+            let s_prog = line.paint_start + o.progress;
+            // The drone flew on along its last setpoint for GUID_TIMEOUT (3 s) before stopping.
+            let here = self.painted_u_within(now, i, s_prog, 5.0);
+            let st = self.state.path_mut(&self.doc, i);
+            let id = st.id.clone();
+            let text = match here {
+                Some((u, s, lateral))
+                    if line.bulge(s_prog, s) < 0.005
+                        && lateral.abs() < self.opts.max_cross_track
+                        && u + 0.01 >= o.progress =>
+                {
+                    st.painted.add(o.from, u.max(o.progress));
+                    format!(
+                        "path {id}: the last run ended with the valve open; painted {:.3}..{:.3} m recorded (the drone is on the path)",
+                        o.from,
+                        u.max(o.progress)
+                    )
+                }
+                other => {
+                    st.painted.add(o.from, o.progress);
+                    if let Some((u, _, _)) = other
+                        && u > o.progress
+                    {
+                        st.suspect.push([o.progress, u]);
+                    }
+                    format!(
+                        "path {id}: the last run ended with the valve open; painted {:.3}..{:.3} m recorded, beyond it suspect",
+                        o.from, o.progress
+                    )
+                }
+            };
+            st.open = None;
+            self.say(Level::Warning, text);
+            self.save();
+        }
+    }
+
+    fn state_home(&self) -> Option<Wall3> {
+        self.state.extra_home()
+    }
+
+    fn describe(&self, mode: u32, armed: bool) -> String {
+        let mut metres = 0.0;
+        let mut secs = 0.0;
+        let mut grams = 0.0;
+        let mut n = 0;
+        for &i in &self.picked {
+            let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
+            if gaps.is_empty() || self.state.paths.get(&i).is_some_and(|p| p.skipped.is_some()) {
+                continue;
+            }
+            n += 1;
+            let p = &self.doc.paths[i];
+            let v = p.speed.unwrap_or(0.5);
+            let len: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
+            metres += len;
+            secs += len / v + 8.0;
+            grams += len / v
+                * if p.cap == Cap::Wide {
+                    self.opts.fill_flow
+                } else {
+                    self.opts.flow
+                };
+        }
+        let first = self.picked.first().copied().unwrap_or(0);
+        let last = self.picked.last().copied().unwrap_or(0);
+        let colour = self
+            .doc
+            .paths
+            .get(first)
+            .map(|p| p.color.to_string())
+            .unwrap_or_default();
+        format!(
+            "will paint {n} path(s) of {} (indices {first}..{}), {metres:.1} m of {colour}, about {:.1} min and {grams:.0} g of paint; vehicle {}{}{}",
+            self.picked.len(),
+            last + 1,
+            (secs + 40.0) / 60.0,
+            copter::name(mode),
+            if armed { ", armed" } else { "" },
+            if self.airborne_resume {
+                ", in the air: resuming"
+            } else {
+                ""
+            }
+        )
+    }
+
+    /// Seconds and grams to paint what is left of path `i` from `from`, and to fly home after.
+    fn cost(&self, i: usize, from: Wall3) -> (f64, f64) {
+        let p = &self.doc.paths[i];
+        let v = p.speed.unwrap_or(0.5);
+        let line = &self.lines[&i];
+        let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
+        let painted: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
+        let start = line.at(line.paint_start);
+        let home = self.home.unwrap_or(from);
+        let dist = |a: [f64; 2], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+        let travel = (dist(start, from) + dist(line.at(line.len()), home)) / self.opts.travel_speed;
+        let landing = (from[1] - self.ground_y).max(0.0) / 0.5 + 5.0;
+        let secs = painted / v + 6.0 * gaps.len() as f64 + travel + landing + 10.0;
+        let flow = if p.cap == Cap::Wide {
+            self.opts.fill_flow
+        } else {
+            self.opts.flow
+        };
+        (secs, flow * painted / v)
+    }
+
+    fn start_guided(&mut self, now: f64) {
+        if self.airborne_resume {
+            self.say(
+                Level::Action,
+                "the drone is in the air: taking over in GUIDED to resume",
+            );
+        }
+        self.set_mode(now, copter::GUIDED);
+        self.phase = Phase::Guided {
+            sent: now,
+            tries: 1,
+            then_arm: !self.airborne_resume,
+        };
+    }
+
+    fn arm(&mut self, now: f64, tries: u32, since: f64) {
+        self.command(
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        self.phase = Phase::Arm {
+            sent: now,
+            tries: tries + 1,
+            since,
+        };
+    }
+
+    fn arming(&mut self, now: f64, sent: f64, tries: u32, since: f64) {
+        let (mode, armed) = self.tel.mode().unwrap_or((0, false));
+        if armed && now - sent > 0.2 {
+            if mode != copter::GUIDED {
+                // SITL's RC switch can revert the mode at boot: set it again before the take-off.
+                self.say(
+                    Level::Info,
+                    format!(
+                        "armed, but the mode is {}: setting GUIDED again",
+                        copter::name(mode)
+                    ),
+                );
+                self.set_mode(now, copter::GUIDED);
+                self.phase = Phase::Arm {
+                    sent: now,
+                    tries,
+                    since,
+                };
+                return;
+            }
+            let fix = self.src.position();
+            let pos = fix.map_or([0.0; 3], |f| f.pos);
+            self.ground_y = pos[1];
+            if self.home.is_none() {
+                self.home = Some(pos);
+            }
+            self.state.set_home(self.home.unwrap_or(pos));
+            self.save();
+            self.say(
+                Level::Action,
+                format!("armed; taking off to {:.1} m", self.opts.takeoff_height),
+            );
+            self.command(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self.opts.takeoff_height as f32],
+            );
+            self.phase = Phase::Takeoff {
+                sent: now,
+                tries: 1,
+                since: now,
+            };
+            return;
+        }
+        let refused = self.tel.acks.iter().any(|a| {
+            a.1 == MavCmd::MAV_CMD_COMPONENT_ARM_DISARM
+                && a.0 >= sent
+                && a.2 != MavResult::MAV_RESULT_ACCEPTED
+        });
+        self.tel.acks.retain(|a| a.0 >= now - 5.0);
+        if (refused && now - sent > 2.0) || now - sent > 4.0 {
+            if now - since > self.opts.ekf_timeout {
+                let last = self
+                    .texts_seen
+                    .iter()
+                    .rev()
+                    .find(|t| t.starts_with("PreArm") || t.starts_with("Arm"))
+                    .cloned();
+                self.finish(Outcome::Aborted(format!(
+                    "the vehicle refused to arm for {:.0} s{}",
+                    now - since,
+                    last.map(|t| format!(": {t}")).unwrap_or_default()
+                )));
+            } else {
+                if mode != copter::GUIDED {
+                    self.set_mode(now, copter::GUIDED);
+                }
+                self.arm(now, tries, since);
+            }
+        }
+    }
+
+    fn taking_off(&mut self, now: f64, sent: f64, tries: u32, since: f64) {
+        let Some(fix) = self.src.position() else {
+            return;
+        };
+        let up = fix.pos[1] - self.ground_y;
+        if up >= 0.85 * self.opts.takeoff_height {
+            self.say(Level::Info, format!("airborne at {up:.1} m"));
+            self.phase = Phase::Fly;
+            return;
+        }
+        let refused = self.tel.acks.iter().any(|a| {
+            a.1 == MavCmd::MAV_CMD_NAV_TAKEOFF && a.0 >= sent && a.2 != MavResult::MAV_RESULT_ACCEPTED
+        });
+        if (refused || (now - sent > 8.0 && up < 0.2)) && now - sent > 1.0 {
+            if tries >= 3 || !self.tel.mode().is_some_and(|m| m.1) {
+                self.finish(Outcome::Aborted("the take-off was refused".into()));
+                return;
+            }
+            self.command(
+                MavCmd::MAV_CMD_NAV_TAKEOFF,
+                [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self.opts.takeoff_height as f32],
+            );
+            self.phase = Phase::Takeoff {
+                sent: now,
+                tries: tries + 1,
+                since,
+            };
+        } else if now - since > 40.0 {
+            self.say(Level::Warning, format!("take-off stalled at {up:.1} m: going on"));
+            self.phase = Phase::Fly;
+        }
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // Flying.
+
+    fn setpoint(&mut self, now: f64, pos: Option<Wall3>, vel: Option<Wall3>) {
+        let f = self.opts.frame;
+        let (mask, p, v) = match (pos, vel) {
+            (Some(p), _) => (MASK_POSITION_YAW, f.to_ned(p), [0.0; 3]),
+            (None, Some(v)) => (MASK_VELOCITY_YAW, [0.0; 3], f.vec_to_ned(v)),
+            _ => return,
+        };
+        self.effects.push(Effect::Log(
+            "/fly/setpoint",
+            match pos {
+                Some(p) => json!({"kind": "position", "x": p[0], "y": p[1], "d": p[2]}),
+                None => {
+                    let v = vel.unwrap_or_default();
+                    json!({"kind": "velocity", "vx": v[0], "vy": v[1], "vd": v[2]})
+                }
+            },
+        ));
+        self.send(MavMessage::SET_POSITION_TARGET_LOCAL_NED(
+            dialect::SET_POSITION_TARGET_LOCAL_NED_DATA {
+                time_boot_ms: (now.max(0.0) * 1000.0) as u32,
+                x: p[0] as f32,
+                y: p[1] as f32,
+                z: p[2] as f32,
+                vx: v[0] as f32,
+                vy: v[1] as f32,
+                vz: v[2] as f32,
+                yaw: f.facing_yaw() as f32,
+                type_mask: dialect::PositionTargetTypemask::from_bits_truncate(mask),
+                target_system: self.vehicle.unwrap_or(1),
+                target_component: 1,
+                coordinate_frame: dialect::MavFrame::MAV_FRAME_LOCAL_NED,
+                ..dialect::SET_POSITION_TARGET_LOCAL_NED_DATA::DEFAULT
+            },
+        ));
+    }
+
+    fn velocity(&mut self, v: Wall3, now: f64) {
+        self.setpoint(now, None, Some(v));
+    }
+
+    /// Zero velocity across and along, the wall distance held.
+    fn brake(&mut self, now: f64) {
+        let d = self.src.wall().map(|w| w.distance);
+        let vel = self.src.position().map_or([0.0; 3], |f| f.vel);
+        let vd = d.map_or(0.0, |d| {
+            let want = self.opts.standoff().max(d.min(self.opts.transit_distance));
+            (-1.5 * (d - want) - 0.3 * vel[2]).clamp(-0.3, 0.3)
+        });
+        self.velocity([0.0, 0.0, vd], now);
+    }
+
+    fn stale(&self, now: f64) -> Option<String> {
+        // Ages are judged on the vehicle's own clock as last heard (a stalled link or a paused
+        // simulator is the link check's business, not staleness).
+        let now = self.tel.latest_stamp.map_or(now, |l| l.min(now));
+        let pos = match self.src.position() {
+            None => return Some("no position".into()),
+            Some(f) => f,
+        };
+        if now - pos.t > self.opts.stale_after {
+            return Some(format!("position stale ({:.1} s old)", now - pos.t));
+        }
+        if self.tel.health.is_some_and(|h| h.1.0 && now - h.0 < 1.0) {
+            return Some("position sensor unhealthy (SYS_STATUS)".into());
+        }
+        if self.tel.ekf_ok.is_some_and(|e| !e.1 && now - e.0 < 2.0) {
+            return Some("EKF position not usable (EKF_STATUS_REPORT)".into());
+        }
+        match self.src.wall() {
+            None if self.src.has_wall_sensor() => Some("no wall distance".into()),
+            Some(w) if now - w.t > self.opts.wall_stale_after => {
+                Some(format!("wall distance stale ({:.1} s old)", now - w.t))
+            }
+            _ => None,
+        }
+    }
+
+    fn current_pass(&self) -> Option<&Pass> {
+        match self.route.front() {
+            Some(Leg::Pass(p)) => Some(p),
+            _ => None,
+        }
+    }
+
+    fn fly(&mut self, now: f64) {
+        // Stale data: valve off, brake and hold; go on when fresh, land after a timeout.
+        if let Some(why) = self.stale(now) {
+            match self.hold {
+                None => {
+                    self.interrupt_pass(now, &why, true);
+                    self.say(Level::Warning, format!("{why}: valve off, braking and holding"));
+                    self.hold = Some(Hold {
+                        since: now,
+                        fresh_since: None,
+                    });
+                }
+                Some(h) => {
+                    if now - h.since > self.opts.stale_land_after && self.ending.as_deref() != Some("stale") {
+                        self.say(
+                            Level::Warning,
+                            format!("{why} for {:.0} s: landing here", now - h.since),
+                        );
+                        self.ending = Some("stale".into());
+                        self.abort_after_land = true;
+                        self.route.clear();
+                        self.hold = None;
+                        self.start_landing(now);
+                        return;
+                    }
+                    self.hold = Some(Hold {
+                        fresh_since: None,
+                        ..h
+                    });
+                }
+            }
+            self.brake(now);
+            return;
+        }
+        if let Some(h) = self.hold {
+            let fresh = h.fresh_since.unwrap_or(now);
+            if now - fresh >= 1.0 {
+                if now - h.since > 0.2 {
+                    self.say(Level::Info, "position and wall distance fresh again: going on");
+                }
+                self.hold = None;
+                self.route.retain(|l| matches!(l, Leg::Land));
+            } else {
+                self.hold = Some(Hold {
+                    fresh_since: Some(fresh),
+                    ..h
+                });
+                self.brake(now);
+                return;
+            }
+        }
+        if self.route.is_empty() {
+            self.next_work(now);
+        }
+        let Some(leg) = self.route.pop_front() else {
+            return;
+        };
+        if let Some(next) = self.run_leg(now, leg) {
+            self.route.push_front(next);
+        }
+    }
+
+    /// Runs one leg for one tick; gives it back unless it is done.
+    fn run_leg(&mut self, now: f64, leg: Leg) -> Option<Leg> {
+        let fix = self.src.position()?;
+        let pos = fix.at(now);
+        match leg {
+            Leg::Move {
+                to,
+                speed,
+                start,
+                tol,
+            } => {
+                let (from, t0) = start.unwrap_or((pos, now));
+                let d = sub(to, from);
+                let len = norm(d);
+                // A trapezoidal carrot at `speed`, 0.5 m/s².
+                let a = 0.5;
+                let t = now - t0;
+                let t_acc = speed / a;
+                let s = if len < speed * t_acc {
+                    let th = (len / a).sqrt();
+                    if t < th {
+                        0.5 * a * t * t
+                    } else {
+                        len - 0.5 * a * (2.0 * th - t).max(0.0).powi(2)
+                    }
+                } else {
+                    let cruise = len - speed * t_acc;
+                    if t < t_acc {
+                        0.5 * a * t * t
+                    } else if t < t_acc + cruise / speed {
+                        0.5 * speed * t_acc + speed * (t - t_acc)
+                    } else {
+                        let tb = t - t_acc - cruise / speed;
+                        len - 0.5 * a * (t_acc - tb).max(0.0).powi(2)
+                    }
+                };
+                let k = if len > 1e-9 {
+                    (s / len).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let carrot = [from[0] + d[0] * k, from[1] + d[1] * k, from[2] + d[2] * k];
+                self.setpoint(now, Some(carrot), None);
+                let arrived = k >= 1.0 && norm(sub(to, pos)) < tol && norm(fix.vel) < 0.15;
+                let late = t > len / speed.max(0.05) + 2.0 * t_acc + 15.0;
+                if late && !arrived {
+                    self.say(
+                        Level::Warning,
+                        format!(
+                            "could not reach ({:.2}, {:.2}, {:.2}) m: going on",
+                            to[0], to[1], to[2]
+                        ),
+                    );
+                }
+                if arrived || late {
+                    None
+                } else {
+                    Some(Leg::Move {
+                        to,
+                        speed,
+                        start: Some((from, t0)),
+                        tol,
+                    })
+                }
+            }
+            Leg::Settle { at, since, still } => {
+                let since = since.unwrap_or(now);
+                self.setpoint(now, Some(at), None);
+                let e = sub(at, pos);
+                let ok = e[0].abs() < 0.02 && e[1].abs() < 0.02 && e[2].abs() < 0.03 && norm(fix.vel) < 0.05;
+                let still = if ok { Some(still.unwrap_or(now)) } else { None };
+                if still.is_some_and(|s| now - s > 0.3) || now - since > 4.0 {
+                    None
+                } else {
+                    Some(Leg::Settle {
+                        at,
+                        since: Some(since),
+                        still,
+                    })
+                }
+            }
+            Leg::Brake { since } => {
+                let since = since.unwrap_or(now);
+                self.brake(now);
+                if (norm(fix.vel) < 0.05 && now - since > 0.3) || now - since > 5.0 {
+                    None
+                } else {
+                    Some(Leg::Brake { since: Some(since) })
+                }
+            }
+            Leg::Pass(p) => self.run_pass(now, *p).map(|p| Leg::Pass(Box::new(p))),
+            Leg::Land => {
+                self.start_landing(now);
+                None
+            }
+        }
+    }
+
+    fn run_up(&self, v: f64) -> f64 {
+        let g = &self.opts.gains;
+        v * v / (2.0 * g.accel) + v * 3.0 * g.tau + 0.05
+    }
+
+    /// Builds the route to paint the first gap of the path at the front of the queue.
+    fn next_work(&mut self, now: f64) {
+        if self.ending.is_some() {
+            return;
+        }
+        let pos = self.src.position().map_or([0.0; 3], |f| f.pos);
+        while let Some(&i) = self.queue.front() {
+            let skipped = self.state.paths.get(&i).is_some_and(|p| p.skipped.is_some());
+            let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
+            if skipped || gaps.is_empty() || self.marks.iter().any(|m| m.path == i) {
+                if self.marks.iter().any(|m| m.path == i) {
+                    // Wait for the paint's end to be measured first.
+                    return;
+                }
+                self.queue.pop_front();
+                continue;
+            }
+            // Battery and paint for this path and the way home.
+            let (secs, grams) = self.cost(i, pos);
+            let battery = self
+                .tel
+                .battery
+                .and_then(|(_, b)| self.energy.short_for(&b, secs));
+            let paint = self.paint.short_for(grams);
+            if let Some(why) = battery.or(paint) {
+                self.say(Level::Warning, format!("{why}: flying home to land"));
+                self.abort_after_land = true;
+                self.go_home(now, why);
+                return;
+            }
+            let gap = gaps[0];
+            self.route_to(now, i, gap);
+            return;
+        }
+        let left: Vec<String> = self
+            .picked
+            .iter()
+            .filter(|&&i| self.state.paths.get(&i).is_some_and(|p| p.skipped.is_some()))
+            .map(|&i| self.doc.paths[i].id.clone())
+            .collect();
+        let msg = if left.is_empty() {
+            "every path painted: flying home to land".to_string()
+        } else {
+            format!(
+                "done, {} path(s) skipped ({}): flying home to land",
+                left.len(),
+                left.join(", ")
+            )
+        };
+        self.say(Level::Action, msg.clone());
+        self.go_home(now, msg);
+    }
+
+    fn route_to(&mut self, now: f64, i: usize, gap: [f64; 2]) {
+        let p = &self.doc.paths[i];
+        let v = p.speed.unwrap_or(0.5);
+        let spray = p.spray.clone().expect("selected paths have spray");
+        let (lat_on, lat_off) = (spray.latency, spray.close_latency());
+        let line = &self.lines[&i];
+        let s_on = line.paint_start + gap[0];
+        let s_off = line.paint_start + gap[1];
+        let trigger = s_on - v * lat_on;
+        let mut s_begin = trigger - self.run_up(v);
+        // Keep the run-up inside the wall block.
+        while !self.inside(line.at(s_begin)) && s_begin < trigger - 0.05 {
+            s_begin += 0.01;
+        }
+        let s_stop = if (gap[1] - line.painted_len()).abs() < 1e-6 {
+            line.len().max(s_off + 0.1)
+        } else {
+            (s_off + v * lat_off + 0.25).min(line.len().max(s_off + 0.25))
+        };
+        let s_brake = s_off + v * lat_off + 0.02;
+        let standoff = self.opts.standoff();
+        let transit = self.opts.transit_distance.max(standoff + 0.2);
+        let start = line.at(s_begin);
+        let pos = self
+            .src
+            .position()
+            .map_or([start[0], start[1], transit], |f| f.pos);
+        let tracker = Tracker::new(self.opts.gains, v, standoff, s_begin, s_brake, s_stop, now);
+        let chaser = (self.opts.controller == Controller::Waypoint)
+            .then(|| Chaser::new(v, standoff, self.opts.gains.accel, s_begin, s_stop, now));
+        let pass = Pass {
+            path: i,
+            from: gap[0],
+            to: gap[1],
+            speed: v,
+            s_on,
+            s_off,
+            lat_on,
+            lat_off,
+            tracker,
+            chaser,
+            started: false,
+            opened: false,
+            closing: false,
+            over: 0,
+            last_progress_save: now,
+        };
+        let retries = self.state.paths.get(&i).map_or(0, |p| p.retries);
+        self.say(
+            Level::Info,
+            format!(
+                "path {i} ({}): painting {:.3}..{:.3} m of {:.3} m at {v:.2} m/s{}",
+                p.id,
+                gap[0],
+                gap[1],
+                line.painted_len(),
+                if retries > 0 {
+                    format!(" (retry {retries})")
+                } else {
+                    String::new()
+                }
+            ),
+        );
+        let speed = self.opts.travel_speed;
+        if pos[2] < transit - 0.05 {
+            self.route.push_back(Leg::Move {
+                to: [pos[0], pos[1], transit],
+                speed: 0.5,
+                start: None,
+                tol: 0.1,
+            });
+        }
+        self.route.push_back(Leg::Move {
+            to: [start[0], start[1], transit],
+            speed,
+            start: None,
+            tol: 0.1,
+        });
+        self.route.push_back(Leg::Move {
+            to: [start[0], start[1], standoff],
+            speed: self.opts.approach_speed,
+            start: None,
+            tol: 0.03,
+        });
+        self.route.push_back(Leg::Settle {
+            at: [start[0], start[1], standoff],
+            since: None,
+            still: None,
+        });
+        self.route.push_back(Leg::Pass(Box::new(pass)));
+    }
+
+    fn run_pass(&mut self, now: f64, mut p: Pass) -> Option<Pass> {
+        let fix = self.src.position()?;
+        let d = self.src.wall().map_or(fix.pos[2], |w| w.distance);
+        let pos = fix.at(now);
+        let Some(paint) = spray_point(&self.opts.frame, pos, self.attitude(), self.opts.nozzle) else {
+            self.say(Level::Warning, "the nozzle does not point at the wall: braking");
+            self.interrupt_pass_with(now, &mut p, "nozzle not facing the wall");
+            self.after_pass(p.path, true);
+            return None;
+        };
+        if !p.started {
+            p.started = true;
+            p.tracker = Tracker::new(
+                self.opts.gains,
+                p.speed,
+                p.tracker.standoff,
+                p.tracker.s(),
+                p.tracker.s_brake,
+                p.tracker.s_stop,
+                now,
+            );
+            if let Some(c) = p.chaser.as_mut() {
+                *c = Chaser::new(
+                    p.speed,
+                    p.tracker.standoff,
+                    self.opts.gains.accel,
+                    p.tracker.s(),
+                    p.tracker.s_stop,
+                    now,
+                );
+            }
+        }
+        let line = self.lines[&p.path].clone();
+        let (s, lateral, along, d_err, done) = if let Some(c) = p.chaser.as_mut() {
+            let (target, proj) = c.step(&line, now, paint);
+            let along = fix.vel[0] * proj.tangent[0] + fix.vel[1] * proj.tangent[1];
+            let done = c.done(now);
+            self.setpoint(now, Some(target), None);
+            (proj.s, proj.lateral, along, d - p.tracker.standoff, done)
+        } else {
+            let st = p.tracker.step(&line, now, paint, fix.vel, d);
+            self.velocity(st.cmd, now);
+            (
+                st.proj.s,
+                st.proj.lateral,
+                st.along,
+                st.d_err,
+                p.tracker.done(st.along),
+            )
+        };
+        self.effects.push(Effect::Log(
+            "/fly/tracking",
+            json!({"path": p.path, "s": s, "u": s - line.paint_start, "cross_track": lateral, "distance_error": d_err,
+                   "speed": along, "wall_distance": d, "x": pos[0], "y": pos[1], "d": pos[2], "paint_x": paint[0], "paint_y": paint[1],
+                   "valve": self.valve_open}),
+        ));
+        if let Some((_, ref mut hint)) = self.valve_path
+            && self.valve_open
+        {
+            *hint = s;
+        }
+        let v = p.speed;
+        let margin = 0.025;
+        if p.chaser.is_some() {
+            // The baseline: valve at the plan's trigger points as the measured position passes.
+            if !p.opened && s >= p.s_on - v * p.lat_on {
+                p.opened = true;
+                self.valve_path = Some((p.path, s));
+                self.valve_due = Some((now, true));
+            }
+            if p.opened && !p.closing && s >= p.s_off - v * p.lat_off {
+                p.closing = true;
+                self.closing_at = Some(p.to);
+                self.valve_due = Some((now, false));
+            }
+        } else if !p.opened {
+            let tau = if along > 0.3 * v {
+                (p.s_on - s) / along
+            } else {
+                f64::INFINITY
+            };
+            let late = s > p.s_on - v * p.lat_on + 0.05;
+            if tau - p.lat_on <= margin || late {
+                // The trigger point: is the drone where it should be?
+                let mut bad = Vec::new();
+                if lateral.abs() > self.opts.max_cross_track {
+                    bad.push(format!("cross-track {:.1} cm", lateral.abs() * 100.0));
+                }
+                if d_err.abs() > self.opts.max_distance_error {
+                    bad.push(format!("wall distance off by {:.1} cm", d_err * 100.0));
+                }
+                if (along - v).abs() > self.opts.max_speed_error * v {
+                    bad.push(format!("speed {along:.2} m/s instead of {v:.2}"));
+                }
+                if late {
+                    bad.push("past the trigger point".into());
+                }
+                if bad.is_empty() {
+                    p.opened = true;
+                    self.valve_path = Some((p.path, s));
+                    self.valve_due = Some((now + (tau - p.lat_on).max(0.0), true));
+                } else {
+                    let why = format!("spray could not start properly: {}", bad.join(", "));
+                    self.retry(now, p.path, &why);
+                    return None;
+                }
+            }
+        } else if !p.closing {
+            let over = lateral.abs() > self.opts.max_cross_track * 1.5
+                || d_err.abs() > self.opts.max_distance_error * 1.5
+                || along < 0.5 * v;
+            p.over = if over { p.over + 1 } else { 0 };
+            if p.over >= 2 && self.valve_due.is_none() {
+                let why = format!(
+                    "paint interrupted: cross-track {:.1} cm, wall distance off {:.1} cm, speed {along:.2} m/s",
+                    lateral * 100.0,
+                    d_err * 100.0
+                );
+                self.say(
+                    Level::Warning,
+                    format!("path {}: {why}", self.doc.paths[p.path].id),
+                );
+                self.interrupt_pass_with(now, &mut p, &why);
+                self.after_pass(p.path, true);
+                return None;
+            }
+            let tau = if along > 0.3 * v {
+                (p.s_off - s) / along
+            } else {
+                f64::INFINITY
+            };
+            if tau - p.lat_off <= margin || s >= p.s_off {
+                p.closing = true;
+                self.closing_at = Some(p.to);
+                self.valve_due = Some((now + (tau - p.lat_off).max(0.0), false));
+            }
+        }
+        if now - p.last_progress_save > 0.5 && self.valve_open {
+            p.last_progress_save = now;
+            self.save();
+        }
+        if done {
+            if self.valve_open || matches!(self.valve_due, Some((_, true))) {
+                self.close_now(now);
+            }
+            self.after_pass(p.path, false);
+            return None;
+        }
+        Some(p)
+    }
+
+    fn after_pass(&mut self, _path: usize, interrupted: bool) {
+        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        self.route.push_front(Leg::Brake { since: None });
+        if let Some(f) = self.src.position() {
+            let back = Leg::Move {
+                to: [f.pos[0], f.pos[1], transit],
+                speed: 0.5,
+                start: None,
+                tol: 0.15,
+            };
+            self.route.insert(1, back);
+        }
+        let _ = interrupted;
+    }
+
+    fn interrupt_pass_with(&mut self, now: f64, p: &mut Pass, why: &str) {
+        if p.opened || self.valve_open {
+            self.close_now(now);
+            let st = self.state.path_mut(&self.doc, p.path);
+            st.retries += 1;
+            let (retries, id) = (st.retries, st.id.clone());
+            if retries > self.opts.retries {
+                let reason = format!("{why} (after {} retries)", retries - 1);
+                self.state.path_mut(&self.doc, p.path).skipped = Some(reason.clone());
+                self.say(Level::Warning, format!("path {}: skipped: {reason}", id));
+            }
+            self.save();
+        } else {
+            self.valve_due = None;
+        }
+    }
+
+    /// Interrupts the pass in progress, if any (`requeue`: paint its rest later).
+    fn interrupt_pass(&mut self, now: f64, why: &str, requeue: bool) {
+        if let Some(Leg::Pass(mut p)) = self.route.pop_front() {
+            if p.opened && requeue {
+                self.interrupt_pass_with(now, &mut p, why);
+            } else if self.valve_open || p.opened {
+                self.close_now(now);
+                self.save();
+            }
+        } else if self.valve_open {
+            self.close_now(now);
+        }
+        self.route.clear();
+    }
+
+    fn retry(&mut self, now: f64, path: usize, why: &str) {
+        self.valve_due = None;
+        let st = self.state.path_mut(&self.doc, path);
+        st.retries += 1;
+        let (retries, id) = (st.retries, st.id.clone());
+        if retries > self.opts.retries {
+            let reason = format!("{why} (after {} retries)", self.opts.retries);
+            self.state.path_mut(&self.doc, path).skipped = Some(reason.clone());
+            self.say(Level::Warning, format!("path {id}: skipped: {reason}"));
+        } else {
+            self.say(
+                Level::Warning,
+                format!(
+                    "path {id}: {why}; looping back to retry ({retries} of {})",
+                    self.opts.retries
+                ),
+            );
+        }
+        self.save();
+        let _ = now;
+        self.after_pass(path, true);
+    }
+
+    fn go_home(&mut self, _now: f64, why: String) {
+        if self.ending.is_some() {
+            return;
+        }
+        self.ending = Some(why);
+        self.route.clear();
+        let Some(fix) = self.src.position() else {
+            self.route.push_back(Leg::Land);
+            return;
+        };
+        let home = self.home.unwrap_or(fix.pos);
+        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        let y = self.ground_y + self.opts.takeoff_height;
+        let out = transit.max(home[2]);
+        if self.valve_open {
+            self.route.push_back(Leg::Brake { since: None });
+        }
+        if fix.pos[2] < out - 0.05 {
+            self.route.push_back(Leg::Move {
+                to: [fix.pos[0], fix.pos[1], out],
+                speed: 0.5,
+                start: None,
+                tol: 0.15,
+            });
+        }
+        self.route.push_back(Leg::Move {
+            to: [home[0], y, out],
+            speed: self.opts.travel_speed,
+            start: None,
+            tol: 0.15,
+        });
+        self.route.push_back(Leg::Move {
+            to: [home[0], y, home[2]],
+            speed: 0.5,
+            start: None,
+            tol: 0.1,
+        });
+        self.route.push_back(Leg::Land);
+    }
+
+    fn start_landing(&mut self, now: f64) {
+        self.say(Level::Action, "landing");
+        self.expected_mode = Some(copter::LAND);
+        self.mode_sent = now;
+        self.command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7]);
+        self.phase = Phase::Landing { sent: now, tries: 1 };
+    }
+
+    fn landing(&mut self, now: f64, sent: f64, tries: u32) {
+        let (mode, armed) = self.tel.mode().unwrap_or((copter::LAND, true));
+        if !armed && now - sent > 0.5 {
+            let why = self.ending.clone().unwrap_or_else(|| "landed".into());
+            self.say(Level::Action, "landed and disarmed");
+            self.save();
+            if self.abort_after_land {
+                self.finish(Outcome::Aborted(why));
+            } else {
+                self.finish(Outcome::Finished(why));
+            }
+            return;
+        }
+        if mode != copter::LAND && now - sent > 2.0 && tries < 5 {
+            self.command(MavCmd::MAV_CMD_NAV_LAND, [0.0; 7]);
+            self.mode_sent = now;
+            self.phase = Phase::Landing {
+                sent: now,
+                tries: tries + 1,
+            };
+        }
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // Link loss.
+
+    fn link_lost(&mut self, now: f64) {
+        let since = self.tel.last_message.unwrap_or(now);
+        let burst = self.valve_path.filter(|_| self.valve_open);
+        self.say(
+            Level::Warning,
+            format!(
+                "link to the vehicle lost (nothing for {:.1} s): valve off, holding",
+                now - since
+            ),
+        );
+        self.valve_due = None;
+        self.valve_cmd(now, false);
+        self.save();
+        self.lost = Some(LinkLost { since, burst });
+    }
+
+    fn link_back(&mut self, now: f64, lost: LinkLost) {
+        let gone = now - lost.since;
+        self.say(
+            Level::Warning,
+            format!("link back after {gone:.1} s: valve off again"),
+        );
+        self.valve_cmd(now, false);
+        if !self.in_air() {
+            return;
+        }
+        // Where did the paint stop? The drone went on along its last velocity for up to
+        // GUID_TIMEOUT: on a straight stretch the paint followed the path.
+        if let Some((path, s_last)) = lost.burst {
+            self.valve_path = None;
+            let lat = self.doc.paths[path]
+                .spray
+                .as_ref()
+                .map_or(0.15, |s| s.close_latency());
+            self.route.clear();
+            let line = self.lines[&path].clone();
+            let back = self.painted_u_within(now, path, s_last, 5.0);
+            let st = self.state.path_mut(&self.doc, path);
+            if let (Some(open), Some((u_back, s_back, lateral))) = (st.open, back) {
+                let straight =
+                    line.bulge(s_last, s_back) < 0.005 && lateral.abs() < self.opts.max_cross_track;
+                if straight {
+                    self.marks.push(Mark {
+                        at: now + lat,
+                        path,
+                        end: true,
+                        s_hint: s_back,
+                        planned: None,
+                    });
+                } else {
+                    st.painted.add(open.from, open.progress);
+                    st.suspect.push([open.progress, u_back.max(open.progress)]);
+                    st.open = None;
+                }
+            }
+            let st = self.state.path_mut(&self.doc, path);
+            st.retries += 1;
+            self.count_paint(now + lat);
+            self.save();
+        }
+        self.interrupt_pass(now, "link lost", false);
+        if gone > self.opts.link_land_after {
+            self.abort_after_land = true;
+            self.go_home(now, format!("the link was lost for {gone:.0} s"));
+        } else {
+            self.hold = Some(Hold {
+                since: now,
+                fresh_since: None,
+            });
+        }
+    }
+}
+
+/// The home position kept in the state file (for a resume in the air).
+impl State {
+    /// The take-off point recorded by the first flight, wall frame.
+    pub fn extra_home(&self) -> Option<Wall3> {
+        self.home
+    }
+
+    /// Records the take-off point.
+    pub fn set_home(&mut self, p: Wall3) {
+        if self.home.is_none() {
+            self.home = Some(p);
+        }
+    }
+}

@@ -1,0 +1,427 @@
+//! Running an [`Executive`]: over a MAVLink link on the vehicle's clock, or in lock-step with
+//! a [`crate::sim::Sim`].
+//!
+//! [`run`] is the binary's loop: it hands every message to the executive with the vehicle time
+//! ([`VehicleClock`] follows the messages' `time_boot_ms`), ticks it on every position and at
+//! least 50 times a vehicle second (and exactly when a valve command is due), and carries out
+//! its effects: messages out, timestamped lines on stderr (and the voice), the state file, the
+//! flight log, the confirmation. The operator's keys and SIGINT/SIGTERM become
+//! [`Executive::operator_stop`].
+//!
+//! [`LockStep`] drives the same executive against the simulator library one physics step at a
+//! time, with no socket and no clock: deterministic, for tests and benchmarks.
+
+use super::log::FlightLog;
+use super::mission::{Effect, Executive, Level, Outcome};
+use super::operator::{Keys, Voice};
+use super::telemetry::VehicleClock;
+use crate::error::Result;
+use crate::mav::Link;
+use crate::mav::dialect::MavMessage;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+pub use super::telemetry::stamp_of;
+
+/// Where the runner writes.
+pub struct RunIo {
+    /// The state file.
+    pub state_path: PathBuf,
+    /// The flight log.
+    pub log: Option<FlightLog>,
+    /// The voice.
+    pub voice: Option<Voice>,
+    /// The operator's keys.
+    pub keys: Option<Keys>,
+    /// SIGINT/SIGTERM count, from the signal handler.
+    pub signals: Arc<AtomicU32>,
+}
+
+fn utc_hms() -> String {
+    let s = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    format!("{:02}:{:02}:{:02}Z", (s / 3600) % 24, (s / 60) % 60, s % 60)
+}
+
+/// The line printed on stderr for a message.
+pub fn stderr_line(t: f64, level: Level, text: &str) -> String {
+    let tag = match level {
+        Level::Info => "",
+        Level::Action => "ACTION: ",
+        Level::Warning => "WARNING: ",
+    };
+    format!("fly: {} T+{t:.1}s {tag}{text}", utc_hms())
+}
+
+struct Runner<'a> {
+    io: &'a mut RunIo,
+    confirming: bool,
+    t0: Option<f64>,
+}
+
+impl Runner<'_> {
+    fn effects(&mut self, exec: &mut Executive, link: &Link, now: f64) {
+        for e in exec.take_effects() {
+            match e {
+                Effect::Send(m) => {
+                    link.send(&m);
+                }
+                Effect::Say(level, text) => {
+                    let t = now - *self.t0.get_or_insert(now);
+                    eprintln!("{}", stderr_line(t, level, &text));
+                    if level != Level::Info
+                        && let Some(v) = &self.io.voice
+                    {
+                        v.say(&text);
+                    }
+                }
+                Effect::SaveState => {
+                    if let Err(e) = exec.state.save(&self.io.state_path) {
+                        eprintln!("fly: WARNING: cannot write the state file: {e}");
+                    }
+                }
+                Effect::Log(topic, v) => {
+                    if let Some(log) = self.io.log.as_mut()
+                        && let Err(e) = log.write(topic, now, v)
+                    {
+                        eprintln!("fly: WARNING: {e}; the flight log stops here");
+                        self.io.log = None;
+                    }
+                }
+                Effect::Confirm(text) => {
+                    eprintln!("fly: {text}");
+                    eprintln!("fly: press y to fly, any other key to cancel");
+                    self.confirming = true;
+                }
+            }
+        }
+    }
+}
+
+/// Runs `exec` over `link` until it ends; returns how.
+pub fn run(exec: &mut Executive, link: &Link, io: &mut RunIo) -> Result<Outcome> {
+    let mut clock = VehicleClock::new();
+    let mut r = Runner {
+        io,
+        confirming: false,
+        t0: None,
+    };
+    let mut last_tick = f64::NEG_INFINITY;
+    let mut signals_seen = 0;
+    loop {
+        let now = clock.now();
+        let due = exec
+            .next_deadline()
+            .unwrap_or(f64::INFINITY)
+            .min(last_tick + 0.02);
+        let wait = ((due - now) / clock.rate()).clamp(0.0002, 0.02);
+        if let Some((h, m)) = link.recv_timeout(Duration::from_secs_f64(wait)) {
+            let mut batch = vec![(h, m)];
+            while let Some(x) = link.try_recv() {
+                batch.push(x);
+                if batch.len() > 200 {
+                    break;
+                }
+            }
+            for (h, m) in batch {
+                if h.system_id == 1
+                    && let Some(t) = stamp_of(&m)
+                {
+                    clock.stamp(t, Instant::now());
+                }
+                let now = clock.now();
+                exec.on_message(now, &h, &m);
+                if matches!(m, MavMessage::LOCAL_POSITION_NED(_)) {
+                    exec.tick(now);
+                    last_tick = now;
+                }
+                r.effects(exec, link, now);
+            }
+        }
+        let now = clock.now();
+        // The operator.
+        let n = r.io.signals.load(Ordering::Relaxed);
+        while signals_seen < n {
+            signals_seen += 1;
+            if r.confirming {
+                r.confirming = false;
+                exec.confirm(now, false);
+            } else {
+                exec.operator_stop(now);
+            }
+        }
+        if let Some(k) = r.io.keys.as_ref().and_then(|k| k.try_key()) {
+            if r.confirming {
+                r.confirming = false;
+                exec.confirm(now, k == b'y' || k == b'Y');
+            } else {
+                exec.operator_stop(now);
+            }
+        }
+        if now >= due - 1e-4 || now - last_tick >= 0.02 {
+            exec.tick(now);
+            last_tick = now;
+        }
+        r.effects(exec, link, now);
+        if let Some(o) = exec.outcome.clone() {
+            r.effects(exec, link, now);
+            if let Err(e) = exec.state.save(&r.io.state_path) {
+                eprintln!("fly: WARNING: cannot write the state file: {e}");
+            }
+            if let Some(mut log) = r.io.log.take() {
+                log.finish()?;
+            }
+            // Give the last messages (the valve release) time to leave.
+            std::thread::sleep(Duration::from_millis(50));
+            return Ok(o);
+        }
+    }
+}
+
+/// The executive against the simulator library, one physics step at a time.
+pub struct LockStep {
+    /// The simulated world.
+    pub sim: crate::sim::Sim,
+    /// The executive.
+    pub exec: Executive,
+    /// Every line the executive said, with its vehicle time.
+    pub said: Vec<(f64, Level, String)>,
+    /// Flight-log records, when kept.
+    pub records: Vec<(f64, &'static str, serde_json::Value)>,
+    /// Keep flight-log records.
+    pub keep_records: bool,
+    /// Messages sent to the vehicle.
+    pub sent: usize,
+    last_tick: f64,
+}
+
+impl LockStep {
+    /// Pairs a simulator with an executive.
+    pub fn new(sim: crate::sim::Sim, exec: Executive) -> LockStep {
+        LockStep {
+            sim,
+            exec,
+            said: Vec::new(),
+            records: Vec::new(),
+            keep_records: false,
+            sent: 0,
+            last_tick: f64::NEG_INFINITY,
+        }
+    }
+
+    fn effects(&mut self) {
+        let now = self.sim.t;
+        let gcs = mavlink::MavHeader {
+            system_id: 255,
+            component_id: 191,
+            sequence: 0,
+        };
+        for e in self.exec.take_effects() {
+            match e {
+                Effect::Send(m) => {
+                    self.sent += 1;
+                    self.sim.handle(&gcs, &m);
+                }
+                Effect::Say(l, t) => self.said.push((now, l, t)),
+                Effect::Confirm(_) => self.exec.confirm(now, true),
+                Effect::Log(topic, v) => {
+                    if self.keep_records {
+                        self.records.push((now, topic, v));
+                    }
+                }
+                Effect::SaveState => {}
+            }
+        }
+    }
+
+    /// Runs until the executive ends or the simulated time reaches `until`; `each` is called
+    /// every step (to inject an operator's stop, for instance).
+    pub fn run(&mut self, until: f64, mut each: impl FnMut(&mut LockStep)) -> Option<Outcome> {
+        let hdr = mavlink::MavHeader {
+            system_id: 1,
+            component_id: 1,
+            sequence: 0,
+        };
+        while self.sim.t < until && !self.sim.finished() {
+            self.sim.step();
+            let now = self.sim.t;
+            for m in self.sim.take_outbox() {
+                self.exec.on_message(now, &hdr, &m);
+                if matches!(m, MavMessage::LOCAL_POSITION_NED(_)) {
+                    self.exec.tick(now);
+                    self.last_tick = now;
+                }
+                self.effects();
+            }
+            let due = self.exec.next_deadline().is_some_and(|d| d <= now + 1e-9);
+            if due || now - self.last_tick >= 0.02 - 1e-9 {
+                self.exec.tick(now);
+                self.last_tick = now;
+            }
+            self.effects();
+            each(self);
+            if self.exec.outcome.is_some() {
+                return self.exec.outcome.clone();
+            }
+        }
+        self.exec.outcome.clone()
+    }
+}
+
+/// Plans and harnesses for tests and benchmarks.
+pub mod testing {
+    use super::LockStep;
+    use crate::doc::{Cap, Color, Document, Path, Role, Spray, Wall};
+    use crate::fly::mission::{Executive, Options};
+    use crate::fly::source::{AutopilotPose, WallDistance};
+    use crate::fly::state::State;
+    use crate::sim::{Config, Sim};
+
+    /// A path through `points` with straight 0.3 m leads, `speed` and spray trigger points as
+    /// plan-spray computes them for `latency`.
+    pub fn path(id: &str, points: Vec<[f64; 2]>, speed: f64, latency: f64) -> Path {
+        let mut p = Path::new(
+            id,
+            Role::Stroke,
+            Color([0xd0, 0x30, 0x20]),
+            Cap::Thin,
+            0.04,
+            points,
+        );
+        let n = p.points.len();
+        let (a, b) = (p.points[0], p.points[1]);
+        let l = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        let t = [(b[0] - a[0]) / l, (b[1] - a[1]) / l];
+        p.lead_in = Some(vec![[a[0] - 0.3 * t[0], a[1] - 0.3 * t[1]], a]);
+        let (c, d) = (p.points[n - 2], p.points[n - 1]);
+        let l = ((d[0] - c[0]).powi(2) + (d[1] - c[1]).powi(2)).sqrt();
+        let t = [(d[0] - c[0]) / l, (d[1] - c[1]) / l];
+        p.lead_out = Some(vec![d, [d[0] + 0.3 * t[0], d[1] + 0.3 * t[1]]]);
+        p.speed = Some(speed);
+        let len = p.length();
+        p.spray = Some(Spray {
+            on: 0.3 - speed * latency,
+            off: 0.3 + len - speed * latency,
+            latency,
+            close_latency: Some(latency),
+            extra: crate::doc::Extra::new(),
+        });
+        p
+    }
+
+    /// A small plan on a 6 x 4 m wall: the paths given.
+    pub fn plan(paths: Vec<Path>) -> Document {
+        Document {
+            wall: Some(Wall {
+                width: Some(6.0),
+                height: Some(4.0),
+                origin_height: 0.0,
+                background: None,
+                extra: Default::default(),
+            }),
+            paths,
+            ..Document::default()
+        }
+    }
+
+    /// The simulator configured as the fly tests use it: calm, on the ground at (2, 0, 2).
+    pub fn sim_config() -> Config {
+        Config {
+            ekf_settle: 1.0,
+            start: [2.0, 0.0, 2.0],
+            color: Color([0xd0, 0x30, 0x20]),
+            ..Config::default()
+        }
+    }
+
+    /// A lock-step harness flying every path of `doc`.
+    pub fn harness(doc: Document, cfg: Config, opts: Options) -> LockStep {
+        let picked: Vec<usize> = (0..doc.paths.len()).collect();
+        let state = State::new(&doc, "test");
+        let src = AutopilotPose::new(opts.frame, WallDistance::Sensor, opts.lidar_latency);
+        let opts = Options { yes: true, ..opts };
+        LockStep::new(
+            Sim::new(cfg),
+            Executive::new(opts, doc, picked, state, Box::new(src)),
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testing::*;
+    use crate::fly::mission::{Options, Outcome};
+
+    #[test]
+    fn a_lock_step_flight_paints_a_line() {
+        let doc = plan(vec![path("h", vec![[1.0, 1.5], [3.0, 1.5]], 0.5, 0.15)]);
+        let mut h = harness(doc.clone(), sim_config(), Options::default());
+        let out = h.run(200.0, |_| {});
+        for (t, _, s) in &h.said {
+            eprintln!("{t:7.2} {s}");
+        }
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?}");
+        let rep = crate::score::score(&doc, h.sim.paint_log(), &crate::score::Options::default()).unwrap();
+        eprintln!("{}", rep.table());
+        assert!(rep.coverage > 0.95);
+    }
+}
+
+#[cfg(test)]
+mod lockstep_tests {
+    use super::testing::*;
+    use crate::fly::line::Line;
+    use crate::fly::mission::{Options, Outcome};
+    use crate::sim::{Config, Fault, FaultKind};
+
+    /// Spray bursts along a line: arc-length intervals along its points.
+    fn bursts(line: &Line, samples: &[crate::doc::paint_log::PaintSample]) -> Vec<[f64; 2]> {
+        let mut out: Vec<[f64; 2]> = Vec::new();
+        let mut last_t = f64::NEG_INFINITY;
+        for s in samples {
+            let u = line.project([s.x, s.y], line.paint_start + 1.0, 100.0).s - line.paint_start;
+            if s.t - last_t > 0.05 || out.is_empty() {
+                out.push([u, u]);
+            }
+            let b = out.last_mut().expect("pushed");
+            b[0] = b[0].min(u);
+            b[1] = b[1].max(u);
+            last_t = s.t;
+        }
+        out
+    }
+
+    #[test]
+    fn an_interrupted_path_is_finished_from_where_paint_stopped_within_1_cm() {
+        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
+        let line = Line::of(&p);
+        let doc = plan(vec![p]);
+        let cfg = Config {
+            valve_latency: (0.15, 0.15),
+            paint_rate: 500.0,
+            faults: vec![Fault {
+                kind: FaultKind::PositionLoss,
+                at: 19.0,
+                duration: 1.5,
+            }],
+            ..sim_config()
+        };
+        let mut h = harness(doc.clone(), cfg, Options::default());
+        let out = h.run(300.0, |_| {});
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
+        let b = bursts(&line, h.sim.paint_log());
+        assert_eq!(b.len(), 2, "interrupted once: {b:?}");
+        let (first, second) = (b[0], b[1]);
+        assert!(first[1] > 0.5 && first[1] < 3.5, "{b:?}");
+        // The second burst starts where the first stopped: at most 1 cm of overlap or gap.
+        assert!(
+            (second[0] - first[1]).abs() <= 0.01,
+            "seam {:.4} m: {b:?}",
+            second[0] - first[1]
+        );
+        assert!(first[0].abs() <= 0.01 && (second[1] - 4.0).abs() <= 0.01, "{b:?}");
+    }
+}

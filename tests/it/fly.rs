@@ -1,0 +1,745 @@
+//! `fly` end to end: the real binary against the real `sim` binary over loopback MAVLink, one
+//! test per rule of issue 8, judged from what the drone did (sim's trace), what it painted (sim's
+//! paint log, scored) and what the state file and the flight log say.
+
+use crate::common;
+
+use muralist::doc::paint_log::{PaintSample, read_log};
+use muralist::doc::{self, Document};
+use muralist::fly::line::{Intervals, Line};
+use muralist::fly::run::testing::{path, plan};
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Simulated seconds per wall second in these tests.
+const SPEEDUP: &str = "10";
+
+struct Sim {
+    child: Child,
+    port: String,
+    dir: PathBuf,
+}
+
+impl Drop for Sim {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+impl Sim {
+    fn start(dir: &Path, extra: &[&str]) -> Sim {
+        Sim::start_on(dir, 0, extra)
+    }
+
+    fn start_on(dir: &Path, port: u16, extra: &[&str]) -> Sim {
+        let listen = format!("udpin:127.0.0.1:{port}");
+        let mut args: Vec<String> = [
+            "--listen",
+            listen.as_str(),
+            "--speedup",
+            SPEEDUP,
+            "--ekf-settle",
+            "1",
+            "--start",
+            "2,0,2",
+            "--color",
+            "#d03020",
+            "--duration",
+            "900",
+            "--paint-rate",
+            "200",
+            "--exit-on-disarm",
+        ]
+        .map(String::from)
+        .to_vec();
+        for (flag, file) in [
+            ("--paint-log", "paint.jsonl"),
+            ("--trace", "trace.jsonl"),
+            ("--summary-json", "summary.json"),
+        ] {
+            args.push(flag.into());
+            args.push(dir.join(file).display().to_string());
+        }
+        args.extend(extra.iter().map(|s| s.to_string()));
+        let mut child = Command::new(env!("CARGO_BIN_EXE_sim"))
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("sim starts");
+        let mut err = child.stderr.take().unwrap();
+        let mut line = Vec::new();
+        let mut b = [0u8; 1];
+        while err.read(&mut b).map(|n| n == 1).unwrap_or(false) && b[0] != b'\n' {
+            line.push(b[0]);
+        }
+        let line = String::from_utf8_lossy(&line).into_owned();
+        let port = line
+            .trim()
+            .rsplit(':')
+            .next()
+            .unwrap_or_else(|| panic!("sim said {line}"))
+            .to_string();
+        // Drain the rest so sim never blocks on a full pipe.
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = err.read_to_string(&mut s);
+        });
+        Sim {
+            child,
+            port,
+            dir: dir.to_path_buf(),
+        }
+    }
+
+    fn url(&self) -> String {
+        format!("udpout:127.0.0.1:{}", self.port)
+    }
+
+    /// Stops the sim (it writes its outputs on SIGTERM) and reads the paint log and trace.
+    fn finish(mut self) -> (Vec<PaintSample>, Vec<serde_json::Value>) {
+        // Let a drone that is still landing land (sim exits 1.5 s after the disarm).
+        let end = Instant::now() + Duration::from_secs(15);
+        while self.child.try_wait().unwrap().is_none() && Instant::now() < end {
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        if self.child.try_wait().unwrap().is_none() {
+            let _ = Command::new("kill")
+                .args(["-TERM", &self.child.id().to_string()])
+                .status();
+        }
+        let end = Instant::now() + Duration::from_secs(20);
+        while self.child.try_wait().unwrap().is_none() {
+            assert!(Instant::now() < end, "sim did not stop");
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        let paint = read_log(&std::fs::read_to_string(self.dir.join("paint.jsonl")).unwrap()).unwrap();
+        let trace = std::fs::read_to_string(self.dir.join("trace.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect();
+        (paint, trace)
+    }
+}
+
+struct Flown {
+    code: Option<i32>,
+    stderr: String,
+}
+
+/// A free UDP port on loopback.
+fn free_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+struct FlyChild {
+    child: Child,
+    reader: std::thread::JoinHandle<String>,
+}
+
+fn fly_args(dir: &Path, url: &str, plan: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = vec![
+        plan.display().to_string(),
+        "--connect".into(),
+        url.into(),
+        "--yes".into(),
+        "--state".into(),
+        dir.join("state.json").display().to_string(),
+        "--no-log".into(),
+    ];
+    if extra.contains(&"--log") {
+        args.retain(|a| a != "--no-log");
+    }
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn spawn_fly(dir: &Path, url: &str, plan: &Path, extra: &[&str]) -> FlyChild {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_fly"))
+        .args(fly_args(dir, url, plan, extra))
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("fly starts");
+    let mut err = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut s = String::new();
+        let _ = err.read_to_string(&mut s);
+        s
+    });
+    FlyChild { child, reader }
+}
+
+fn fly(dir: &Path, sim: &Sim, plan: &Path, extra: &[&str], timeout_s: u64) -> Flown {
+    spawn_fly(dir, &sim.url(), plan, extra).wait(timeout_s)
+}
+
+/// fly started first, then sim on the port fly talks to: the fault times of sim are then
+/// within a second of fly's own timeline.
+fn fly_then_sim(dir: &Path, plan: &Path, fly_extra: &[&str], sim_extra: &[&str]) -> (FlyChild, Sim) {
+    let port = free_port();
+    let f = spawn_fly(dir, &format!("udpout:127.0.0.1:{port}"), plan, fly_extra);
+    let s = Sim::start_on(dir, port, sim_extra);
+    (f, s)
+}
+
+impl FlyChild {
+    fn wait(self, timeout_s: u64) -> Flown {
+        let FlyChild { mut child, reader } = self;
+        let end = Instant::now() + Duration::from_secs(timeout_s);
+        let code = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s.code();
+            }
+            if Instant::now() > end {
+                let _ = child.kill();
+                let _ = child.wait();
+                let s = reader.join().unwrap();
+                panic!("fly did not finish in {timeout_s} s:\n{s}");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        };
+        Flown {
+            code,
+            stderr: reader.join().unwrap(),
+        }
+    }
+}
+
+fn write_plan(dir: &Path, d: &Document) -> PathBuf {
+    let p = dir.join("plan.json");
+    std::fs::write(&p, doc::write_string(d)).unwrap();
+    p
+}
+
+fn state(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("state.json")).unwrap()).unwrap()
+}
+
+/// Per path, the arc-length intervals (along its points) of each spray burst in the paint log.
+fn bursts(d: &Document, paint: &[PaintSample]) -> Vec<Vec<[f64; 2]>> {
+    let mut out = vec![Vec::new(); d.paths.len()];
+    let lines: Vec<Line> = d.paths.iter().map(Line::of).collect();
+    let mut current: Option<(usize, f64, f64, f64)> = None;
+    for s in paint {
+        let best = lines
+            .iter()
+            .enumerate()
+            .map(|(i, l)| {
+                let pr = l.project([s.x, s.y], l.paint_start + l.painted_len() / 2.0, 1e3);
+                (i, pr.s - l.paint_start, pr.lateral.abs())
+            })
+            .min_by(|a, b| a.2.total_cmp(&b.2));
+        let Some((i, u, off)) = best else { continue };
+        if off > 0.05 {
+            continue;
+        }
+        match current {
+            Some((ci, a, b, t)) if ci == i && s.t - t < 0.05 => current = Some((ci, a.min(u), b.max(u), s.t)),
+            _ => {
+                if let Some((ci, a, b, _)) = current {
+                    out[ci].push([a, b]);
+                }
+                current = Some((i, u, u, s.t));
+            }
+        }
+    }
+    if let Some((ci, a, b, _)) = current {
+        out[ci].push([a, b]);
+    }
+    out
+}
+
+/// The largest overlap between two bursts of one path, m.
+fn worst_overlap(bs: &[[f64; 2]]) -> f64 {
+    let mut w: f64 = 0.0;
+    for i in 0..bs.len() {
+        for j in i + 1..bs.len() {
+            let o = bs[i][1].min(bs[j][1]) - bs[i][0].max(bs[j][0]);
+            w = w.max(o);
+        }
+    }
+    w
+}
+
+fn covered(bs: &[[f64; 2]]) -> f64 {
+    let mut iv = Intervals::default();
+    for b in bs {
+        iv.add(b[0], b[1]);
+    }
+    iv.covered()
+}
+
+fn two_lines() -> Document {
+    plan(vec![
+        path("a", vec![[1.0, 1.5], [3.0, 1.5]], 0.5, 0.15),
+        path("b", vec![[3.0, 2.2], [1.5, 2.2]], 0.5, 0.15),
+    ])
+}
+
+fn last_disarm_at_home(trace: &[serde_json::Value]) -> bool {
+    let last = trace.last().unwrap();
+    !last["armed"].as_bool().unwrap()
+        && last["y"].as_f64().unwrap() < 0.05
+        && (last["x"].as_f64().unwrap() - 2.0).abs() < 0.2
+}
+
+fn long_line() -> Document {
+    plan(vec![
+        path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15),
+        path("short", vec![[4.0, 2.3], [3.0, 2.3]], 0.5, 0.15),
+    ])
+}
+
+/// The trace's first sample at or after `t`.
+fn at(trace: &[serde_json::Value], t: f64) -> &serde_json::Value {
+    trace
+        .iter()
+        .find(|s| s["t"].as_f64().unwrap() >= t)
+        .unwrap_or_else(|| trace.last().unwrap())
+}
+
+#[test]
+fn fly_paints_a_plan_and_lands_at_home() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = two_lines();
+    let plan = write_plan(dir.path(), &d);
+    let sim = Sim::start(dir.path(), &["--valve-latency", "0.15,0.15"]);
+    let log = dir.path().join("flight.mcap");
+    let out = fly(dir.path(), &sim, &plan, &["--log", log.to_str().unwrap()], 240);
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace), "{:?}", trace.last());
+    let b = bursts(&d, &paint);
+    for (i, bs) in b.iter().enumerate() {
+        if bs.len() != 1 {
+            let st = std::fs::read_to_string(dir.path().join("state.json")).unwrap();
+            eprintln!("{}\n{st}", out.stderr);
+        }
+        assert_eq!(bs.len(), 1, "path {i} painted in one burst: {bs:?}");
+        assert!(
+            bs[0][0].abs() < 0.03 && (bs[0][1] - d.paths[i].length()).abs() < 0.03,
+            "path {i}: {bs:?}"
+        );
+    }
+    let rep = muralist::score::score(&d, &paint, &muralist::score::Options::default()).unwrap();
+    assert!(rep.coverage > 0.98, "{}", rep.table());
+    assert!(rep.cross_track.rms < 0.005, "{}", rep.table());
+    let st = state(dir.path());
+    for i in ["0", "1"] {
+        let p = &st["paths"][i];
+        assert!(p["open"].is_null());
+        let iv = p["painted"].as_array().unwrap();
+        assert_eq!(iv.len(), 1, "{p}");
+    }
+    // The flight log reads back, with the channels the doc lists.
+    let msgs = muralist::fly::log::read(&std::fs::read(&log).unwrap()).unwrap();
+    for topic in [
+        "/fly/tracking",
+        "/fly/setpoint",
+        "/fly/valve",
+        "/fly/events",
+        "/fly/state",
+        "/log",
+    ] {
+        assert!(msgs.iter().any(|m| m.0 == topic), "no {topic} in the log");
+    }
+    let opens = msgs
+        .iter()
+        .filter(|m| m.0 == "/fly/valve" && m.2["command"] == "open")
+        .count();
+    assert_eq!(opens, 2, "one open command per path");
+    assert!(out.stderr.contains("every path painted"), "{}", out.stderr);
+}
+
+#[test]
+fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", "rc-takeover@21"]);
+    let out = f.wait(240);
+    assert_eq!(out.code, Some(1), "{}", out.stderr);
+    assert!(out.stderr.contains("the pilot has control"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    // Painting when the pilot took over; the valve was released within a heartbeat (1 s) and
+    // the close latency.
+    assert!(
+        at(&trace, 20.9)["valve"].as_bool().unwrap(),
+        "painting at the takeover"
+    );
+    assert!(!at(&trace, 22.4)["valve"].as_bool().unwrap(), "valve released");
+    assert!(
+        trace
+            .iter()
+            .filter(|s| s["t"].as_f64().unwrap() > 21.1)
+            .all(|s| s["mode"] == "LOITER"),
+        "never fights the pilot"
+    );
+    let st = state(dir.path());
+    let p = &st["paths"]["0"];
+    assert!(p["open"].is_null(), "{p}");
+    let painted = p["painted"][0][1].as_f64().unwrap();
+    let last = paint.iter().map(|s| s.x).fold(f64::MIN, f64::max) - 0.5;
+    assert!(painted > 0.5 && painted < 3.9, "partly painted: {p}");
+    assert!(
+        (painted - last).abs() < 0.6,
+        "the state ({painted}) records about what was painted ({last})"
+    );
+    assert!(st["paths"].get("1").is_none());
+}
+
+#[test]
+fn stale_position_brakes_holds_and_paint_resumes_where_it_stopped() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    let (f, sim) = fly_then_sim(
+        dir.path(),
+        &plan,
+        &[],
+        &["--fault", "position-loss@20.5:2", "--valve-latency", "0.15,0.15"],
+    );
+    let out = f.wait(240);
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("valve off, braking and holding"),
+        "{}",
+        out.stderr
+    );
+    assert!(out.stderr.contains("fresh again"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace));
+    let b = bursts(&d, &paint);
+    assert!(b[0].len() >= 2, "interrupted and resumed: {:?}", b[0]);
+    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}", b[0]);
+    assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
+}
+
+#[test]
+fn battery_sag_finishes_the_path_then_flies_home_and_lands() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", "battery-sag@19"]);
+    let out = f.wait(240);
+    assert_eq!(out.code, Some(1), "{}", out.stderr);
+    assert!(out.stderr.contains("battery:"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(!trace.last().unwrap()["armed"].as_bool().unwrap(), "landed");
+    let b = bursts(&d, &paint);
+    assert!(
+        covered(&b[0]) > 0.97 * 4.0,
+        "the current path is finished: {:?}",
+        b[0]
+    );
+    assert!(b[1].is_empty(), "the next path is not started: {:?}", b[1]);
+}
+
+#[test]
+fn paint_running_out_ends_the_flight_before_a_path_it_cannot_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = two_lines();
+    let plan = write_plan(dir.path(), &d);
+    let sim = Sim::start(dir.path(), &["--paint-g", "6", "--flow", "1.2"]);
+    let out = fly(dir.path(), &sim, &plan, &["--paint-g", "6", "--flow", "1.2"], 240);
+    assert_eq!(out.code, Some(1), "{}", out.stderr);
+    assert!(out.stderr.contains("paint: "), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace));
+    let b = bursts(&d, &paint);
+    assert_eq!(b[0].len(), 1);
+    assert!(b[1].is_empty());
+    let st = state(dir.path());
+    assert!(
+        st["paths"]
+            .get("1")
+            .is_none_or(|p| p["painted"].as_array().unwrap().is_empty())
+    );
+}
+
+#[test]
+fn a_lost_link_closes_the_valve_and_fly_goes_on_when_it_returns() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", "link-loss@21:3"]);
+    let out = f.wait(240);
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert!(out.stderr.contains("link to the vehicle lost"), "{}", out.stderr);
+    assert!(out.stderr.contains("link back"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace));
+    let b = bursts(&d, &paint);
+    assert!(covered(&b[0]) > 0.95 * 4.0, "{:?}", b[0]);
+    assert!(covered(&b[1]) > 0.95, "{:?}", b[1]);
+}
+
+#[test]
+fn a_spray_that_cannot_start_properly_is_retried_then_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = plan(vec![path("a", vec![[1.0, 1.5], [2.5, 1.5]], 0.5, 0.15)]);
+    let plan = write_plan(dir.path(), &d);
+    let sim = Sim::start(dir.path(), &[]);
+    let out = fly(
+        dir.path(),
+        &sim,
+        &plan,
+        &["--max-cross-track", "0.0002", "--retries", "2"],
+        300,
+    );
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert_eq!(
+        out.stderr.matches("looping back to retry").count(),
+        2,
+        "{}",
+        out.stderr
+    );
+    assert!(out.stderr.contains("skipped"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(paint.is_empty(), "nothing sprayed");
+    assert!(last_disarm_at_home(&trace));
+    let st = state(dir.path());
+    assert!(
+        st["paths"]["0"]["skipped"]
+            .as_str()
+            .unwrap()
+            .contains("could not start")
+    );
+    assert_eq!(st["paths"]["0"]["retries"], 3);
+}
+
+#[test]
+fn the_operators_key_in_the_terminal_closes_the_valve_and_lands_at_home() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    let sim = Sim::start(dir.path(), &[]);
+    let mut args = fly_args(dir.path(), &sim.url(), &plan, &[]);
+    args.retain(|a| a != "--yes");
+    let script = common::root().join("tests/fly_pty.py");
+    let python = std::env::var("MURALIST_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let mut cmd = Command::new(python);
+    cmd.arg(&script)
+        .args([
+            "press y to fly",
+            "y",
+            "path 0 (long): painting",
+            "q",
+            "--",
+            env!("CARGO_BIN_EXE_fly"),
+        ])
+        .args(&args);
+    let out = cmd.output().expect("python3 runs");
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    assert!(text.contains("operator: stop"), "{text}");
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace), "{:?}", trace.last());
+    let b = bursts(&d, &paint);
+    assert!(b[1].is_empty(), "the second path is not flown");
+    let st = state(dir.path());
+    assert!(st["paths"].get("1").is_none());
+}
+
+#[test]
+fn after_kill_9_mid_path_resume_finishes_with_nothing_painted_twice() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    let sim = Sim::start(dir.path(), &["--valve-latency", "0.15,0.15"]);
+    let mut f = spawn_fly(dir.path(), &sim.url(), &plan, &[]);
+    let end = Instant::now() + Duration::from_secs(120);
+    loop {
+        let open = std::fs::read_to_string(dir.path().join("state.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .is_some_and(|v| {
+                v["paths"]["0"]["open"]["progress"]
+                    .as_f64()
+                    .is_some_and(|p| p > 1.0)
+            });
+        if open {
+            break;
+        }
+        assert!(Instant::now() < end, "fly never painted");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let _ = Command::new("kill")
+        .args(["-9", &f.child.id().to_string()])
+        .status();
+    let _ = f.child.wait();
+    std::thread::sleep(Duration::from_millis(500));
+    let out = fly(dir.path(), &sim, &plan, &["--resume"], 240);
+    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    assert!(out.stderr.contains("ended with the valve open"), "{}", out.stderr);
+    assert!(out.stderr.contains("in the air"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace));
+    let b = bursts(&d, &paint);
+    assert!(b[0].len() >= 2, "{:?}", b[0]);
+    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}", b[0]);
+    assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
+    assert!(covered(&b[1]) > 0.97, "{:?}", b[1]);
+    let st = state(dir.path());
+    assert!(st["paths"]["0"]["open"].is_null());
+}
+
+#[test]
+fn bad_input_exits_2_and_flies_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = two_lines();
+    let plan = write_plan(dir.path(), &d);
+    let fly = env!("CARGO_BIN_EXE_fly");
+    let st = dir.path().join("s.json").display().to_string();
+    let p = plan.display().to_string();
+    let mut no_speed = d.clone();
+    no_speed.paths[1].speed = None;
+    let ns = dir.path().join("ns.json");
+    std::fs::write(&ns, doc::write_string(&no_speed)).unwrap();
+    let ns = ns.display().to_string();
+    let closed = format!("tcpout:127.0.0.1:{}", free_port());
+    for (args, stdin, want) in [
+        (
+            vec!["--connect", "udpout:127.0.0.1:9", "--yes", "--state", &st],
+            &b"not json"[..],
+            "not valid JSON",
+        ),
+        (
+            vec![&ns, "--connect", "udpout:127.0.0.1:9", "--yes", "--state", &st],
+            &b""[..],
+            "has no speed",
+        ),
+        (
+            vec![
+                &p,
+                "--connect",
+                "udpout:127.0.0.1:9",
+                "--yes",
+                "--paths",
+                "1..9",
+                "--state",
+                &st,
+            ],
+            &b""[..],
+            "0..2",
+        ),
+        (
+            vec![
+                &p,
+                "--connect",
+                "udpout:127.0.0.1:9",
+                "--yes",
+                "--ids",
+                "zz",
+                "--state",
+                &st,
+            ],
+            &b""[..],
+            "zz",
+        ),
+        (
+            vec![&p, "--connect", "http://x", "--yes", "--state", &st],
+            &b""[..],
+            "unknown scheme",
+        ),
+        (
+            vec![&p, "--connect", &closed, "--yes", "--state", &st],
+            &b""[..],
+            "cannot open",
+        ),
+        (
+            vec![&p, "--connect", "udpout:10.1.2.3:14550", "--yes", "--state", &st],
+            &b""[..],
+            "loopback",
+        ),
+        (
+            vec![
+                &p,
+                "--connect",
+                "udpout:127.0.0.1:9",
+                "--yes",
+                "--resume",
+                "--state",
+                &st,
+            ],
+            &b""[..],
+            "no state file",
+        ),
+    ] {
+        let out = common::run(fly, &args, stdin);
+        let err = common::stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.starts_with("fly: error: ") && err.contains(want),
+            "{args:?}: {err}"
+        );
+    }
+    assert!(!Path::new(&st).exists(), "nothing written");
+    // A state file of another plan, or a damaged one, is refused and left as it was.
+    let mut other = d.clone();
+    other.paths[0].points[1] = [3.5, 1.5];
+    let muralist_state = muralist::fly::state::State::new(&other, "other.json");
+    muralist_state.save(Path::new(&st)).unwrap();
+    let before = std::fs::read(&st).unwrap();
+    let out = common::run(
+        fly,
+        &[
+            &p,
+            "--connect",
+            "udpout:127.0.0.1:9",
+            "--yes",
+            "--resume",
+            "--state",
+            &st,
+        ],
+        b"",
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        common::stderr(&out).contains("another plan"),
+        "{}",
+        common::stderr(&out)
+    );
+    let out = common::run(
+        fly,
+        &[&p, "--connect", "udpout:127.0.0.1:9", "--yes", "--state", &st],
+        b"",
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        common::stderr(&out).contains("--resume"),
+        "{}",
+        common::stderr(&out)
+    );
+    assert_eq!(std::fs::read(&st).unwrap(), before);
+    std::fs::write(&st, &before[..before.len() / 2]).unwrap();
+    let out = common::run(
+        fly,
+        &[
+            &p,
+            "--connect",
+            "udpout:127.0.0.1:9",
+            "--yes",
+            "--resume",
+            "--state",
+            &st,
+        ],
+        b"",
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        common::stderr(&out).contains("damaged"),
+        "{}",
+        common::stderr(&out)
+    );
+}
