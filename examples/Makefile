@@ -8,9 +8,14 @@ OUT ?= $(abspath $(CURDIR)/../out)
 SECTIONS := harbour/left harbour/right
 export BIN
 
-.PHONY: demo sections $(SECTIONS) fly clean
+.PHONY: demo sections $(SECTIONS) fly fly-demo clean
 
-demo: sections $(OUT)/harbour/proof.png
+demo: sections $(OUT)/harbour/proof.png fly-demo
+
+# The demo flight: the left section's first flight flown by fly in the simulator at 10x; the
+# painted wall, paint log, state, flight log and score land in out/harbour/left/flown-1/.
+fly-demo: harbour/left
+	$(MAKE) -C harbour/left OUT=$(OUT)/harbour/left sim-fly FLIGHT=1
 
 sections: $(SECTIONS)
 

@@ -34,7 +34,7 @@ SPRAY_ARGS ?= --flight-minutes 10 --reserve-minutes 1.5 --can-grams 300 --latenc
 ERASE_ARGS ?= --margin 0.03
 PREVIEW_ARGS ?= --px-per-m 100
 
-.PHONY: all plan preview patch repaint fly clean
+.PHONY: all plan preview patch repaint fly sim-fly clean
 .DELETE_ON_ERROR:
 
 all: $(OUT)/plan.json $(OUT)/summary.json $(OUT)/preview.png $(OUT)/patch-plan.json $(OUT)/repaint-plan.json
@@ -107,6 +107,26 @@ fly: $(OUT)/$(PLAN)
 	else \
 	  echo "fly is not built yet: $< is ready; its flights are in its \`flights\`$(if $(wildcard $(SUMMARY)), and in $(SUMMARY))"; \
 	fi
+
+# Flying flight FLIGHT of the plan in the simulator, SPEEDUP times faster than real time (the
+# autopilot booted, the can of the flight's colour): the painted wall (wall.png), the paint log,
+# fly's state file and MCAP flight log, and score's table (score.json, the table on stderr), in
+# $(OUT)/flown-FLIGHT/.
+FLIGHT ?= 1
+SPEEDUP ?= 10
+SIM_PORT ?= 14571
+FLOWN = $(OUT)/flown-$(FLIGHT)
+sim-fly: $(OUT)/$(PLAN) $(BIN)/fly $(BIN)/sim $(BIN)/score
+	rm -rf $(FLOWN) && mkdir -p $(FLOWN)
+	eval "$$(python3 $(HERE)flight_info.py $< $(FLIGHT))"; \
+	$(BIN)/sim --listen udpin:127.0.0.1:$(SIM_PORT) --uptime 60 --speedup $(SPEEDUP) --duration 7200 \
+	  --start $$START --color $$COLOUR --plan $< --wall-png $(FLOWN)/wall.png --px-per-m 100 \
+	  --paint-log $(FLOWN)/paint.jsonl --summary-json $(FLOWN)/sim-summary.json --exit-on-disarm \
+	  2> $(FLOWN)/sim.log & sim=$$!; \
+	$(BIN)/fly $< --connect udpout:127.0.0.1:$(SIM_PORT) --flight $(FLIGHT) --yes \
+	  --state $(FLOWN)/state.json --log $(FLOWN)/flight.mcap $(FLY_ARGS) || { kill $$sim; exit 1; }; \
+	wait $$sim; \
+	$(BIN)/score $< --paint-log $(FLOWN)/paint.jsonl -o $(FLOWN)/score.json
 
 clean:
 	rm -rf $(OUT)

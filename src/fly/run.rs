@@ -330,7 +330,6 @@ pub mod testing {
     /// The simulator configured as the fly tests use it: calm, on the ground at (2, 0, 2).
     pub fn sim_config() -> Config {
         Config {
-            ekf_settle: 1.0,
             start: [2.0, 0.0, 2.0],
             color: Color([0xd0, 0x30, 0x20]),
             ..Config::default()
@@ -359,7 +358,7 @@ mod tests {
     fn a_lock_step_flight_paints_a_line() {
         let doc = plan(vec![path("h", vec![[1.0, 1.5], [3.0, 1.5]], 0.5, 0.15)]);
         let mut h = harness(doc.clone(), sim_config(), Options::default());
-        let out = h.run(200.0, |_| {});
+        let out = h.run(300.0, |_| {});
         for (t, _, s) in &h.said {
             eprintln!("{t:7.2} {s}");
         }
@@ -402,15 +401,22 @@ mod lockstep_tests {
         let cfg = Config {
             valve_latency: (0.15, 0.15),
             paint_rate: 500.0,
-            faults: vec![Fault {
-                kind: FaultKind::PositionLoss,
-                at: 19.0,
-                duration: 1.5,
-            }],
             ..sim_config()
         };
+        // A dry run (lock-step is deterministic) says when paint starts; the fault comes 2 s in.
+        let mut dry = harness(doc.clone(), cfg.clone(), Options::default());
+        dry.run(400.0, |_| {});
+        let t0 = dry.sim.paint_log().first().expect("the dry run paints").t;
+        let cfg = Config {
+            faults: vec![Fault {
+                kind: FaultKind::PositionLoss,
+                at: t0 + 2.0,
+                duration: 1.5,
+            }],
+            ..cfg
+        };
         let mut h = harness(doc.clone(), cfg, Options::default());
-        let out = h.run(300.0, |_| {});
+        let out = h.run(400.0, |_| {});
         assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
         let b = bursts(&line, h.sim.paint_log());
         assert_eq!(b.len(), 2, "interrupted once: {b:?}");

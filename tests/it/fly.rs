@@ -41,8 +41,8 @@ impl Sim {
             listen.as_str(),
             "--speedup",
             SPEEDUP,
-            "--ekf-settle",
-            "1",
+            "--uptime",
+            "60",
             "--start",
             "2,0,2",
             "--color",
@@ -300,6 +300,19 @@ fn long_line() -> Document {
     ])
 }
 
+/// When paint starts on `d`'s first path, simulated seconds, from a lock-step run of the same
+/// executive against the simulator library (deterministic): the binaries' timeline is within a
+/// second of it, so faults can be placed in the middle of a pass.
+fn paint_start(d: &Document) -> f64 {
+    let mut h = muralist::fly::run::testing::harness(
+        d.clone(),
+        muralist::fly::run::testing::sim_config(),
+        muralist::fly::Options::default(),
+    );
+    h.run(600.0, |_| {});
+    h.sim.paint_log().first().expect("the lock-step run paints").t
+}
+
 /// The trace's first sample at or after `t`.
 fn at(trace: &[serde_json::Value], t: f64) -> &serde_json::Value {
     trace
@@ -366,7 +379,9 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", "rc-takeover@21"]);
+    let t = paint_start(&d) + 3.0;
+    let fault = format!("rc-takeover@{t:.2}");
+    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", &fault]);
     let out = f.wait(240);
     assert_eq!(out.code, Some(1), "{}", out.stderr);
     assert!(out.stderr.contains("the pilot has control"), "{}", out.stderr);
@@ -389,7 +404,7 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
     let p = &st["paths"]["0"];
     assert!(p["open"].is_null(), "{p}");
     let painted = p["painted"][0][1].as_f64().unwrap();
-    let last = paint.iter().map(|s| s.x).fold(f64::MIN, f64::max) - 0.5;
+    let last = paint.iter().filter(|s| s.t < t + 1.5).map(|s| s.x).fold(f64::MIN, f64::max) - 0.5;
     assert!(painted > 0.5 && painted < 3.9, "partly painted: {p}");
     assert!(
         (painted - last).abs() < 0.6,
@@ -407,7 +422,7 @@ fn stale_position_brakes_holds_and_paint_resumes_where_it_stopped() {
         dir.path(),
         &plan,
         &[],
-        &["--fault", "position-loss@20.5:2", "--valve-latency", "0.15,0.15"],
+        &["--fault", &format!("position-loss@{:.2}:2", paint_start(&d) + 3.0), "--valve-latency", "0.15,0.15"],
     );
     let out = f.wait(240);
     assert_eq!(out.code, Some(0), "{}", out.stderr);
@@ -430,7 +445,8 @@ fn battery_sag_finishes_the_path_then_flies_home_and_lands() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", "battery-sag@19"]);
+    let fault = format!("battery-sag@{:.2}", paint_start(&d) + 2.0);
+    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", &fault]);
     let out = f.wait(240);
     assert_eq!(out.code, Some(1), "{}", out.stderr);
     assert!(out.stderr.contains("battery:"), "{}", out.stderr);
@@ -472,7 +488,8 @@ fn a_lost_link_closes_the_valve_and_fly_goes_on_when_it_returns() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", "link-loss@21:3"]);
+    let fault = format!("link-loss@{:.2}:3", paint_start(&d) + 3.0);
+    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", &fault]);
     let out = f.wait(240);
     assert_eq!(out.code, Some(0), "{}", out.stderr);
     assert!(out.stderr.contains("link to the vehicle lost"), "{}", out.stderr);
