@@ -404,7 +404,12 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
     let p = &st["paths"]["0"];
     assert!(p["open"].is_null(), "{p}");
     let painted = p["painted"][0][1].as_f64().unwrap();
-    let last = paint.iter().filter(|s| s.t < t + 1.5).map(|s| s.x).fold(f64::MIN, f64::max) - 0.5;
+    let last = paint
+        .iter()
+        .filter(|s| s.t < t + 1.5)
+        .map(|s| s.x)
+        .fold(f64::MIN, f64::max)
+        - 0.5;
     assert!(painted > 0.5 && painted < 3.9, "partly painted: {p}");
     assert!(
         (painted - last).abs() < 0.6,
@@ -422,7 +427,12 @@ fn stale_position_brakes_holds_and_paint_resumes_where_it_stopped() {
         dir.path(),
         &plan,
         &[],
-        &["--fault", &format!("position-loss@{:.2}:2", paint_start(&d) + 3.0), "--valve-latency", "0.15,0.15"],
+        &[
+            "--fault",
+            &format!("position-loss@{:.2}:2", paint_start(&d) + 3.0),
+            "--valve-latency",
+            "0.15,0.15",
+        ],
     );
     let out = f.wait(240);
     assert_eq!(out.code, Some(0), "{}", out.stderr);
