@@ -264,6 +264,10 @@ struct Mark {
     end: bool,
     s_hint: f64,
     planned: Option<f64>,
+    /// The end of a burst the link lost: the drone flew on out of fly's sight along its last
+    /// velocity setpoint. (Arc length on the line when the link was lost, vehicle time the link
+    /// came back: the position used must be newer.)
+    unseen: Option<(f64, f64)>,
 }
 
 /// A measured start or end of paint this close to the planned one is taken as planned: the
@@ -324,6 +328,8 @@ pub struct Executive {
     warned: BTreeMap<&'static str, f64>,
     last_tick: f64,
     texts_seen: Vec<String>,
+    failsafe_text: Option<(f64, String)>,
+    under_floor_since: Option<f64>,
     ending: Option<String>,
     abort_after_land: bool,
     started: Option<f64>,
@@ -343,12 +349,12 @@ const STREAMS: [(u32, f32); 11] = [
     (32, 20_000.0),   // LOCAL_POSITION_NED 50 Hz
     (30, 20_000.0),   // ATTITUDE 50 Hz
     (132, 100_000.0), // DISTANCE_SENSOR 10 Hz
-    (1, 200_000.0),   // SYS_STATUS 5 Hz
+    (1, 100_000.0),   // SYS_STATUS 10 Hz (position health: a dropout is seen fast)
     (147, 500_000.0), // BATTERY_STATUS 2 Hz
     (65, 200_000.0),  // RC_CHANNELS 5 Hz
     (36, 200_000.0),  // SERVO_OUTPUT_RAW 5 Hz
     (245, 500_000.0), // EXTENDED_SYS_STATE 2 Hz
-    (193, 500_000.0), // EKF_STATUS_REPORT 2 Hz
+    (193, 100_000.0), // EKF_STATUS_REPORT 10 Hz
     (2, 1_000_000.0), // SYSTEM_TIME 1 Hz
     (253, 0.0),       // STATUSTEXT: default (on)
 ];
@@ -403,6 +409,8 @@ impl Executive {
             warned: BTreeMap::new(),
             last_tick: f64::NEG_INFINITY,
             texts_seen: Vec::new(),
+            failsafe_text: None,
+            under_floor_since: None,
             ending: None,
             abort_after_land: false,
             started: None,
@@ -529,6 +537,7 @@ impl Executive {
                 end: true,
                 s_hint,
                 planned,
+                unseen: None,
             });
             self.count_paint(now + lat);
         }
@@ -582,9 +591,23 @@ impl Executive {
     }
 
     fn resolve_marks(&mut self, now: f64) {
-        let due: Vec<Mark> = self.marks.iter().copied().filter(|m| m.at <= now).collect();
-        self.marks.retain(|m| m.at > now);
+        // A burst's end after a lost link waits for a position taken after the link came back.
+        let fresh_after = |m: &Mark| {
+            m.unseen
+                .is_none_or(|(_, back)| self.src.position().is_some_and(|f| f.t > back))
+        };
+        let due: Vec<Mark> = self
+            .marks
+            .iter()
+            .copied()
+            .filter(|m| m.at <= now && fresh_after(m))
+            .collect();
+        self.marks.retain(|m| m.at > now || !fresh_after(m));
         for m in due {
+            if m.unseen.is_some() {
+                self.resolve_unseen(now, m.path);
+                continue;
+            }
             let u = self.painted_u(now, m.path, m.s_hint).map(|u| match m.planned {
                 Some(p) if (u.0 - p).abs() < SNAP => p,
                 _ => u.0,
@@ -613,6 +636,24 @@ impl Executive {
         }
     }
 
+    /// Records the end of a burst whose valve closed while the link was down.
+    fn resolve_unseen(&mut self, now: f64, path: usize) {
+        let Some(open) = self.state.path_mut(&self.doc, path).open else {
+            return;
+        };
+        let (from, to, how) = self.record_unseen(now, path, open);
+        let id = self.doc.paths[path].id.clone();
+        self.effects.push(Effect::Log(
+            "/fly/valve",
+            json!({"event": "paint stopped", "path": path, "id": id, "from": from, "to": to, "unseen": true}),
+        ));
+        self.say(
+            Level::Warning,
+            format!("path {id}: paint went on while the link was down; painted {from:.3}..{to:.3} m recorded{how}"),
+        );
+        self.save();
+    }
+
     fn valve_watch(&mut self, now: f64) {
         if let Some((at, open)) = self.valve_due
             && now >= at - 1e-6
@@ -635,6 +676,7 @@ impl Executive {
                         end: false,
                         s_hint,
                         planned: Some(from),
+                        unseen: None,
                     });
                     self.save();
                 }
@@ -700,9 +742,13 @@ impl Executive {
                         "/fly/statustext",
                         json!({"severity": format!("{sev:?}"), "text": text}),
                     ));
+                    let failsafe = text.contains("ailsafe") || text.starts_with("Battery");
+                    if failsafe {
+                        self.failsafe_text = Some((now, text.clone()));
+                    }
                     if text.starts_with("PreArm:")
                         || text.starts_with("Arm:")
-                        || text.contains("ailsafe")
+                        || failsafe
                         || text.starts_with("Crash")
                         || text.contains("EKF")
                     {
@@ -776,20 +822,17 @@ impl Executive {
         };
         // A mode fly asked for shows in the heartbeat 0.4-0.8 s later (flight.md).
         if mode != expected && now - self.mode_sent > 2.5 {
-            let why = self
-                .texts_seen
-                .iter()
-                .rev()
-                .find(|t| t.contains("ailsafe") || t.contains("EKF") || t.contains("Battery"))
-                .map(|t| format!(" (autopilot: {t})"))
-                .unwrap_or_default();
-            self.takeover(
-                now,
-                format!(
-                    "the mode changed to {} by someone else than fly{why}: the pilot has control",
+            let why = match self.failsafe_text.clone().filter(|f| now - f.0 < 3.0) {
+                Some((_, text)) => format!(
+                    "the autopilot's failsafe changed the mode to {} (autopilot: {text}): fly does not fight it",
                     copter::name(mode)
                 ),
-            );
+                None => format!(
+                    "the mode changed to {} by someone else than fly: the pilot has control",
+                    copter::name(mode)
+                ),
+            };
+            self.takeover(now, why);
         }
     }
 
@@ -830,10 +873,11 @@ impl Executive {
             return;
         }
         self.close_now(now);
-        // Record the paint at once: fly stops here.
+        // Record the paint at once, fly stops here: where the spray point will be when the
+        // valve has closed, carried forward from the measured position and velocity.
         let marks = std::mem::take(&mut self.marks);
         for m in marks {
-            let u = self.painted_u(now, m.path, m.s_hint).map(|u| u.0);
+            let u = self.painted_u(m.at.max(now), m.path, m.s_hint).map(|u| u.0);
             let st = self.state.path_mut(&self.doc, m.path);
             if m.end
                 && let Some(open) = st.open.take()
@@ -908,6 +952,15 @@ impl Executive {
         }
         let dt = now - self.last_tick;
         self.last_tick = now;
+        if !(-1e-3..=1.0).contains(&dt) {
+            // The clock jumped: the first vehicle stamps replace the runner's wall clock (a
+            // vehicle that still streams from an earlier connection sends them before its
+            // heartbeat), or the vehicle rebooted. Waits restart on the new clock.
+            if self.phase == Phase::WaitHeartbeat {
+                self.started = Some(now);
+            }
+            self.next_hb = self.next_hb.min(now);
+        }
         if now >= self.next_hb {
             self.next_hb = now + 1.0;
             self.send(gcs_heartbeat());
@@ -1285,41 +1338,61 @@ impl Executive {
             .filter(|(i, _)| self.lines.contains_key(i))
             .collect();
         for (i, o) in open {
-            let line = self.lines[&i].clone();
-            let s_prog = line.paint_start + o.progress;
             // The drone flew on along its last setpoint for GUID_TIMEOUT (3 s) before stopping.
-            let here = self.painted_u_within(now, i, s_prog, 5.0);
-            let st = self.state.path_mut(&self.doc, i);
-            let id = st.id.clone();
-            let text = match here {
-                Some((u, s, lateral))
-                    if line.bulge(s_prog, s) < 0.005
-                        && lateral.abs() < self.opts.max_cross_track
-                        && u + 0.01 >= o.progress =>
-                {
-                    st.painted.add(o.from, u.max(o.progress));
-                    format!(
-                        "path {id}: the last run ended with the valve open; painted {:.3}..{:.3} m recorded (the drone is on the path)",
-                        o.from,
-                        u.max(o.progress)
-                    )
-                }
-                other => {
-                    st.painted.add(o.from, o.progress);
-                    if let Some((u, _, _)) = other
-                        && u > o.progress
-                    {
-                        st.suspect.push([o.progress, u]);
-                    }
-                    format!(
-                        "path {id}: the last run ended with the valve open; painted {:.3}..{:.3} m recorded, beyond it suspect",
-                        o.from, o.progress
-                    )
-                }
-            };
-            st.open = None;
-            self.say(Level::Warning, text);
+            let (from, to, how) = self.record_unseen(now, i, o);
+            let id = self.doc.paths[i].id.clone();
+            self.say(
+                Level::Warning,
+                format!(
+                    "path {id}: the last run ended with the valve open; painted {from:.3}..{to:.3} m recorded{how}"
+                ),
+            );
             self.save();
+        }
+    }
+
+    /// Records a burst whose end fly did not see (the valve closed while the link was down, or
+    /// fly was killed with it open): the drone flew on along its last velocity setpoint, in a
+    /// straight line, so the paint went from the last point seen to where the spray point is
+    /// now. If that stays within half the line's width of the path, the stretch is painted; within
+    /// the width, it is painted and marked `suspect` (to look at); further off (a bend, a drift),
+    /// the paint missed the path: the path is recorded up to the last point seen, so the rest is
+    /// painted again, and the stray stretch is marked suspect. Returns the interval recorded
+    /// and how it was judged.
+    fn record_unseen(&mut self, now: f64, path: usize, open: Open) -> (f64, f64, String) {
+        let line = self.lines[&path].clone();
+        let s_seen = line.paint_start + open.progress;
+        let here = self.painted_u_within(now, path, s_seen, 5.0);
+        let width = self.doc.paths[path].width.max(0.004);
+        let st = self.state.path_mut(&self.doc, path);
+        st.open = None;
+        let Some((u, s, lateral)) = here.filter(|h| h.0 > open.progress) else {
+            st.painted.add(open.from, open.progress);
+            return (open.from, open.progress, String::new());
+        };
+        let off = line.bulge(s_seen, s) + lateral.abs();
+        let cm = off * 100.0;
+        if off <= width / 2.0 {
+            st.painted.add(open.from, u);
+            (open.from, u, format!(" (the paint stayed on the path, {cm:.1} cm off at most)"))
+        } else if off <= width {
+            st.painted.add(open.from, u);
+            st.suspect.push([open.progress, u]);
+            (
+                open.from,
+                u,
+                format!(" ({:.3}..{u:.3} m up to {cm:.1} cm off the path: marked suspect)", open.progress),
+            )
+        } else {
+            st.painted.add(open.from, open.progress);
+            st.suspect.push([open.progress, u]);
+            (
+                open.from,
+                open.progress,
+                format!(
+                    "; the paint beyond went {cm:.1} cm off the path: that stretch is painted again, the stray paint marked suspect"
+                ),
+            )
         }
     }
 
@@ -1612,7 +1685,37 @@ impl Executive {
         }
     }
 
+    /// The battery under the floor now (not projected: the autopilot's own low-battery
+    /// failsafe follows within its BATT_LOW_TIMER): the valve closes at once, the painted part
+    /// is kept for a later flight, and fly flies home and lands.
+    fn battery_floor(&mut self, now: f64) {
+        let Some((t, b)) = self.tel.battery else {
+            return;
+        };
+        let cell = self.energy.cell(&b);
+        if cell >= self.opts.battery.min_cell || now - t > 1.0 {
+            self.under_floor_since = None;
+            return;
+        }
+        let since = *self.under_floor_since.get_or_insert(now);
+        if now - since < 1.0 || self.ending.is_some() {
+            return;
+        }
+        let why = format!(
+            "battery: {cell:.2} V a cell under load, under the floor of {:.2} V",
+            self.opts.battery.min_cell
+        );
+        self.say(
+            Level::Warning,
+            format!("{why}: closing the valve, flying home to land"),
+        );
+        self.interrupt_pass(now, &why, false);
+        self.abort_after_land = true;
+        self.go_home(now, why);
+    }
+
     fn fly(&mut self, now: f64) {
+        self.battery_floor(now);
         // Stale data: valve off, brake and hold; go on when fresh, land after a timeout.
         if let Some(why) = self.stale(now) {
             match self.hold {
@@ -2243,37 +2346,24 @@ impl Executive {
         if !self.in_air() {
             return;
         }
-        // Where did the paint stop? The drone went on along its last velocity for up to
-        // GUID_TIMEOUT: on a straight stretch the paint followed the path.
+        // Where did the paint stop? The drone went on along its last velocity setpoint for up
+        // to GUID_TIMEOUT with the valve open: judged from the first position after the valve
+        // off has taken effect (resolve_unseen).
         if let Some((path, s_last)) = lost.burst {
             self.valve_path = None;
             let lat = self.doc.paths[path]
                 .spray
                 .as_ref()
                 .map_or(0.15, |s| s.close_latency());
-            self.route.clear();
-            let line = self.lines[&path].clone();
-            let back = self.painted_u_within(now, path, s_last, 5.0);
-            let st = self.state.path_mut(&self.doc, path);
-            if let (Some(open), Some((u_back, s_back, lateral))) = (st.open, back) {
-                let straight =
-                    line.bulge(s_last, s_back) < 0.005 && lateral.abs() < self.opts.max_cross_track;
-                if straight {
-                    self.marks.push(Mark {
-                        at: now + lat,
-                        path,
-                        end: true,
-                        s_hint: s_back,
-                        planned: None,
-                    });
-                } else {
-                    st.painted.add(open.from, open.progress);
-                    st.suspect.push([open.progress, u_back.max(open.progress)]);
-                    st.open = None;
-                }
-            }
-            let st = self.state.path_mut(&self.doc, path);
-            st.retries += 1;
+            self.marks.push(Mark {
+                at: now + lat,
+                path,
+                end: true,
+                s_hint: s_last,
+                planned: None,
+                unseen: Some((s_last, now)),
+            });
+            self.state.path_mut(&self.doc, path).retries += 1;
             self.count_paint(now + lat);
             self.save();
         }

@@ -336,16 +336,23 @@ pub mod testing {
         }
     }
 
-    /// A lock-step harness flying every path of `doc`.
+    /// A lock-step harness flying every path of `doc`, connecting as the autopilot powers up
+    /// (fly waits out its 45 s boot).
     pub fn harness(doc: Document, cfg: Config, opts: Options) -> LockStep {
+        harness_booted(doc, cfg, opts, 0.0)
+    }
+
+    /// As [`harness`], connecting `uptime` simulated seconds after the autopilot powered up,
+    /// as `sim --uptime` does (the binary tests use 60: booted and armable).
+    pub fn harness_booted(doc: Document, cfg: Config, opts: Options, uptime: f64) -> LockStep {
         let picked: Vec<usize> = (0..doc.paths.len()).collect();
         let state = State::new(&doc, "test");
         let src = AutopilotPose::new(opts.frame, WallDistance::Sensor, opts.lidar_latency);
         let opts = Options { yes: true, ..opts };
-        LockStep::new(
-            Sim::new(cfg),
-            Executive::new(opts, doc, picked, state, Box::new(src)),
-        )
+        let mut sim = Sim::new(cfg);
+        sim.run_until(uptime);
+        sim.take_outbox();
+        LockStep::new(sim, Executive::new(opts, doc, picked, state, Box::new(src)))
     }
 }
 

@@ -214,9 +214,12 @@ impl Telemetry {
             }
             MavMessage::SYS_STATUS(s) => {
                 use dialect::MavSysStatusSensor as S;
+                // The position sensors, and the AHRS (ArduPilot clears it when the EKF is not
+                // healthy, e.g. dead-reckoning through a positioning dropout).
                 let pos = S::MAV_SYS_STATUS_SENSOR_GPS
                     | S::MAV_SYS_STATUS_SENSOR_VISION_POSITION
-                    | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION;
+                    | S::MAV_SYS_STATUS_SENSOR_LASER_POSITION
+                    | S::MAV_SYS_STATUS_AHRS;
                 let watched = s.onboard_control_sensors_present & s.onboard_control_sensors_enabled & pos;
                 let unhealthy = !(watched & !s.onboard_control_sensors_health).is_empty();
                 let prearm = s

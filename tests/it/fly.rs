@@ -183,12 +183,12 @@ fn fly(dir: &Path, sim: &Sim, plan: &Path, extra: &[&str], timeout_s: u64) -> Fl
     spawn_fly(dir, &sim.url(), plan, extra).wait(timeout_s)
 }
 
-/// fly started first, then sim on the port fly talks to: the fault times of sim are then
-/// within a second of fly's own timeline.
-fn fly_then_sim(dir: &Path, plan: &Path, fly_extra: &[&str], sim_extra: &[&str]) -> (FlyChild, Sim) {
-    let port = free_port();
-    let f = spawn_fly(dir, &format!("udpout:127.0.0.1:{port}"), plan, fly_extra);
-    let s = Sim::start_on(dir, port, sim_extra);
+/// sim started first (booted: `--uptime 60`), then fly: fly's first heartbeat reaches sim at
+/// once, so the binaries' timeline is the lock-step dry run's ([`dry_run`]) within the
+/// process start-up.
+fn sim_then_fly(dir: &Path, plan: &Path, fly_extra: &[&str], sim_extra: &[&str]) -> (FlyChild, Sim) {
+    let s = Sim::start(dir, sim_extra);
+    let f = spawn_fly(dir, &s.url(), plan, fly_extra);
     (f, s)
 }
 
@@ -301,16 +301,28 @@ fn long_line() -> Document {
 }
 
 /// When paint starts on `d`'s first path, simulated seconds, from a lock-step run of the same
-/// executive against the simulator library (deterministic): the binaries' timeline is within a
-/// second of it, so faults can be placed in the middle of a pass.
+/// executive against the simulator library, booted as the binary tests boot it (`--uptime 60`)
+/// and with the same seed: the binaries' timeline is within a second of it, so faults can be
+/// placed in the middle of a pass. [`check_timeline`] verifies that after the run.
 fn paint_start(d: &Document) -> f64 {
-    let mut h = muralist::fly::run::testing::harness(
+    let mut h = muralist::fly::run::testing::harness_booted(
         d.clone(),
         muralist::fly::run::testing::sim_config(),
         muralist::fly::Options::default(),
+        60.0,
     );
     h.run(600.0, |_| {});
     h.sim.paint_log().first().expect("the lock-step run paints").t
+}
+
+/// The binaries started painting when the dry run said (so the fault came where it was meant
+/// to): a failure here is the harness's timeline, not fly.
+fn check_timeline(paint: &[PaintSample], expected: f64) {
+    let t = paint.first().expect("the binaries painted").t;
+    assert!(
+        (t - expected).abs() < 1.5,
+        "paint started at {t:.2} s, the lock-step dry run at {expected:.2} s: the fault was misplaced"
+    );
 }
 
 /// The trace's first sample at or after `t`.
@@ -379,24 +391,26 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let t = paint_start(&d) + 3.0;
+    let start = paint_start(&d);
+    let t = start + 3.0;
     let fault = format!("rc-takeover@{t:.2}");
-    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", &fault]);
+    let (f, sim) = sim_then_fly(dir.path(), &plan, &[], &["--fault", &fault]);
     let out = f.wait(240);
     assert_eq!(out.code, Some(1), "{}", out.stderr);
     assert!(out.stderr.contains("the pilot has control"), "{}", out.stderr);
     let (paint, trace) = sim.finish();
-    // Painting when the pilot took over; the valve was released within a heartbeat (1 s) and
-    // the close latency.
+    check_timeline(&paint, start);
+    // Painting when the pilot took over; the valve released within a heartbeat (1 s) or an
+    // RC_CHANNELS (0.2 s), plus the valve's latency (at most 0.2 s) and a trace sample.
     assert!(
-        at(&trace, 20.9)["valve"].as_bool().unwrap(),
+        at(&trace, t - 0.1)["valve"].as_bool().unwrap(),
         "painting at the takeover"
     );
-    assert!(!at(&trace, 22.4)["valve"].as_bool().unwrap(), "valve released");
+    assert!(!at(&trace, t + 1.3)["valve"].as_bool().unwrap(), "valve released");
     assert!(
         trace
             .iter()
-            .filter(|s| s["t"].as_f64().unwrap() > 21.1)
+            .filter(|s| s["t"].as_f64().unwrap() > t + 0.1)
             .all(|s| s["mode"] == "LOITER"),
         "never fights the pilot"
     );
@@ -404,16 +418,12 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
     let p = &st["paths"]["0"];
     assert!(p["open"].is_null(), "{p}");
     let painted = p["painted"][0][1].as_f64().unwrap();
-    let last = paint
-        .iter()
-        .filter(|s| s.t < t + 1.5)
-        .map(|s| s.x)
-        .fold(f64::MIN, f64::max)
-        - 0.5;
-    assert!(painted > 0.5 && painted < 3.9, "partly painted: {p}");
+    // What the wall shows of the first path (x from 0.5).
+    let last = paint.iter().map(|s| s.x).fold(f64::MIN, f64::max) - 0.5;
+    assert!(painted > 1.0 && painted < 3.0, "partly painted: {p}");
     assert!(
-        (painted - last).abs() < 0.6,
-        "the state ({painted}) records about what was painted ({last})"
+        (painted - last).abs() < 0.05,
+        "the state ({painted:.3} m) records what was painted ({last:.3} m)"
     );
     assert!(st["paths"].get("1").is_none());
 }
@@ -423,16 +433,13 @@ fn stale_position_brakes_holds_and_paint_resumes_where_it_stopped() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let (f, sim) = fly_then_sim(
+    let start = paint_start(&d);
+    let t = start + 3.0;
+    let (f, sim) = sim_then_fly(
         dir.path(),
         &plan,
         &[],
-        &[
-            "--fault",
-            &format!("position-loss@{:.2}:2", paint_start(&d) + 3.0),
-            "--valve-latency",
-            "0.15,0.15",
-        ],
+        &["--fault", &format!("position-loss@{t:.2}:2")],
     );
     let out = f.wait(240);
     assert_eq!(out.code, Some(0), "{}", out.stderr);
@@ -443,31 +450,65 @@ fn stale_position_brakes_holds_and_paint_resumes_where_it_stopped() {
     );
     assert!(out.stderr.contains("fresh again"), "{}", out.stderr);
     let (paint, trace) = sim.finish();
+    check_timeline(&paint, start);
     assert!(last_disarm_at_home(&trace));
+    // The valve closed within the stale limit (0.3 s) and its latency of the dropout.
+    assert!(!at(&trace, t + 0.6)["valve"].as_bool().unwrap(), "valve off");
     let b = bursts(&d, &paint);
     assert!(b[0].len() >= 2, "interrupted and resumed: {:?}", b[0]);
-    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}", b[0]);
+    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}\n{}", b[0], out.stderr);
     assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
+    assert_eq!(b[1].len(), 1, "{:?}", b[1]);
 }
 
 #[test]
-fn battery_sag_finishes_the_path_then_flies_home_and_lands() {
+fn a_battery_sagging_under_the_floor_closes_the_valve_and_fly_lands_at_home() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let fault = format!("battery-sag@{:.2}", paint_start(&d) + 2.0);
-    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", &fault]);
+    let start = paint_start(&d);
+    let t = start + 2.0;
+    let fault = format!("battery-sag@{t:.2}");
+    let (f, sim) = sim_then_fly(dir.path(), &plan, &[], &["--fault", &fault]);
     let out = f.wait(240);
     assert_eq!(out.code, Some(1), "{}", out.stderr);
-    assert!(out.stderr.contains("battery:"), "{}", out.stderr);
+    assert!(out.stderr.contains("under the floor"), "{}", out.stderr);
     let (paint, trace) = sim.finish();
-    assert!(!trace.last().unwrap()["armed"].as_bool().unwrap(), "landed");
-    let b = bursts(&d, &paint);
+    check_timeline(&paint, start);
+    // Home before the autopilot's own failsafe (BATT_LOW_TIMER 10 s under BATT_CRT_VOLT).
+    assert!(last_disarm_at_home(&trace), "{:?}\n{}", trace.last(), out.stderr);
     assert!(
-        covered(&b[0]) > 0.97 * 4.0,
-        "the current path is finished: {:?}",
-        b[0]
+        !at(&trace, t + 2.0)["valve"].as_bool().unwrap(),
+        "the valve closed within 2 s"
     );
+    let b = bursts(&d, &paint);
+    assert_eq!(b[0].len(), 1, "{:?}", b[0]);
+    assert!(b[0][0][1] > 0.8 && b[0][0][1] < 2.5, "partly painted: {:?}", b[0]);
+    assert!(b[1].is_empty(), "the next path is not started: {:?}", b[1]);
+    let st = state(dir.path());
+    let done = st["paths"]["0"]["painted"][0][1].as_f64().unwrap();
+    assert!(
+        (done - b[0][0][1]).abs() < 0.03,
+        "the state records the painted part ({done:.3} m, painted {:.3} m)",
+        b[0][0][1]
+    );
+}
+
+#[test]
+fn a_battery_projected_short_for_the_next_path_finishes_this_one_then_lands_at_home() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = long_line();
+    let plan = write_plan(dir.path(), &d);
+    // A small pack: the loaded voltage falls steadily as it drains.
+    let sim = Sim::start(dir.path(), &["--battery-ah", "0.6"]);
+    let out = fly(dir.path(), &sim, &plan, &[], 240);
+    assert_eq!(out.code, Some(1), "{}", out.stderr);
+    assert!(out.stderr.contains("projected after"), "{}", out.stderr);
+    let (paint, trace) = sim.finish();
+    assert!(last_disarm_at_home(&trace), "{:?}\n{}", trace.last(), out.stderr);
+    let b = bursts(&d, &paint);
+    assert_eq!(b[0].len(), 1, "{:?}", b[0]);
+    assert!(covered(&b[0]) > 0.97 * 4.0, "the path in hand is finished: {:?}", b[0]);
     assert!(b[1].is_empty(), "the next path is not started: {:?}", b[1]);
 }
 
@@ -498,17 +539,25 @@ fn a_lost_link_closes_the_valve_and_fly_goes_on_when_it_returns() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let fault = format!("link-loss@{:.2}:3", paint_start(&d) + 3.0);
-    let (f, sim) = fly_then_sim(dir.path(), &plan, &[], &["--fault", &fault]);
+    let start = paint_start(&d);
+    let t = start + 3.0;
+    let fault = format!("link-loss@{t:.2}:3");
+    let (f, sim) = sim_then_fly(dir.path(), &plan, &[], &["--fault", &fault]);
     let out = f.wait(240);
     assert_eq!(out.code, Some(0), "{}", out.stderr);
     assert!(out.stderr.contains("link to the vehicle lost"), "{}", out.stderr);
     assert!(out.stderr.contains("link back"), "{}", out.stderr);
     let (paint, trace) = sim.finish();
+    check_timeline(&paint, start);
     assert!(last_disarm_at_home(&trace));
+    // The valve off reaches the vehicle as soon as the link returns (plus its latency).
+    assert!(at(&trace, t - 0.1)["valve"].as_bool().unwrap(), "painting at the loss");
+    assert!(!at(&trace, t + 3.5)["valve"].as_bool().unwrap(), "valve off after the link returns");
     let b = bursts(&d, &paint);
-    assert!(covered(&b[0]) > 0.95 * 4.0, "{:?}", b[0]);
-    assert!(covered(&b[1]) > 0.95, "{:?}", b[1]);
+    assert!(b[0].len() >= 2, "interrupted and resumed: {:?}", b[0]);
+    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}\n{}", b[0], out.stderr);
+    assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
+    assert!(covered(&b[1]) > 0.97, "{:?}", b[1]);
 }
 
 #[test]
@@ -614,7 +663,7 @@ fn after_kill_9_mid_path_resume_finishes_with_nothing_painted_twice() {
     assert!(last_disarm_at_home(&trace));
     let b = bursts(&d, &paint);
     assert!(b[0].len() >= 2, "{:?}", b[0]);
-    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}", b[0]);
+    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}\n{}", b[0], out.stderr);
     assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
     assert!(covered(&b[1]) > 0.97, "{:?}", b[1]);
     let st = state(dir.path());
