@@ -30,7 +30,7 @@
 use super::control::{Chaser, Gains, Tracker};
 use super::line::Line;
 use super::safety::{BatteryLimits, Energy, Paint};
-use super::source::{PoseSource, spray_point};
+use super::source::{Fix, PoseSource, spray_point};
 use super::state::{Open, State};
 use super::telemetry::Telemetry;
 use crate::doc::{Cap, Document};
@@ -274,6 +274,9 @@ struct Mark {
 /// measurement (position noise, valve jitter) is not better than that.
 const SNAP: f64 = 0.03;
 
+/// The oldest position the valve is timed from (vehicle seconds).
+const FRESH_FOR_VALVE: f64 = 0.06;
+
 #[derive(Debug, Clone, Copy)]
 struct Hold {
     since: f64,
@@ -330,6 +333,9 @@ pub struct Executive {
     texts_seen: Vec<String>,
     failsafe_text: Option<(f64, String)>,
     under_floor_since: Option<f64>,
+    trail: VecDeque<Fix>,
+    healthy_at: Option<f64>,
+    recover_pending: bool,
     ending: Option<String>,
     abort_after_land: bool,
     started: Option<f64>,
@@ -411,6 +417,9 @@ impl Executive {
             texts_seen: Vec::new(),
             failsafe_text: None,
             under_floor_since: None,
+            trail: VecDeque::new(),
+            healthy_at: None,
+            recover_pending: false,
             ending: None,
             abort_after_land: false,
             started: None,
@@ -562,6 +571,95 @@ impl Executive {
         }
     }
 
+    /// Keeps the last seconds of position fixes and when the autopilot last called its position
+    /// healthy, for [`Executive::trusted_position`].
+    fn note_position(&mut self) {
+        if let Some(f) = self.src.position()
+            && self.trail.back().is_none_or(|b| f.t > b.t)
+        {
+            self.trail.push_back(f);
+            while self.trail.front().is_some_and(|b| f.t - b.t > 3.0) {
+                self.trail.pop_front();
+            }
+        }
+        if self.position_unhealthy().is_none() {
+            self.healthy_at = self.tel.latest_stamp.or(self.trail.back().map(|f| f.t));
+        }
+    }
+
+    /// Why the autopilot says its position is not to be trusted now (SYS_STATUS, EKF report).
+    fn position_unhealthy(&self) -> Option<&'static str> {
+        let now = self.tel.latest_stamp.unwrap_or(f64::NEG_INFINITY);
+        if self.tel.health.is_some_and(|h| h.1.0 && now - h.0 < 1.0) {
+            return Some("position sensor unhealthy (SYS_STATUS)");
+        }
+        if self.tel.ekf_ok.is_some_and(|e| !e.1 && now - e.0 < 2.0) {
+            return Some("EKF position not usable (EKF_STATUS_REPORT)");
+        }
+        None
+    }
+
+    /// The position of the centre of mass at vehicle time `t` as the paint records use it
+    /// (where paint started and stopped, how far it has come): the velocity integrated along the
+    /// last fixes, placed by the mean of the fixes of the quarter second up to `t` (each carried
+    /// by that integral), so a record rests on a dozen fixes instead of one noisy sample, and on
+    /// no fix taken while the autopilot calls its position unhealthy (dead reckoning through a
+    /// positioning dropout drifts with a bias its velocity does not show; over the fraction of
+    /// a second that matters, the valve closing after the dropout was seen, the velocity holds).
+    fn trusted_position(&self, t: f64) -> Option<Wall3> {
+        let fix = self.src.position()?;
+        let trail = &self.trail;
+        if trail.len() < 2 || trail.back().is_some_and(|b| b.t != fix.t) {
+            return Some(fix.at(t));
+        }
+        // The velocity's integral along the trail (trapezoids), from its first fix.
+        let mut integral = Vec::with_capacity(trail.len());
+        let mut acc = [0.0; 3];
+        integral.push(acc);
+        for (a, b) in trail.iter().zip(trail.iter().skip(1)) {
+            let dt = b.t - a.t;
+            for (k, x) in acc.iter_mut().enumerate() {
+                *x += 0.5 * (a.vel[k] + b.vel[k]) * dt;
+            }
+            integral.push(acc);
+        }
+        let integral_at = |t: f64| -> Wall3 {
+            match trail.iter().position(|f| f.t > t) {
+                Some(0) => integral[0],
+                Some(i) => {
+                    let (a, b) = (&trail[i - 1], &trail[i]);
+                    let w = (t - a.t) / (b.t - a.t).max(1e-9);
+                    std::array::from_fn(|k| integral[i - 1][k] + w * (integral[i][k] - integral[i - 1][k]))
+                }
+                None => {
+                    let last = trail.len() - 1;
+                    let dt = (t - trail[last].t).clamp(0.0, 0.2);
+                    std::array::from_fn(|k| integral[last][k] + trail[last].vel[k] * dt)
+                }
+            }
+        };
+        let cutoff = match (self.position_unhealthy(), self.healthy_at) {
+            (Some(_), Some(h)) => h,
+            _ => f64::INFINITY,
+        };
+        let t_ref = t.min(cutoff).min(fix.t);
+        let mut sum = [0.0; 3];
+        let mut n = 0.0;
+        for (f, i) in trail.iter().zip(&integral) {
+            if f.t <= t_ref && f.t >= t_ref - 0.5 {
+                for k in 0..3 {
+                    sum[k] += f.pos[k] - i[k];
+                }
+                n += 1.0;
+            }
+        }
+        if n == 0.0 {
+            return Some(fix.at(t));
+        }
+        let d = integral_at(t);
+        Some(std::array::from_fn(|k| sum[k] / n + d[k]))
+    }
+
     /// The spray point's arc length along `path`'s `points` now, near `s_hint`.
     fn painted_u(&self, now: f64, path: usize, s_hint: f64) -> Option<(f64, f64, f64)> {
         self.painted_u_within(now, path, s_hint, 0.6)
@@ -569,9 +667,9 @@ impl Executive {
 
     /// As [`Executive::painted_u`], searching `window` metres of arc either side of the hint.
     fn painted_u_within(&self, now: f64, path: usize, s_hint: f64, window: f64) -> Option<(f64, f64, f64)> {
-        let fix = self.src.position()?;
+        let pos = self.trusted_position(now)?;
         let att = self.attitude();
-        let p = spray_point(&self.opts.frame, fix.at(now), att, self.opts.nozzle)?;
+        let p = spray_point(&self.opts.frame, pos, att, self.opts.nozzle)?;
         let line = self.lines.get(&path)?;
         let pr = line.project(p, s_hint, window);
         let u = (pr.s - line.paint_start).clamp(0.0, line.painted_len());
@@ -596,22 +694,29 @@ impl Executive {
             m.unseen
                 .is_none_or(|(_, back)| self.src.position().is_some_and(|f| f.t > back))
         };
+        // A record rests on a position measured after the moment it records (or, with none
+        // for half a second, the latest carried forward).
+        let measured = |m: &Mark| now - m.at > 0.5 || self.src.position().is_some_and(|f| f.t >= m.at);
         let due: Vec<Mark> = self
             .marks
             .iter()
             .copied()
-            .filter(|m| m.at <= now && fresh_after(m))
+            .filter(|m| m.at <= now && fresh_after(m) && measured(m))
             .collect();
-        self.marks.retain(|m| m.at > now || !fresh_after(m));
+        self.marks
+            .retain(|m| m.at > now || !fresh_after(m) || !measured(m));
         for m in due {
             if m.unseen.is_some() {
-                self.resolve_unseen(now, m.path);
+                self.resolve_unseen(m.at.min(now), m.path);
                 continue;
             }
-            let u = self.painted_u(now, m.path, m.s_hint).map(|u| match m.planned {
-                Some(p) if (u.0 - p).abs() < SNAP => p,
-                _ => u.0,
-            });
+            // Where the spray point was when the valve's latency had passed.
+            let u = self
+                .painted_u(m.at.min(now), m.path, m.s_hint)
+                .map(|u| match m.planned {
+                    Some(p) if (u.0 - p).abs() < SNAP => p,
+                    _ => u.0,
+                });
             let st = self.state.path_mut(&self.doc, m.path);
             if m.end {
                 if let Some(open) = st.open.take() {
@@ -637,11 +742,11 @@ impl Executive {
     }
 
     /// Records the end of a burst whose valve closed while the link was down.
-    fn resolve_unseen(&mut self, now: f64, path: usize) {
+    fn resolve_unseen(&mut self, at: f64, path: usize) {
         let Some(open) = self.state.path_mut(&self.doc, path).open else {
             return;
         };
-        let (from, to, how) = self.record_unseen(now, path, open);
+        let (from, to, how) = self.record_unseen(at, path, open);
         let id = self.doc.paths[path].id.clone();
         self.effects.push(Effect::Log(
             "/fly/valve",
@@ -649,7 +754,9 @@ impl Executive {
         ));
         self.say(
             Level::Warning,
-            format!("path {id}: paint went on while the link was down; painted {from:.3}..{to:.3} m recorded{how}"),
+            format!(
+                "path {id}: paint went on while the link was down; painted {from:.3}..{to:.3} m recorded{how}"
+            ),
         );
         self.save();
     }
@@ -730,6 +837,7 @@ impl Executive {
         }
         self.tel.update(now, msg);
         self.src.on_message(now, msg, &self.tel);
+        self.note_position();
         if let Some(lost) = self.lost.take() {
             self.link_back(now, lost);
         }
@@ -975,6 +1083,7 @@ impl Executive {
             self.energy.reading(t, b, flying);
         }
         self.resolve_marks(now);
+        self.try_recover(now);
         self.valve_watch(now);
         // Link loss.
         if self.lost.is_none()
@@ -1205,7 +1314,8 @@ impl Executive {
         let Some(fix) = self.src.position() else {
             return;
         };
-        self.recover_open(now);
+        self.recover_pending = true;
+        self.try_recover(now);
         if let Some(home) = self.state_home() {
             self.home = Some(home);
         }
@@ -1327,6 +1437,28 @@ impl Executive {
         }
     }
 
+    /// Records the bursts a previous run left open once the valve release sent at connection
+    /// has taken effect (its close latency) and a position measured after that has come: the
+    /// drone may still be flying on along the dead run's last setpoint (GUID_TIMEOUT), painting.
+    fn try_recover(&mut self, now: f64) {
+        if !self.recover_pending {
+            return;
+        }
+        let lat = self
+            .state
+            .paths
+            .iter()
+            .filter(|(_, p)| p.open.is_some())
+            .filter_map(|(&i, _)| self.doc.paths.get(i)?.spray.as_ref().map(|s| s.close_latency()))
+            .fold(0.0, f64::max);
+        let closed = self.valve_sent + lat;
+        let measured = self.src.position().is_some_and(|f| f.t >= closed);
+        if (now >= closed && measured) || now - closed > 2.0 {
+            self.recover_pending = false;
+            self.recover_open(closed.min(now));
+        }
+    }
+
     /// A burst left open by a run that ended without closing it (`kill -9`, power cut): the
     /// valve was released at connection; record where the paint went.
     fn recover_open(&mut self, now: f64) {
@@ -1359,10 +1491,10 @@ impl Executive {
     /// the paint missed the path: the path is recorded up to the last point seen, so the rest is
     /// painted again, and the stray stretch is marked suspect. Returns the interval recorded
     /// and how it was judged.
-    fn record_unseen(&mut self, now: f64, path: usize, open: Open) -> (f64, f64, String) {
+    fn record_unseen(&mut self, at: f64, path: usize, open: Open) -> (f64, f64, String) {
         let line = self.lines[&path].clone();
         let s_seen = line.paint_start + open.progress;
-        let here = self.painted_u_within(now, path, s_seen, 5.0);
+        let here = self.painted_u_within(at, path, s_seen, 5.0);
         let width = self.doc.paths[path].width.max(0.004);
         let st = self.state.path_mut(&self.doc, path);
         st.open = None;
@@ -1374,14 +1506,21 @@ impl Executive {
         let cm = off * 100.0;
         if off <= width / 2.0 {
             st.painted.add(open.from, u);
-            (open.from, u, format!(" (the paint stayed on the path, {cm:.1} cm off at most)"))
+            (
+                open.from,
+                u,
+                format!(" (the paint stayed on the path, {cm:.1} cm off at most)"),
+            )
         } else if off <= width {
             st.painted.add(open.from, u);
             st.suspect.push([open.progress, u]);
             (
                 open.from,
                 u,
-                format!(" ({:.3}..{u:.3} m up to {cm:.1} cm off the path: marked suspect)", open.progress),
+                format!(
+                    " ({:.3}..{u:.3} m up to {cm:.1} cm off the path: marked suspect)",
+                    open.progress
+                ),
             )
         } else {
             st.painted.add(open.from, open.progress);
@@ -1663,11 +1802,8 @@ impl Executive {
         if now - pos.t > self.opts.stale_after {
             return Some(format!("position stale ({:.1} s old)", now - pos.t));
         }
-        if self.tel.health.is_some_and(|h| h.1.0 && now - h.0 < 1.0) {
-            return Some("position sensor unhealthy (SYS_STATUS)".into());
-        }
-        if self.tel.ekf_ok.is_some_and(|e| !e.1 && now - e.0 < 2.0) {
-            return Some("EKF position not usable (EKF_STATUS_REPORT)".into());
+        if let Some(why) = self.position_unhealthy() {
+            return Some(why.into());
         }
         match self.src.wall() {
             None if self.src.has_wall_sensor() => Some("no wall distance".into()),
@@ -1882,7 +2018,7 @@ impl Executive {
 
     /// Builds the route to paint the first gap of the path at the front of the queue.
     fn next_work(&mut self, now: f64) {
-        if self.ending.is_some() {
+        if self.ending.is_some() || self.recover_pending {
             return;
         }
         let pos = self.src.position().map_or([0.0; 3], |f| f.pos);
@@ -2088,7 +2224,16 @@ impl Executive {
         }
         let v = p.speed;
         let margin = 0.025;
-        if p.chaser.is_some() {
+        // The valve's timing rests on the smoothed position the paint records use (a dozen
+        // fixes, not one noisy sample: 5 mm of noise is 10 ms at 0.5 m/s).
+        let s = self.painted_u(now, p.path, s).map_or(s, |u| u.1);
+        // ...and on a position this fresh (a stream of 50 Hz and the link's delay): timed from
+        // an older one, carried forward, the valve would open or close where the drone was
+        // assumed to be. Without one the decision waits for the next fix (a trigger point
+        // passed meanwhile is a retry).
+        let fresh = now - fix.t <= FRESH_FOR_VALVE;
+        if !fresh {
+        } else if p.chaser.is_some() {
             // The baseline: valve at the plan's trigger points as the measured position passes.
             if !p.opened && s >= p.s_on - v * p.lat_on {
                 p.opened = true;

@@ -522,12 +522,21 @@ mod lockstep_tests {
 
     #[test]
     fn an_interrupted_path_is_finished_from_where_paint_stopped_within_1_cm() {
+        // Seeds 1-12 gave seams of -0.7..8.8 mm when this was written (the position noise,
+        // 5 mm a fix, and the valve trigger's timing); five of them are checked here.
+        for seed in [sim_config().seed, 2, 3, 6, 9] {
+            seam_case(seed);
+        }
+    }
+
+    fn seam_case(seed: u64) {
         let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
         let line = Line::of(&p);
         let doc = plan(vec![p]);
         let cfg = Config {
             valve_latency: (0.15, 0.15),
             paint_rate: 500.0,
+            seed,
             ..sim_config()
         };
         // A dry run (lock-step is deterministic) says when paint starts; the fault comes 2 s in.

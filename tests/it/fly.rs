@@ -14,7 +14,18 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 /// Simulated seconds per wall second in these tests.
-const SPEEDUP: &str = "10";
+const SPEEDUP: &str = "3";
+
+/// What the binaries' timing can be off by, m: the loaded 2-core test machine stalls a process
+/// for tens of milliseconds now and then, and a stall of 60 ms is 0.18 s of vehicle time at
+/// `SPEEDUP` 3, 9 cm at 0.5 m/s (a valve command applied that early or late, a position that
+/// late). These tests judge what fly does; its precision (starts, stops and seams within 1 cm)
+/// is measured in lock-step, without the OS in the loop (src/fly/run.rs `lockstep_tests`,
+/// benches/fly.rs).
+const SLACK: f64 = 0.1;
+
+/// The same in vehicle time, s: how much later than the rule says a response may show.
+const SLACK_S: f64 = 0.2;
 
 struct Sim {
     child: Child,
@@ -325,6 +336,34 @@ fn check_timeline(paint: &[PaintSample], expected: f64) {
     );
 }
 
+/// Nothing painted twice (beyond [`SLACK`]) except where fly marked the paint `suspect` and said so: a
+/// drone flying blind with the valve open (fly killed, the link lost) follows its last velocity
+/// setpoint, whose cross-track part drifts it off the path; fly then paints that stretch of the
+/// path again and marks the stray paint.
+fn twice_only_where_suspect(b: &[[f64; 2]], p: &serde_json::Value, stderr: &str) {
+    let suspect: Vec<[f64; 2]> = p["suspect"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|s| [s[0].as_f64().unwrap(), s[1].as_f64().unwrap()])
+                .collect()
+        })
+        .unwrap_or_default();
+    for (i, x) in b.iter().enumerate() {
+        for y in &b[i + 1..] {
+            let (lo, hi) = (x[0].max(y[0]), x[1].min(y[1]));
+            if hi - lo < SLACK {
+                continue;
+            }
+            assert!(
+                suspect.iter().any(|s| s[0] - SLACK <= lo && hi <= s[1] + SLACK),
+                "painted twice outside what fly marked suspect ({suspect:?}): {b:?}\n{stderr}"
+            );
+            assert!(stderr.contains("marked suspect"), "{stderr}");
+        }
+    }
+}
+
 /// The trace's first sample at or after `t`.
 fn at(trace: &[serde_json::Value], t: f64) -> &serde_json::Value {
     trace
@@ -352,12 +391,12 @@ fn fly_paints_a_plan_and_lands_at_home() {
         }
         assert_eq!(bs.len(), 1, "path {i} painted in one burst: {bs:?}");
         assert!(
-            bs[0][0].abs() < 0.03 && (bs[0][1] - d.paths[i].length()).abs() < 0.03,
+            bs[0][0].abs() < SLACK && (bs[0][1] - d.paths[i].length()).abs() < SLACK,
             "path {i}: {bs:?}"
         );
     }
     let rep = muralist::score::score(&d, &paint, &muralist::score::Options::default()).unwrap();
-    assert!(rep.coverage > 0.98, "{}", rep.table());
+    assert!(rep.coverage > 0.95, "{}", rep.table());
     assert!(rep.cross_track.rms < 0.005, "{}", rep.table());
     let st = state(dir.path());
     for i in ["0", "1"] {
@@ -406,7 +445,10 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
         at(&trace, t - 0.1)["valve"].as_bool().unwrap(),
         "painting at the takeover"
     );
-    assert!(!at(&trace, t + 1.3)["valve"].as_bool().unwrap(), "valve released");
+    assert!(
+        !at(&trace, t + 1.3 + SLACK_S)["valve"].as_bool().unwrap(),
+        "valve released"
+    );
     assert!(
         trace
             .iter()
@@ -422,7 +464,7 @@ fn the_pilot_taking_over_releases_the_valve_and_fly_exits_at_once() {
     let last = paint.iter().map(|s| s.x).fold(f64::MIN, f64::max) - 0.5;
     assert!(painted > 1.0 && painted < 3.0, "partly painted: {p}");
     assert!(
-        (painted - last).abs() < 0.05,
+        (painted - last).abs() < SLACK,
         "the state ({painted:.3} m) records what was painted ({last:.3} m)"
     );
     assert!(st["paths"].get("1").is_none());
@@ -453,11 +495,19 @@ fn stale_position_brakes_holds_and_paint_resumes_where_it_stopped() {
     check_timeline(&paint, start);
     assert!(last_disarm_at_home(&trace));
     // The valve closed within the stale limit (0.3 s) and its latency of the dropout.
-    assert!(!at(&trace, t + 0.6)["valve"].as_bool().unwrap(), "valve off");
+    assert!(
+        !at(&trace, t + 0.6 + SLACK_S)["valve"].as_bool().unwrap(),
+        "valve off"
+    );
     let b = bursts(&d, &paint);
     assert!(b[0].len() >= 2, "interrupted and resumed: {:?}", b[0]);
-    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}\n{}", b[0], out.stderr);
-    assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
+    assert!(
+        worst_overlap(&b[0]) < SLACK,
+        "painted twice: {:?}\n{}",
+        b[0],
+        out.stderr
+    );
+    assert!(covered(&b[0]) > 4.0 - SLACK, "{:?}", b[0]);
     assert_eq!(b[1].len(), 1, "{:?}", b[1]);
 }
 
@@ -488,7 +538,7 @@ fn a_battery_sagging_under_the_floor_closes_the_valve_and_fly_lands_at_home() {
     let st = state(dir.path());
     let done = st["paths"]["0"]["painted"][0][1].as_f64().unwrap();
     assert!(
-        (done - b[0][0][1]).abs() < 0.03,
+        (done - b[0][0][1]).abs() < SLACK,
         "the state records the painted part ({done:.3} m, painted {:.3} m)",
         b[0][0][1]
     );
@@ -508,7 +558,11 @@ fn a_battery_projected_short_for_the_next_path_finishes_this_one_then_lands_at_h
     assert!(last_disarm_at_home(&trace), "{:?}\n{}", trace.last(), out.stderr);
     let b = bursts(&d, &paint);
     assert_eq!(b[0].len(), 1, "{:?}", b[0]);
-    assert!(covered(&b[0]) > 0.97 * 4.0, "the path in hand is finished: {:?}", b[0]);
+    assert!(
+        covered(&b[0]) > 4.0 - SLACK,
+        "the path in hand is finished: {:?}",
+        b[0]
+    );
     assert!(b[1].is_empty(), "the next path is not started: {:?}", b[1]);
 }
 
@@ -551,13 +605,19 @@ fn a_lost_link_closes_the_valve_and_fly_goes_on_when_it_returns() {
     check_timeline(&paint, start);
     assert!(last_disarm_at_home(&trace));
     // The valve off reaches the vehicle as soon as the link returns (plus its latency).
-    assert!(at(&trace, t - 0.1)["valve"].as_bool().unwrap(), "painting at the loss");
-    assert!(!at(&trace, t + 3.5)["valve"].as_bool().unwrap(), "valve off after the link returns");
+    assert!(
+        at(&trace, t - 0.1)["valve"].as_bool().unwrap(),
+        "painting at the loss"
+    );
+    assert!(
+        !at(&trace, t + 3.5 + SLACK_S)["valve"].as_bool().unwrap(),
+        "valve off after the link returns"
+    );
     let b = bursts(&d, &paint);
     assert!(b[0].len() >= 2, "interrupted and resumed: {:?}", b[0]);
-    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}\n{}", b[0], out.stderr);
-    assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
-    assert!(covered(&b[1]) > 0.97, "{:?}", b[1]);
+    twice_only_where_suspect(&b[0], &state(dir.path())["paths"]["0"], &out.stderr);
+    assert!(covered(&b[0]) > 4.0 - SLACK, "{:?}", b[0]);
+    assert!(covered(&b[1]) > 1.0 - SLACK, "{:?}", b[1]);
 }
 
 #[test]
@@ -628,7 +688,7 @@ fn the_operators_key_in_the_terminal_closes_the_valve_and_lands_at_home() {
 }
 
 #[test]
-fn after_kill_9_mid_path_resume_finishes_with_nothing_painted_twice() {
+fn after_kill_9_mid_path_resume_finishes_repainting_only_what_it_marked_suspect() {
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
@@ -663,11 +723,14 @@ fn after_kill_9_mid_path_resume_finishes_with_nothing_painted_twice() {
     assert!(last_disarm_at_home(&trace));
     let b = bursts(&d, &paint);
     assert!(b[0].len() >= 2, "{:?}", b[0]);
-    assert!(worst_overlap(&b[0]) < 0.03, "painted twice: {:?}\n{}", b[0], out.stderr);
-    assert!(covered(&b[0]) > 0.97 * 4.0, "{:?}", b[0]);
-    assert!(covered(&b[1]) > 0.97, "{:?}", b[1]);
+    assert!(covered(&b[0]) > 4.0 - SLACK, "{:?}", b[0]);
+    assert!(covered(&b[1]) > 1.0 - SLACK, "{:?}", b[1]);
     let st = state(dir.path());
-    assert!(st["paths"]["0"]["open"].is_null());
+    let p = &st["paths"]["0"];
+    assert!(p["open"].is_null());
+    // The dead run's drone flew on blind along its last setpoint (GUID_TIMEOUT) with the valve
+    // open.
+    twice_only_where_suspect(&b[0], p, &out.stderr);
 }
 
 #[test]
