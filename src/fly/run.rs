@@ -436,10 +436,8 @@ pub mod accuracy {
     pub fn table() -> String {
         let mut out = String::new();
         let doc = bench_plan();
-        out += &format!(
-            "| wind m/s (gust) | controller | xt rms mm | xt p95 mm | start mm | stop mm | speed cv | duty | coverage |"
-        );
-        out += &format!("|---|---|---|---|---|---|---|---|---|\n");
+        out += "| wind m/s (gust) | controller | xt rms mm | xt p95 mm | start mm | stop mm | speed cv | duty | coverage |\n";
+        out += "|---|---|---|---|---|---|---|---|---|\n";
         for wind in [0.0, 2.0, 4.0, 6.0] {
             let mut rows = Vec::new();
             for (name, c) in [("fly", Controller::Fly), ("waypoint", Controller::Waypoint)] {
