@@ -120,7 +120,7 @@ sim-fly: $(OUT)/$(PLAN) $(BIN)/fly $(BIN)/sim $(BIN)/score
 	rm -rf $(FLOWN) && mkdir -p $(FLOWN)
 	eval "$$(python3 $(HERE)flight_info.py $< $(FLIGHT))"; \
 	$(BIN)/sim --listen udpin:127.0.0.1:$(SIM_PORT) --uptime 60 --speedup $(SPEEDUP) --duration 7200 \
-	  --start $$START --color $$COLOUR --plan $< --wall-png $(FLOWN)/wall.png --px-per-m 100 \
+	  --start $$START --color $$COLOUR --cap $$CAP --valve-latency $$LATENCY --plan $< --wall-png $(FLOWN)/wall.png --px-per-m 100 \
 	  --paint-log $(FLOWN)/paint.jsonl --summary-json $(FLOWN)/sim-summary.json --exit-on-disarm \
 	  2> $(FLOWN)/sim.log & sim=$$!; \
 	$(BIN)/fly $< --connect udpout:127.0.0.1:$(SIM_PORT) --flight $(FLIGHT) --yes \

@@ -92,16 +92,17 @@ struct Args {
     /// The NED heading of the wall's x axis, degrees clockwise from north.
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true)]
     wall_heading: f64,
-    /// Spray nozzle offset from the centre of mass, body FORWARD,RIGHT,UP metres.
+    /// Spray nozzle offset from the centre of mass, body FORWARD,RIGHT,UP metres (the seed
+    /// drone's boom: rig::Rig::SEED).
     #[arg(
         long,
         value_name = "F,R,U",
-        default_value = "0.3,0,0",
+        default_value = "0.6,0,0",
         allow_hyphen_values = true
     )]
     nozzle: String,
-    /// Nozzle to wall while painting, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.3)]
+    /// Nozzle to wall while painting, metres (the caps' footprints are for 0.075).
+    #[arg(long, value_name = "M", default_value_t = 0.075)]
     spray_distance: f64,
     /// Centre of mass to wall between paths, metres.
     #[arg(long, value_name = "M", default_value_t = 1.2)]
@@ -172,11 +173,14 @@ struct Args {
     /// Current above which fly warns, amperes.
     #[arg(long, value_name = "A", default_value_t = 80.0)]
     max_current: f64,
-    /// Use roll and pitch from ATTITUDE for where the spray lands (the nozzle sits ahead of the
-    /// centre of mass, so tilt moves the spray point); off: yaw only (today's sim paints from a
-    /// level nozzle).
-    #[arg(long)]
+    /// Use roll and pitch from ATTITUDE for where the spray lands (the default: the nozzle sits
+    /// 0.6 m ahead of the centre of mass on its boom, so a tilt of 1 degree moves the spray
+    /// point 1 cm). Kept for scripts; see --no-tilt-compensation.
+    #[arg(long, conflicts_with = "no_tilt_compensation")]
     tilt_compensation: bool,
+    /// Place the spray point from the yaw only, as if the drone flew level.
+    #[arg(long)]
+    no_tilt_compensation: bool,
     /// The control law while painting.
     #[arg(long, value_enum, default_value = "fly")]
     controller: Law,
@@ -283,7 +287,7 @@ fn options(a: &Args) -> Result<Options> {
             Law::Waypoint => Controller::Waypoint,
         },
         yes: a.yes,
-        tilt_compensation: a.tilt_compensation,
+        tilt_compensation: a.tilt_compensation || !a.no_tilt_compensation,
         ..Options::default()
     };
     if opts.transit_distance < opts.standoff() + 0.2 {

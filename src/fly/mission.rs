@@ -127,8 +127,8 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             frame: WallFrame::default(),
-            nozzle: [0.3, 0.0, 0.0],
-            spray_distance: 0.3,
+            nozzle: crate::rig::Rig::SEED.nozzle,
+            spray_distance: crate::footprint::STANDOFF,
             transit_distance: 1.2,
             takeoff_height: 1.5,
             min_height: 0.3,
@@ -156,7 +156,7 @@ impl Default for Options {
             min_gap: 0.01,
             yes: false,
             lidar_latency: 0.05,
-            tilt_compensation: false,
+            tilt_compensation: true,
         }
     }
 }

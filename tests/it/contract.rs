@@ -114,6 +114,14 @@ fn tools() -> Vec<Tool> {
                 Writes::Other,
             )
         },
+        // fly reads the plan before it opens the link: bad documents never reach a vehicle
+        // (port 9, discard, is never flown to).
+        tool(
+            "fly",
+            env!("CARGO_BIN_EXE_fly"),
+            &["--connect", "udpout:127.0.0.1:9", "--yes", "--no-log"],
+            Writes::Other,
+        ),
     ]
 }
 
@@ -174,6 +182,12 @@ fn output_doc(tool: &Tool, out: &std::process::Output) -> Value {
 fn an_empty_document_gives_an_empty_document_with_history() {
     for tool in tools() {
         let (out, _) = run_on(&tool, header().to_string().as_bytes());
+        if tool.name == "fly" {
+            // Nothing to fly is bad input for fly: it connects to no vehicle.
+            assert_eq!(out.status.code(), Some(2), "fly: {}", stderr(&out));
+            assert!(stderr(&out).contains("nothing to fly"), "fly: {}", stderr(&out));
+            continue;
+        }
         if tool.writes == Writes::Other {
             assert_eq!(out.status.code(), Some(0), "{}: {}", tool.name, stderr(&out));
             continue;
