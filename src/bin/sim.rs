@@ -272,6 +272,7 @@ fn main() -> ExitCode {
     muralist::cli::main("sim", |cli| {
         let args: Args = cli.parse()?;
         let cfg = config(&args)?;
+        cli.warn_all(&cfg.warnings());
         let opts = RunOptions {
             speedup: args.speedup,
             duration: args.duration,

@@ -209,6 +209,40 @@ impl Config {
         Ok(p)
     }
 
+    /// What a crew should know before flying this configuration: a `--nozzle` that cannot come
+    /// within the caps' standoff (5-10 cm) of the wall, level and facing it, while the guard stays
+    /// clear (paint then lands wider and fainter than the plans expect, or not at all beyond the
+    /// jet's range).
+    pub fn warnings(&self) -> Vec<crate::Warning> {
+        let front = self.airframe.rig.guard_front();
+        let closest = front - self.nozzle.offset[0];
+        let mut w = Vec::new();
+        if closest > self.nozzle.range {
+            w.push(
+                crate::Warning::new(
+                    "--nozzle",
+                    format!(
+                        "the nozzle {:.3} m ahead of the centre stays at least {closest:.3} m from the wall while the guard ({front:.3} m ahead) is clear: beyond the jet's {:.2} m range, no paint can land",
+                        self.nozzle.offset[0], self.nozzle.range
+                    ),
+                )
+                .of_kind("nozzle out of reach of the wall"),
+            );
+        } else if closest > crate::footprint::STANDOFF_MAX {
+            w.push(
+                crate::Warning::new(
+                    "--nozzle",
+                    format!(
+                        "the nozzle {:.3} m ahead of the centre stays at least {closest:.3} m from the wall while the guard ({front:.3} m ahead) is clear: lines land wider and fainter than at the plans' 5-10 cm",
+                        self.nozzle.offset[0]
+                    ),
+                )
+                .of_kind("nozzle out of reach of the wall"),
+            );
+        }
+        w
+    }
+
     /// Refuses values the simulation cannot run with, naming the `sim` flag that sets each:
     /// a step above 0.05 s or below 0.0001 s, non-positive rates and sizes, a start closer to
     /// the wall than the reach of its guard, an unordered valve latency range (or one over 2 s),
@@ -840,6 +874,30 @@ mod tests {
             Err(Error::Usage(m)) => m,
             other => panic!("expected a usage error, got {other:?}"),
         }
+    }
+
+    #[test]
+    fn a_nozzle_the_guard_keeps_off_the_wall_is_warned() {
+        assert!(
+            Config::default().warnings().is_empty(),
+            "the boom reaches past the guard"
+        );
+        let at = |f: f64| {
+            let mut c = Config::default();
+            c.nozzle.offset[0] = f;
+            c.warnings()
+        };
+        // The old 0.3 m: 0.176 m from the wall at best, within the jet's range but not the caps'.
+        let w = at(0.3);
+        assert_eq!(w.len(), 1);
+        assert!(
+            w[0].what.contains("at least 0.176 m") && w[0].what.contains("wider"),
+            "{}",
+            w[0].what
+        );
+        let w = at(0.1);
+        assert!(w[0].what.contains("no paint can land"), "{}", w[0].what);
+        assert!(at(0.4).is_empty(), "7.6 cm at best: within 5-10 cm");
     }
 
     #[test]

@@ -1255,10 +1255,18 @@ fn the_binary_stops_at_its_duration_and_writes_the_trace() {
             trace.to_str().unwrap(),
             "--valve-latency",
             "0.137",
+            "--nozzle",
+            "0.3,0,0",
         ],
         b"",
     );
     assert!(out.status.success(), "{}", common::stderr(&out));
+    // A nozzle the guard keeps 0.176 m off the wall runs, with a warning naming the flag.
+    assert!(
+        common::stderr(&out).contains("sim: warning: --nozzle: the nozzle 0.300 m ahead of the centre stays at least 0.176 m from the wall"),
+        "{}",
+        common::stderr(&out)
+    );
     assert!(
         common::stderr(&out).contains("valve latency 0.137 s (this unit); never commanded"),
         "{}",
