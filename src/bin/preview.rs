@@ -2,7 +2,7 @@
 //! true-colour proof (--proof, a PNG) for the artist and the wall owner. See docs/tools/preview.md.
 
 use clap::Parser;
-use muralist::atomic::write_atomic;
+use muralist::atomic::{Batch, write_atomic};
 use muralist::cli::{self, InOut};
 use muralist::doc::Document;
 use muralist::error::Error;
@@ -107,6 +107,13 @@ fn focus(doc: &Document, args: &Args) -> Result<Option<Range<usize>>> {
 fn main() -> ExitCode {
     cli::main("preview", |cli| {
         let args: Args = cli.parse()?;
+        // Both outputs are checked before the work and written together or not at all.
+        let outputs = args
+            .png
+            .iter()
+            .map(|p| ("--png", p.as_path()))
+            .chain(args.io.output.iter().map(|p| ("-o", p.as_path())));
+        cli.check_outputs(outputs)?;
         let doc = cli.read_document(&args.io)?;
         let under = match &args.under {
             Some(f) => vec![cli.read_document_at(f)?],
@@ -160,10 +167,11 @@ fn main() -> ExitCode {
         };
         let p = preview::svg_over(&doc, &under, &opts)?;
         cli.warn_all(&p.warnings);
+        let mut others = Vec::new();
         if let Some(png) = &args.png {
             let (bytes, warnings) = preview::png(&p, preview::system_fonts())?;
             cli.warn_all(&warnings);
-            write_atomic(png, &bytes)?;
+            others.push((png.clone(), bytes));
         }
         cli.note(format_args!(
             "{} x {} px at {:.1} px/m, {} path(s), {} label(s)",
@@ -175,8 +183,13 @@ fn main() -> ExitCode {
         ));
         let to_terminal = args.io.output.is_none() && std::io::stdout().is_terminal();
         if args.png.is_none() || !to_terminal {
-            cli.write_output(args.io.output.as_deref(), p.svg.as_bytes())?;
+            cli.write_outputs(args.io.output.as_deref(), p.svg.as_bytes(), others)
+        } else {
+            let mut batch = Batch::new();
+            for (path, bytes) in &others {
+                batch.add(path, bytes)?;
+            }
+            batch.commit()
         }
-        Ok(())
     })
 }

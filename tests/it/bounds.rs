@@ -410,3 +410,41 @@ fn sim_refuses_a_billion_glints_before_it_renders() {
     );
     assert!(t.elapsed() < Duration::from_secs(5), "took {:?}", t.elapsed());
 }
+
+#[test]
+fn preview_writes_its_png_and_svg_together_or_neither() {
+    let doc = br##"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"p","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[0,0],[1,0]]}]}"##;
+    let dir = tempfile::tempdir().unwrap();
+    let png = dir.path().join("p.png");
+    let svg = dir.path().join("p.svg");
+    let nowhere = dir.path().join("no/such/p.svg");
+    let exe = env!("CARGO_BIN_EXE_preview");
+    // The SVG cannot be written: no PNG either, and nothing is drawn first.
+    let out = run(
+        exe,
+        &["--png", png.to_str().unwrap(), "-o", nowhere.to_str().unwrap()],
+        doc,
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("preview: error: -o ") && err.contains("does not exist"),
+        "{err}"
+    );
+    assert!(!png.exists(), "a PNG without its SVG");
+    // Both can: both are there.
+    let out = run(
+        exe,
+        &["--png", png.to_str().unwrap(), "-o", svg.to_str().unwrap()],
+        doc,
+    );
+    assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+    assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
+    assert!(std::fs::read_to_string(&svg).unwrap().starts_with("<svg"));
+    let left: Vec<_> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name())
+        .collect();
+    assert_eq!(left.len(), 2, "{left:?}");
+}
