@@ -35,24 +35,23 @@ use rstar::{PointDistance, RTree};
 use serde::Serialize;
 use std::collections::HashMap;
 
-/// Scoring options.
-#[derive(Debug, Clone, PartialEq)]
+/// Scoring options: `score`'s flags, their help and their defaults (written once, here).
+#[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct Options {
-    /// Farthest a sample may be from a path and still count as painting it, m.
+    /// Farthest a sample may be from a path of its colour and still count for it, metres.
+    #[arg(long, value_name = "M", default_value = "0.1", value_parser = crate::args::positive_metres)]
     pub max_offset: f64,
-    /// Longest time between two samples of one burst, s.
+    /// Longest time between two samples of one spray burst, seconds.
+    #[arg(long, value_name = "S", default_value = "0.1", value_parser = crate::args::seconds)]
     pub max_gap: f64,
     /// Resolution of the area measurements, pixels per metre.
+    #[arg(long, value_name = "N", default_value = "100", value_parser = crate::args::positive)]
     pub px_per_m: f64,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options {
-            max_offset: 0.1,
-            max_gap: 0.1,
-            px_per_m: 100.0,
-        }
+        crate::args::defaults()
     }
 }
 

@@ -37,7 +37,7 @@ struct Args {
     #[arg(long, value_name = "A..B", value_parser = muralist::args::range)]
     paths: Option<std::ops::Range<usize>>,
     /// Arc length between ticks along each path, metres (0: none).
-    #[arg(long, value_name = "M", default_value_t = 0.5)]
+    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = muralist::args::non_negative_metres)]
     ticks: f64,
     /// Label font size, pixels.
     #[arg(long, value_name = "PX", default_value_t = 14.0)]

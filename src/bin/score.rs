@@ -23,39 +23,22 @@ struct Args {
     /// The paint log: JSON Lines with t, x, y, width, color (as `sim --paint-log` writes).
     #[arg(long, value_name = "FILE")]
     paint_log: PathBuf,
-    /// Farthest a sample may be from a path of its colour and still count for it, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.1)]
-    max_offset: f64,
-    /// Longest time between two samples of one spray burst, seconds.
-    #[arg(long, value_name = "S", default_value_t = 0.1)]
-    max_gap: f64,
-    /// Resolution of the area measurements, pixels per metre.
-    #[arg(long, value_name = "N", default_value_t = 100.0)]
-    px_per_m: f64,
+    #[command(flatten)]
+    opts: Options,
 }
 
 fn main() -> ExitCode {
     muralist::cli::main("score", |cli| {
         let args: Args = cli.parse()?;
-        for (v, flag) in [
-            (args.max_offset, "max-offset"),
-            (args.max_gap, "max-gap"),
-            (args.px_per_m, "px-per-m"),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(Error::Usage(format!("--{flag} must be a number > 0")));
-            }
+        if args.opts.max_gap <= 0.0 {
+            return Err(Error::Usage("--max-gap must be a number > 0 of seconds".into()));
         }
         let plan = cli.read_document(&args.io)?;
         let name = muralist::cli::input_name(&args.paint_log);
         let text = String::from_utf8(cli.read_bytes(&args.paint_log)?)
             .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))?;
         let log = muralist::doc::paint_log::read_log(&text).map_err(|e| e.in_file(&name))?;
-        let opts = Options {
-            max_offset: args.max_offset,
-            max_gap: args.max_gap,
-            px_per_m: args.px_per_m,
-        };
+        let opts = args.opts.clone();
         let report = score(&plan, &log, &opts)?;
         if report.overspray.area_px_per_m > 0.0 && report.overspray.area_px_per_m < opts.px_per_m {
             cli.warn(&muralist::error::Warning::new(
