@@ -14,6 +14,11 @@ use muralist::sim::{Config, Fault, RunOptions, Sim, Stop};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// The simulation's defaults, the one place they are written (the flags show them).
+fn d() -> Config {
+    Config::default()
+}
+
 #[derive(Parser, Debug)]
 #[command(
     name = "sim",
@@ -35,7 +40,7 @@ struct Args {
     #[arg(long)]
     allow_remote: bool,
     /// Seed of all random draws (wind, noise, valve jitter).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = d().seed)]
     seed: u64,
     /// Simulated seconds per wall-clock second (1 = real time).
     #[arg(long, value_name = "N", default_value_t = 1.0)]
@@ -48,7 +53,7 @@ struct Args {
     #[arg(long)]
     exit_on_disarm: bool,
     /// Physics step, seconds.
-    #[arg(long, value_name = "S", default_value_t = 0.005)]
+    #[arg(long, value_name = "S", default_value_t = d().dt)]
     dt: f64,
     /// Start position on the ground, wall frame X,Y,D metres; the ground is at Y.
     #[arg(
@@ -63,31 +68,31 @@ struct Args {
     #[arg(long, value_name = "MEAN", default_value = "0", allow_hyphen_values = true, value_parser = flags::wind)]
     wind: [f64; 3],
     /// Gust standard deviation, m/s (vertical gusts are half).
-    #[arg(long, value_name = "STD", default_value_t = 0.0)]
+    #[arg(long, value_name = "STD", default_value_t = d().gust)]
     gust: f64,
     /// Gust correlation time, seconds.
-    #[arg(long, value_name = "S", default_value_t = 2.0)]
+    #[arg(long, value_name = "S", default_value_t = d().gust_time)]
     gust_time: f64,
     /// Take-off mass, kg.
-    #[arg(long, value_name = "KG", default_value_t = 5.0)]
+    #[arg(long, value_name = "KG", default_value_t = d().airframe.mass)]
     mass: f64,
     /// Attitude time constant of the airframe, seconds.
-    #[arg(long, value_name = "S", default_value_t = 0.10)]
+    #[arg(long, value_name = "S", default_value_t = d().airframe.att_tau)]
     att_tau: f64,
     /// Battery capacity, Ah.
-    #[arg(long, value_name = "AH", default_value_t = 10.0)]
+    #[arg(long, value_name = "AH", default_value_t = d().battery_ah)]
     battery_ah: f64,
     /// Battery cells in series.
-    #[arg(long, value_name = "N", default_value_t = 6)]
+    #[arg(long, value_name = "N", default_value_t = d().battery_cells)]
     cells: u32,
     /// Electrical power to hover, W.
-    #[arg(long, value_name = "W", default_value_t = 750.0)]
+    #[arg(long, value_name = "W", default_value_t = d().hover_power)]
     hover_power: f64,
     /// Paint in the can, grams.
-    #[arg(long, value_name = "G", default_value_t = 400.0)]
+    #[arg(long, value_name = "G", default_value_t = d().paint_g)]
     paint_g: f64,
     /// Paint flow while spraying, g/s.
-    #[arg(long, value_name = "G/S", default_value_t = 1.2)]
+    #[arg(long, value_name = "G/S", default_value_t = d().flow)]
     flow: f64,
     /// The can's colour, #rrggbb.
     #[arg(long, value_name = "#RRGGBB", default_value = "#000000")]
@@ -98,7 +103,7 @@ struct Args {
     valve_latency: [f64; 2],
     /// Each valve event's own variation beyond the 50 Hz PWM frame (+-10 ms), standard
     /// deviation in seconds (cut at 2 sigma).
-    #[arg(long, value_name = "S", default_value_t = 0.002)]
+    #[arg(long, value_name = "S", default_value_t = d().valve_jitter)]
     valve_jitter: f64,
     /// Nozzle offset from the centre of mass, body frame FORWARD,RIGHT,UP metres.
     #[arg(
@@ -114,18 +119,18 @@ struct Args {
     #[arg(long, value_name = "CAP", default_value = "thin", value_parser = muralist::args::cap)]
     cap: muralist::doc::Cap,
     /// Servo output that drives the valve, 7-16.
-    #[arg(long, value_name = "N", default_value_t = 9)]
+    #[arg(long, value_name = "N", default_value_t = d().spray_servo)]
     spray_servo: u8,
     /// PWM that presses the valve, µs.
-    #[arg(long, value_name = "US", default_value_t = 1900)]
+    #[arg(long, value_name = "US", default_value_t = d().pwm_pressed)]
     pwm_pressed: u16,
     /// PWM that releases the valve, µs.
-    #[arg(long, value_name = "US", default_value_t = 1100)]
+    #[arg(long, value_name = "US", default_value_t = d().pwm_released)]
     pwm_released: u16,
     /// Boot to armable, seconds, as ArduPilot: BOOT status until "ArduPilot Ready" (8%, at most
     /// 3 s), GPS fix at 22/45, EKF using it at 41/45, armable at the end. A sim convenience when
     /// shortened; a client should wait for the vehicle instead (or see --uptime).
-    #[arg(long, value_name = "S", default_value_t = 45.0, alias = "ekf-settle")]
+    #[arg(long, value_name = "S", default_value_t = d().boot_time, alias = "ekf-settle")]
     boot_time: f64,
     /// Start the run this many simulated seconds after the autopilot powered up (simulated at
     /// once, before listening), as when a crew connects to a drone that has been on for a while:
@@ -174,13 +179,13 @@ struct Args {
     #[arg(long, value_name = "FILE")]
     paint_log: Option<PathBuf>,
     /// Paint log samples per second while paint lands.
-    #[arg(long, value_name = "HZ", default_value_t = 50.0)]
+    #[arg(long, value_name = "HZ", default_value_t = d().paint_rate)]
     paint_rate: f64,
     /// Write the true trajectory (JSON Lines) to FILE.
     #[arg(long, value_name = "FILE")]
     trace: Option<PathBuf>,
     /// Trace samples per second.
-    #[arg(long, value_name = "HZ", default_value_t = 20.0)]
+    #[arg(long, value_name = "HZ", default_value_t = d().trace_rate)]
     trace_rate: f64,
     /// Write the exit summary as JSON to FILE.
     #[arg(long, value_name = "FILE")]
