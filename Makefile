@@ -1,5 +1,5 @@
 # muralist: build, test, demo and benchmarks.
-#   make demo    plan the example mural and render its previews (flying it waits for `fly`)
+#   make demo    plan the example mural, render its previews and fly its first flight in the simulator
 #   make test    everything CI runs: format, lints, unit and end-to-end tests
 #   make bench   benchmarks, side by side with peer tools; figures go in docs/benchmarks.md
 

@@ -1,7 +1,7 @@
 # The example murals. `make demo` plans every section of the harbour mural (in parallel with
 # -j) and renders a proof of the whole wall; each section can also be made on its own:
 #   make -C examples/harbour/left            # plan.json, summary.json, preview.png, patch-plan.json
-#   make -C examples/harbour/left fly        # the hook for `fly` (not built yet)
+#   make -C examples/harbour/left fly        # fly the plan (FLY_ARGS: the vehicle link, --flight N)
 # Everything goes to out/ at the repository root.
 BIN ?= $(abspath $(CURDIR)/../target/release)
 OUT ?= $(abspath $(CURDIR)/../out)
@@ -29,8 +29,8 @@ $(OUT)/harbour/proof.png: harbour/art.svg $(BIN)/svg2paths $(BIN)/preview
 	$(BIN)/svg2paths --font-dir fonts --width 12 --origin 1,1 --wall 14,8 --background '#f2efe9' $< \
 	  | $(BIN)/preview --proof --png $@
 
-# Flying the demo: once `fly` exists, `make -C examples fly` flies each section's plan in turn
-# (against the simulator when FLY_ARGS points fly at it; `sim` is in target/release).
+# Flying the demo: `make -C examples fly` flies each section's plan in turn (against the
+# simulator when FLY_ARGS points fly at it; `sim` is in target/release).
 fly: sections
 	for s in $(SECTIONS); do $(MAKE) -C $$s OUT=$(OUT)/$$s fly; done
 

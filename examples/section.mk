@@ -94,7 +94,7 @@ $(OUT)/repaint-extended.json: $(OUT)/repaint.json $(BIN)/extend-paths $(OUT)/.ar
 $(OUT)/repaint-plan.json $(OUT)/repaint-summary.json &: $(OUT)/repaint-extended.json $(BIN)/plan-spray $(OUT)/.args/SPRAY_ARGS
 	$(BIN)/plan-spray $(SPRAY_ARGS) --json-summary $(OUT)/repaint-summary.json $< -o $(OUT)/repaint-plan.json
 
-# Flying: the hook for `fly` (a later issue). Until it is built this only says what it would fly.
+# Flying: `fly` flies the plan (until it is built, this only says what it would fly).
 # PLAN=patch-plan.json flies the eraser patch instead, PLAN=repaint-plan.json the repaint; FLY_ARGS are passed to fly as they are
 # (which flight of the summary, the vehicle link or the simulator's address).
 PLAN ?= plan.json
