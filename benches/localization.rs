@@ -9,6 +9,10 @@
 //! - Wall fit on simulated X4 revolutions of a brick wall (joints, a window, a person, 5%
 //!   clutter): muralist's RANSAC + refit against OpenCV's robust `fitLine` (Huber) on the same
 //!   forward-sector points; distance and yaw error against the truth.
+//! - Closed loop: fly's bench plan at 4 m/s wind with 2 m/s gusts, fly on the real chain
+//!   (rendered camera through track's detector, calibrated from the rendered photo, LiDAR
+//!   fits, fused) beside the same flights on the sim's ideal estimate: the estimate's error
+//!   against the truth and the painted cross-track error from `score`.
 //!
 //! OpenCV comes from `MURALIST_BENCH_PYTHON` (make bench sets it to .venv-bench's Python);
 //! without it only muralist's figures print.
@@ -446,7 +450,7 @@ fn main() {
     if py.is_none() {
         println!("MURALIST_BENCH_PYTHON unset: OpenCV's figures are left out (make bench sets it)");
     }
-    // LOC_BENCH=leds|markers|wall runs one part.
+    // LOC_BENCH=leds|markers|wall|closed-loop runs one part.
     let only = std::env::var("LOC_BENCH").unwrap_or_default();
     let run = |name: &str| only.is_empty() || only == name;
     if run("leds") {
@@ -457,5 +461,10 @@ fn main() {
     }
     if run("wall") {
         wall(dir.path(), py.as_deref());
+    }
+    if run("closed-loop") {
+        // fly on the real chain beside the same flights on the sim's ideal estimate, in lock-step.
+        println!("\n## Closed loop: fly's bench plan at 4 m/s wind, 2 m/s gusts (fly::fused::closed_loop)\n");
+        print!("{}", muralist::fly::fused::closed_loop::table());
     }
 }

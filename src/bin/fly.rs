@@ -184,6 +184,8 @@ struct Args {
     /// The control law while painting.
     #[arg(long, value_enum, default_value = "fly")]
     controller: Law,
+    #[command(flatten)]
+    sensors: muralist::fly::fused::SensorFlags,
 }
 
 fn numbers(s: &str, flag: &str, n: usize) -> Result<Vec<f64>> {
@@ -399,8 +401,21 @@ fn main() -> ExitCode {
             WallSource::Sensor => WallDistance::Sensor,
             WallSource::Position => WallDistance::Position,
         };
-        let src = AutopilotPose::new(opts.frame, wall, opts.lidar_latency);
-        let mut exec = Executive::new(opts, doc, picked.clone(), state, Box::new(src));
+        let src: Box<dyn muralist::fly::source::PoseSource> =
+            match args
+                .sensors
+                .open(opts.frame, args.allow_remote, &mut |w| cli.warn(w))?
+            {
+                Some(f) => {
+                    cli.note(format!(
+                        "flying on the fused camera + LiDAR pose: {}",
+                        f.describe()
+                    ));
+                    Box::new(f)
+                }
+                None => Box::new(AutopilotPose::new(opts.frame, wall, opts.lidar_latency)),
+            };
+        let mut exec = Executive::new(opts, doc, picked.clone(), state, src);
         let mut io = RunIo {
             state_path: state_path.clone(),
             log,

@@ -432,6 +432,11 @@ impl Executive {
         }
     }
 
+    /// The pose source flown on.
+    pub fn source(&self) -> &dyn PoseSource {
+        self.src.as_ref()
+    }
+
     /// Takes the effects asked for since the last call.
     pub fn take_effects(&mut self) -> Vec<Effect> {
         std::mem::take(&mut self.effects)
@@ -1077,6 +1082,9 @@ impl Executive {
         self.src.poll(now, &mut out);
         for m in out {
             self.send(m);
+        }
+        for (warning, text) in self.src.events() {
+            self.say(if warning { Level::Warning } else { Level::Info }, text);
         }
         if let Some((t, b)) = self.tel.battery {
             let flying = self.in_air();

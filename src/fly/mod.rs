@@ -8,7 +8,7 @@
 //! - [`state`]: the state file, written atomically after every valve event, for `--resume`.
 //! - [`telemetry`]: what the vehicle said, and the vehicle clock that paces everything.
 //! - [`source`]: the position and wall-distance sources ([`source::PoseSource`], the seam for
-//!   camera + LiDAR localisation) and where the spray lands.
+//!   camera + LiDAR localisation) and where the spray lands; [`fused`]: the camera + LiDAR one.
 //! - [`control`]: the control law while painting and the waypoint-chasing baseline.
 //! - [`safety`]: battery and paint projected forward, early warnings.
 //! - [`mission`]: the executive, a state machine from the first heartbeat to the last disarm,
@@ -17,6 +17,7 @@
 //! - [`log`]: the MCAP flight log; [`operator`]: keys in the terminal and the voice.
 
 pub mod control;
+pub mod fused;
 pub mod line;
 pub mod log;
 pub mod mission;

@@ -67,6 +67,11 @@ pub trait PoseSource: Send {
     fn wall(&self) -> Option<WallFix>;
     /// True when the source has a wall sensor (false: the distance is the position's `d`).
     fn has_wall_sensor(&self) -> bool;
+    /// What happened to the source's own sensors since the last call (warning?, text): fly
+    /// logs and speaks each (a fix link failing over, a sensor falling silent).
+    fn events(&mut self) -> Vec<(bool, String)> {
+        Vec::new()
+    }
 }
 
 /// Where the wall distance comes from.

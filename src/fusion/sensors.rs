@@ -64,6 +64,11 @@ pub struct Config {
     pub link_recover: f64,
     /// VISION_POSITION_ESTIMATE rate, Hz (0: none).
     pub vision_rate: f64,
+    /// The middle LED's offset from the centre of mass as `track --led-offset` has it (wall
+    /// frame X,Y,D metres, the drone level and facing the wall): each fix is corrected for the
+    /// drone's actual roll, pitch and yaw, which move the LEDs about the centre of mass (0.25 m
+    /// behind it, 3 degrees of pitch are 13 mm of height).
+    pub led_offset: [f64; 3],
     /// The filter's gains.
     pub fusion: Params,
 }
@@ -82,6 +87,7 @@ impl Config {
             link_stale: 0.3,
             link_recover: 1.0,
             vision_rate: 30.0,
+            led_offset: [0.0; 3],
             fusion: Params::default(),
         }
     }
@@ -121,6 +127,7 @@ pub struct Event {
 pub struct FusedCore {
     frame: WallFrame,
     vision_rate: f64,
+    led_offset: [f64; 3],
     fusion: Fusion,
     links: Links,
     attitude: [f64; 3],
@@ -142,6 +149,7 @@ impl FusedCore {
         FusedCore {
             frame: cfg.frame,
             vision_rate: cfg.vision_rate,
+            led_offset: cfg.led_offset,
             fusion: Fusion::new(cfg.fusion.clone()),
             links: Links::new(cfg.link_stale, cfg.link_recover),
             attitude: [0.0; 3],
@@ -161,10 +169,26 @@ impl FusedCore {
         self.links.active()
     }
 
+    /// Forgets the estimate and the measurements (their clock jumped); counts are kept.
+    pub fn reset(&mut self) {
+        self.fusion = Fusion::new(self.fusion.p.clone());
+        self.links = Links::new(self.links.stale, self.links.recover);
+        self.last_lidar = None;
+        self.lidar_quiet_warned = false;
+        self.next_vision = f64::NEG_INFINITY;
+    }
+
     /// A camera fix captured at vehicle time `t` arrived at `now` over `link`; used when that
     /// link is the active one.
     pub fn camera(&mut self, now: f64, link: Link, t: f64, x: f64, y: f64, quality: f64) {
         if self.links.arrived(link, now) {
+            // track took the LEDs' offset as level and facing the wall; they sit where the
+            // attitude puts them.
+            let [ox, oy, od] = self.led_offset;
+            let [roll, pitch, yaw] = self.attitude;
+            let heading = self.frame.heading_from_ned(yaw);
+            let actual = crate::sim::devices::body_to_wall([-od, ox, oy], roll, pitch, heading);
+            let (x, y) = (x + ox - actual[0], y + oy - actual[1]);
             self.fusion.camera(now, t, x, y, quality);
             match link {
                 Link::Wifi => self.stats.wifi_fixes += 1,
@@ -291,6 +315,7 @@ pub struct FusedSensors {
     backup: Option<(Box<dyn serialport::SerialPort>, Deframer, Verifier)>,
     lidar: Option<LidarThread>,
     clock: Option<(f64, f64)>,
+    last_poll: Option<(f64, f64)>,
 }
 
 impl std::fmt::Debug for FusedSensors {
@@ -343,6 +368,7 @@ impl FusedSensors {
             backup,
             lidar,
             clock: None,
+            last_poll: None,
             cfg,
         })
     }
@@ -362,29 +388,69 @@ impl FusedSensors {
         &mut self.core
     }
 
+    /// One line for the operator: where the fixes and the LiDAR come from.
+    pub fn describe(&self) -> String {
+        let mut s = format!(
+            "fixes on udp {}",
+            self.local_addr()
+                .map_or(self.cfg.listen.to_string(), |a| a.to_string())
+        );
+        if let Some(d) = &self.cfg.serial {
+            s.push_str(&format!(", backup radio on {d}"));
+        }
+        if let Some(d) = &self.cfg.lidar {
+            s.push_str(&format!("; X4 LiDAR on {d}"));
+        }
+        s
+    }
+
     /// True when a LiDAR was opened.
     pub fn has_lidar(&self) -> bool {
         self.cfg.lidar.is_some()
     }
 
-    /// The vehicle time of Unix time `t`, by its age and the vehicle clock's measured rate.
-    fn to_vehicle(&self, now: f64, unix: f64, t: f64) -> f64 {
-        let rate = match self.clock {
+    /// The vehicle clock's rate against the companion's, measured since the pairing (1 until
+    /// 2 s have passed).
+    fn rate(&self, now: f64, unix: f64) -> f64 {
+        match self.clock {
             Some((u0, n0)) if unix - u0 > 2.0 => ((now - n0) / (unix - u0)).clamp(0.01, 100.0),
             _ => 1.0,
-        };
-        now - (unix - t) * rate
+        }
+    }
+
+    /// The vehicle time of Unix time `t`, by its age and the vehicle clock's measured rate.
+    fn to_vehicle(&self, now: f64, unix: f64, t: f64) -> f64 {
+        now - (unix - t) * self.rate(now, unix)
     }
 
     /// Reads everything that arrived, fuses it and brings the outputs up to vehicle time `now`;
     /// VISION_POSITION_ESTIMATE goes into `to_vehicle`.
     pub fn poll(&mut self, now: f64, to_vehicle: &mut Vec<MavMessage>) {
         let unix = fixlink::now();
-        match self.clock {
-            // The first pairing, or after a vehicle reboot or a clock step: measure again.
-            Some((u0, n0)) if now >= n0 && unix >= u0 => {}
-            _ => self.clock = Some((unix, now)),
+        // The first pairing, or after a jump of either clock (the caller's first vehicle stamp
+        // replacing its own clock, a vehicle reboot, a clock step): measure again.
+        let rate = self.rate(now, unix);
+        let jumped = self.last_poll.is_none_or(|(u, n)| {
+            let (du, dn) = (unix - u, now - n);
+            // (The caller's vehicle-clock estimate may step back by a few milliseconds.)
+            du < -0.5 || (dn - du * rate).abs() > 0.5
+        });
+        if jumped {
+            if let Some((u, n)) = self.last_poll {
+                // What was measured is stamped on the old clock.
+                self.core.reset();
+                self.core.event(
+                    true,
+                    format!(
+                        "the vehicle clock jumped ({:+.2} s in {:.2} s): the fused pose starts again",
+                        now - n,
+                        unix - u
+                    ),
+                );
+            }
+            self.clock = Some((unix, now));
         }
+        self.last_poll = Some((unix, now));
         let mut buf = [0u8; 512];
         let mut got = Vec::new();
         while let Ok((n, from)) = self.udp.recv_from(&mut buf) {

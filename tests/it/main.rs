@@ -10,6 +10,7 @@ mod docs;
 mod erase;
 mod extend_paths;
 mod fly;
+mod fly_sensors;
 mod infill;
 mod inspect;
 mod messages;
