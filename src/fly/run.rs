@@ -391,6 +391,7 @@ pub mod accuracy {
         duty: f64,
         coverage: f64,
         crashed: bool,
+        hit_wall: bool,
     }
 
     /// Flies `doc` with `controller` at `wind` m/s (gusts of half), seed `seed`.
@@ -429,6 +430,7 @@ pub mod accuracy {
             duty: sum.paint_used_g / h.sim.cfg.flow / sum.flight_time.max(1e-9),
             coverage: rep.coverage,
             crashed,
+            hit_wall: h.sim.crash.is_some(),
         }
     }
 
@@ -445,24 +447,33 @@ pub mod accuracy {
                 out += &format!(
                     "| {wind:.0} ({:.0}) | {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.0}%{} |\n",
                     wind / 2.0,
-                    r.rms * 1000.0,
-                    r.p95 * 1000.0,
-                    r.start * 1000.0,
-                    r.stop * 1000.0,
-                    r.cv,
-                    r.duty,
-                    r.coverage * 100.0,
-                    if r.crashed { " (did not finish)" } else { "" }
+                    r.rms * 1000.0 + 0.0,
+                    r.p95 * 1000.0 + 0.0,
+                    r.start * 1000.0 + 0.0,
+                    r.stop * 1000.0 + 0.0,
+                    r.cv + 0.0,
+                    r.duty + 0.0,
+                    r.coverage * 100.0 + 0.0,
+                    match (r.crashed, r.hit_wall) {
+                        (_, true) => " (crashed: the guard touched the wall)",
+                        (true, false) => " (did not finish)",
+                        _ => "",
+                    }
                 );
                 rows.push(r);
             }
-            out += &format!(
-                "| {wind:.0} | waypoint / fly | {:.1}x | {:.1}x | {:.1}x | {:.1}x | | | |\n",
-                rows[1].rms / rows[0].rms.max(1e-9),
-                rows[1].p95 / rows[0].p95.max(1e-9),
-                rows[1].start / rows[0].start.max(1e-9),
-                rows[1].stop / rows[0].stop.max(1e-9),
-            );
+            if rows.iter().any(|r| r.crashed) {
+                // Ratios of flights that did not finish compare different stretches of paint.
+                out += &format!("| {wind:.0} | waypoint / fly | n/a | n/a | n/a | n/a | | | |\n");
+            } else {
+                out += &format!(
+                    "| {wind:.0} | waypoint / fly | {:.1}x | {:.1}x | {:.1}x | {:.1}x | | | |\n",
+                    rows[1].rms / rows[0].rms.max(1e-9),
+                    rows[1].p95 / rows[0].p95.max(1e-9),
+                    rows[1].start / rows[0].start.max(1e-9),
+                    rows[1].stop / rows[0].stop.max(1e-9),
+                );
+            }
         }
         out
     }
