@@ -217,6 +217,8 @@ pub mod closed_loop {
         pub distance_rms: f64,
         /// Camera frames, fixes (real chain only).
         pub frames: (u64, u64),
+        /// How the flight ended.
+        pub ending: String,
     }
 
     fn percentile(v: &mut [f64], q: f64) -> f64 {
@@ -286,6 +288,11 @@ pub mod closed_loop {
             }
         });
         let finished = h.sim.crash.is_none() && matches!(out, Some(Outcome::Finished(_)));
+        let ending = match (&h.sim.crash, &out) {
+            (Some(c), _) => format!("crash: {c}"),
+            (None, Some(o)) => format!("{o:?}"),
+            (None, None) => "still flying at 900 s".into(),
+        };
         let rep = crate::score::score(doc, h.sim.paint_log(), &crate::score::Options::default())
             .expect("the plan scores");
         let rms = |v: &[f64]| (v.iter().map(|e| e * e).sum::<f64>() / v.len().max(1) as f64).sqrt();
@@ -298,36 +305,41 @@ pub mod closed_loop {
             estimate_p95: percentile(&mut err, 0.95),
             distance_rms: rms(&derr),
             frames: chain.as_ref().map_or((0, 0), |c| (c.stats.frames, c.stats.fixes)),
+            ending,
         }
     }
 
-    /// The benchmark's markdown table: fly's bench plan at 4 m/s wind, 2 m/s gusts.
+    /// The benchmark's markdown table: fly's bench plan calm, and at 4 m/s wind with 2 m/s
+    /// gusts, on each estimate.
     pub fn table() -> String {
         let doc = bench_plan();
         let sensors = SensorOptions::new(std::path::PathBuf::new());
         let mut out = String::from(
-            "| estimate | est. xy rms mm | est. xy p95 mm | d rms mm | painted xt rms mm | xt p95 mm | coverage | frames (fixes) |\n|---|---|---|---|---|---|---|---|\n",
+            "| wind m/s (gust) | estimate | est. xy rms mm | est. xy p95 mm | d rms mm | painted xt rms mm | xt p95 mm | coverage | frames (fixes) | ending |\n|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for (name, real) in [
-            ("sim's ideal (autopilot)", false),
-            ("real chain (camera + LiDAR)", true),
-        ] {
-            let f = fly(&doc, 4.0, 7, real, &sensors);
-            out += &format!(
-                "| {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0}%{} | {} |\n",
-                f.estimate_rms * 1e3,
-                f.estimate_p95 * 1e3,
-                f.distance_rms * 1e3,
-                f.cross_track_rms * 1e3,
-                f.cross_track_p95 * 1e3,
-                f.coverage * 100.0,
-                if f.finished { "" } else { " (did not finish)" },
-                if real {
-                    format!("{} ({})", f.frames.0, f.frames.1)
-                } else {
-                    "-".into()
-                },
-            );
+        for wind in [0.0, 4.0] {
+            for (name, real) in [
+                ("sim's ideal (autopilot)", false),
+                ("real chain (camera + LiDAR)", true),
+            ] {
+                let f = fly(&doc, wind, 7, real, &sensors);
+                out += &format!(
+                    "| {wind:.0} ({:.0}) | {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0}% | {} | {} |\n",
+                    wind / 2.0,
+                    f.estimate_rms * 1e3,
+                    f.estimate_p95 * 1e3,
+                    f.distance_rms * 1e3,
+                    f.cross_track_rms * 1e3,
+                    f.cross_track_p95 * 1e3,
+                    f.coverage * 100.0,
+                    if real {
+                        format!("{} ({})", f.frames.0, f.frames.1)
+                    } else {
+                        "-".into()
+                    },
+                    f.ending.chars().take(90).collect::<String>().replace('|', "/"),
+                );
+            }
         }
         out
     }
