@@ -530,7 +530,6 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
             p.closed = true;
             p.source = region.source.clone();
             p.layer = region.layer;
-            p.layer = region.layer;
             p.extra = region.extra.clone();
             out.push(p);
         }
@@ -935,7 +934,8 @@ fn order(cols: &[Column], ys: &[f64]) -> Vec<(usize, f64, f64)> {
     out
 }
 
-/// The region's boundary, normalised by its fill rule and offset inward by `d`, as closed rings.
+/// The region's boundary, normalised by its fill rule and offset inward by `d`, as closed rings
+/// at least `2 d` (the outline's width) long.
 fn outline_rings(region: &Region, d: f64) -> Vec<Vec<Point>> {
     use i_overlay::core::fill_rule::FillRule as IFill;
     use i_overlay::float::simplify::SimplifyShape;
@@ -956,6 +956,11 @@ fn outline_rings(region: &Region, d: f64) -> Vec<Vec<Point>> {
             }
             let mut ring: Vec<Point> = contour;
             ring.push(ring[0]);
+            // A sliver the inward offset leaves (a contour shorter than the line is wide) is a
+            // dot, not an outline: nothing to paint, and no zero-length path to write.
+            if crate::geom::polyline_length(&ring) < 2.0 * d {
+                continue;
+            }
             rings.push(ring);
         }
     }
@@ -1207,6 +1212,34 @@ mod tests {
             e.to_string(),
             "regions[0].rings: region r3 has no area: the points of each ring are on one line"
         );
+    }
+
+    #[test]
+    fn no_outline_is_a_dot() {
+        // Found by tests/it/infill.rs's property test: two crossing triangles whose inward
+        // offset leaves a sliver contour of (nearly) no length.
+        let r = region(
+            FillRule::Nonzero,
+            vec![
+                vec![[2.25, -2.0], [1.0, 1.75], [2.5, -0.5]],
+                vec![[3.0, 2.0], [-1.5, 1.25], [0.0, 0.0]],
+            ],
+        );
+        let opts = Options {
+            outline: true,
+            ..Options::default()
+        };
+        let (paths, _) = fill_region(&r, &opts, "regions[0]").unwrap();
+        let outlines: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Stroke).collect();
+        assert!(!outlines.is_empty(), "the region has outlines");
+        for o in outlines {
+            assert!(
+                o.length() >= opts.outline_width,
+                "{} is {} m long",
+                o.id,
+                o.length()
+            );
+        }
     }
 
     #[test]
