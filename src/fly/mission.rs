@@ -40,6 +40,10 @@ use crate::mav::{command_long, copter, gcs_heartbeat};
 use serde_json::json;
 use std::collections::{BTreeMap, VecDeque};
 
+/// Valve latency assumed for a path without `spray`, seconds (fly refuses such plans on
+/// read; this only keeps the executive total).
+const DEFAULT_LATENCY: f64 = 0.15;
+
 /// SET_POSITION_TARGET_LOCAL_NED type mask: position and yaw (flight.md: 2552).
 pub const MASK_POSITION_YAW: u16 = 2552;
 /// Velocity and yaw (2503).
@@ -532,6 +536,22 @@ impl Executive {
 
     /// Closes the valve now (cancelling a scheduled command) and records where paint stopped
     /// once the close latency has passed.
+    /// The valve's opening latency for `path`, seconds (the plan's `spray.latency`).
+    fn open_latency(&self, path: usize) -> f64 {
+        self.doc.paths[path]
+            .spray
+            .as_ref()
+            .map_or(DEFAULT_LATENCY, |s| s.latency)
+    }
+
+    /// The valve's closing latency for `path`, seconds (`spray.close_latency`).
+    fn close_latency(&self, path: usize) -> f64 {
+        self.doc.paths[path]
+            .spray
+            .as_ref()
+            .map_or(DEFAULT_LATENCY, |s| s.close_latency())
+    }
+
     fn close_now(&mut self, now: f64) {
         self.close_planned(now, None);
     }
@@ -541,10 +561,7 @@ impl Executive {
         let was_open = self.valve_open;
         self.valve_cmd(now, false);
         if was_open && let Some((path, s_hint)) = self.valve_path.take() {
-            let lat = self.doc.paths[path]
-                .spray
-                .as_ref()
-                .map_or(0.15, |s| s.close_latency());
+            let lat = self.close_latency(path);
             self.marks.push(Mark {
                 at: now + lat,
                 path,
@@ -774,12 +791,12 @@ impl Executive {
             if open {
                 self.valve_cmd(now, true);
                 self.valve_opened_at = Some(
-                    now + self.valve_path.map_or(0.15, |(p, _)| {
-                        self.doc.paths[p].spray.as_ref().map_or(0.15, |s| s.latency)
-                    }),
+                    now + self
+                        .valve_path
+                        .map_or(DEFAULT_LATENCY, |(p, _)| self.open_latency(p)),
                 );
                 if let Some((path, s_hint)) = self.valve_path {
-                    let lat = self.doc.paths[path].spray.as_ref().map_or(0.15, |s| s.latency);
+                    let lat = self.open_latency(path);
                     let from = self.current_pass().map_or(0.0, |p| p.from);
                     self.state.path_mut(&self.doc, path).open = Some(Open { from, progress: from });
                     self.marks.push(Mark {
@@ -2504,10 +2521,7 @@ impl Executive {
         // off has taken effect (resolve_unseen).
         if let Some((path, s_last)) = lost.burst {
             self.valve_path = None;
-            let lat = self.doc.paths[path]
-                .spray
-                .as_ref()
-                .map_or(0.15, |s| s.close_latency());
+            let lat = self.close_latency(path);
             self.marks.push(Mark {
                 at: now + lat,
                 path,
