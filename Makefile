@@ -29,9 +29,12 @@ doc:
 	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --no-deps --quiet
 
 # Python tools the tests drive (a real MAVLink ground station), in a private virtual environment.
-$(VENV_TEST)/ready: tests/requirements.txt
+# pip retries a dropped download (PIP_FLAGS); MAVProxy goes in without its GUI dependencies.
+PIP_FLAGS := --quiet --disable-pip-version-check --retries 10 --timeout 60 --no-cache-dir
+$(VENV_TEST)/ready: tests/requirements.txt tests/requirements-mavproxy.txt
 	$(PYTHON) -m venv $(VENV_TEST)
-	$(VENV_TEST)/bin/pip install --quiet --disable-pip-version-check -r tests/requirements.txt
+	$(VENV_TEST)/bin/pip install $(PIP_FLAGS) -r tests/requirements.txt
+	$(VENV_TEST)/bin/pip install $(PIP_FLAGS) --no-deps -r tests/requirements-mavproxy.txt
 	touch $@
 
 test: lint $(VENV_TEST)/ready
@@ -43,7 +46,7 @@ demo: build
 # Peer tools (vpype, OpenCV) for side-by-side benchmarks.
 $(VENV_BENCH)/ready: benches/requirements.txt
 	$(PYTHON) -m venv $(VENV_BENCH)
-	$(VENV_BENCH)/bin/pip install --quiet --disable-pip-version-check -r benches/requirements.txt
+	$(VENV_BENCH)/bin/pip install $(PIP_FLAGS) -r benches/requirements.txt
 	touch $@
 
 bench: build $(VENV_BENCH)/ready

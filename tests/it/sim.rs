@@ -1301,7 +1301,7 @@ fn a_mavproxy_ground_station_flies_the_binary() {
     let mavproxy = std::path::Path::new(&python).with_file_name("mavproxy.py");
     assert!(
         mavproxy.exists(),
-        "{} is missing: pip install -r tests/requirements.txt",
+        "{} is missing: make test installs it (tests/requirements-mavproxy.txt)",
         mavproxy.display()
     );
     let state = tempfile::tempdir().unwrap();
