@@ -162,33 +162,91 @@ pub fn seconds(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
-/// Names for the components of an `N`-number list, for messages.
-fn component_names(n: usize) -> &'static str {
-    match n {
-        1 => "V",
-        2 => "X,Y",
-        3 => "X,Y,Z",
-        4 => "X0,Y0,X1,Y1",
-        _ => "numbers",
-    }
+/// Names for the components of an `N`-number list, for messages that have no flag to name them.
+fn component_names(n: usize) -> Vec<String> {
+    let names: &[&str] = match n {
+        1 => &["V"],
+        2 => &["X", "Y"],
+        3 => &["X", "Y", "Z"],
+        4 => &["X0", "Y0", "X1", "Y1"],
+        _ => return (1..=n).map(|i| format!("#{i}")).collect(),
+    };
+    names.iter().map(|s| s.to_string()).collect()
 }
 
 /// Exactly `N` finite numbers separated by commas (`X,Y`, `X,Y,D`, `X0,Y0,X1,Y1`); each may carry
-/// a length unit (see [`metres`]) and comes back in metres.
+/// a length unit (see [`metres`]) and comes back in metres. Messages call the components `X,Y`,
+/// `X,Y,Z` or `X0,Y0,X1,Y1`; a flag's parser is [`Numbers`], which uses the flag's own names.
 pub fn numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    named_numbers(s, &component_names(N))
+}
+
+/// [`numbers`] with the components named `names` in messages (`W`, `H` for `--wall W,H`).
+pub fn named_numbers<const N: usize>(s: &str, names: &[String]) -> Result<[f64; N], String> {
     let parts: Vec<&str> = s.split(',').collect();
     if parts.len() != N {
         return Err(format!(
             "expected {N} numbers {} separated by commas, found {}: '{s}'",
-            component_names(N),
+            names.join(","),
             parts.len()
         ));
     }
     let mut out = [0.0; N];
-    for (o, p) in out.iter_mut().zip(&parts) {
-        *o = metres(p).map_err(|e| format!("{e} (in '{s}')"))?;
+    for ((o, p), name) in out.iter_mut().zip(&parts).zip(names) {
+        *o = metres(p).map_err(|e| format!("{name}: {e}"))?;
     }
     Ok(out)
+}
+
+/// The clap value parser of a flag taking `N` numbers (`--wall W,H`, `--origin X,Y`,
+/// `--nozzle F,R,U`): [`numbers`], its messages naming the components as the flag's value name
+/// does, so the help and the message cannot disagree (`--wall 12` says `expected 2 numbers W,H`,
+/// `--wall 12,x` says `H: 'x' is not a length`). Without a value name of `N` comma-separated
+/// names it falls back to [`numbers`]' own.
+///
+/// ```
+/// use clap::Parser;
+/// #[derive(Parser)]
+/// struct A {
+///     #[arg(long, value_name = "W,H", value_parser = muralist::args::Numbers::<2>)]
+///     wall: [f64; 2],
+/// }
+/// assert_eq!(A::try_parse_from(["t", "--wall", "12,4m"]).unwrap().wall, [12.0, 4.0]);
+/// let e = A::try_parse_from(["t", "--wall", "12,x"]).err().unwrap().to_string();
+/// assert!(e.contains("H: 'x' is not a length"), "{e}");
+/// ```
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Numbers<const N: usize>;
+
+impl<const N: usize> clap::builder::TypedValueParser for Numbers<N> {
+    type Value = [f64; N];
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<[f64; N], clap::Error> {
+        let names: Vec<String> = arg
+            .and_then(|a| a.get_value_names())
+            .and_then(|v| v.first())
+            .map(|n| n.as_str().split(',').map(str::to_string).collect::<Vec<_>>())
+            .filter(|v| v.len() == N && v.iter().all(|n| !n.is_empty()))
+            .unwrap_or_else(|| component_names(N));
+        let parse = move |s: &str| named_numbers::<N>(s, &names);
+        clap::builder::TypedValueParser::parse_ref(&parse, cmd, arg, value)
+    }
+}
+
+/// Numbers as a flag takes them, `0,0,2`: the default of a [`Numbers`] flag written from the
+/// value it stands for (`default_value = args::list(&Config::default().start)`), so the help
+/// shows the library's default and no second copy of it.
+pub fn list(v: &[f64]) -> String {
+    // -0 shows as 0: the same number, and the one a crew types.
+    v.iter()
+        .map(|x| if *x == 0.0 { 0.0 } else { *x }.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 /// A point `X,Y`, metres (see [`numbers`]).
@@ -293,10 +351,51 @@ mod tests {
             pair("1").unwrap_err(),
             "expected 2 numbers X,Y separated by commas, found 1: '1'"
         );
-        assert!(pair("1,x").unwrap_err().contains("'x' is not a length"));
+        assert!(pair("1,x").unwrap_err().starts_with("Y: 'x' is not a length"));
         assert!(pair("inf,0").is_err());
         assert_eq!(numbers::<4>("0,0,1,1"), Ok([0.0, 0.0, 1.0, 1.0]));
         assert!(numbers::<3>("1,2").unwrap_err().contains("expected 3 numbers"));
+    }
+
+    #[test]
+    fn a_flags_numbers_are_named_as_its_value_name_names_them() {
+        #[derive(clap::Parser, Debug)]
+        struct A {
+            #[arg(long, value_name = "W,H", value_parser = Numbers::<2>)]
+            wall: Option<[f64; 2]>,
+            #[arg(long, value_name = "F,R,U", value_parser = Numbers::<3>, allow_hyphen_values = true)]
+            nozzle: Option<[f64; 3]>,
+            // A value name that does not list 2 names: the generic ones.
+            #[arg(long, value_name = "POINT", value_parser = Numbers::<2>)]
+            at: Option<[f64; 2]>,
+        }
+        let err = |args: &[&str]| {
+            use clap::Parser;
+            let mut v = vec!["t"];
+            v.extend_from_slice(args);
+            A::try_parse_from(v).unwrap_err().to_string()
+        };
+        let e = err(&["--wall", "12"]);
+        assert!(
+            e.contains("expected 2 numbers W,H separated by commas, found 1: '12'"),
+            "{e}"
+        );
+        assert!(err(&["--wall", "12,x"]).contains("H: 'x' is not a length"));
+        assert!(err(&["--nozzle", "-0.6,0"]).contains("expected 3 numbers F,R,U"));
+        assert!(err(&["--nozzle", "0.6,0,1e9"]).contains("U: 1e9 is more than 100 km"));
+        assert!(err(&["--at", "1,2,3"]).contains("expected 2 numbers X,Y"));
+        use clap::Parser;
+        let a = A::try_parse_from(["t", "--nozzle", "-0.6,0,2m"]).unwrap();
+        assert_eq!(a.nozzle, Some([-0.6, 0.0, 2.0]));
+    }
+
+    #[test]
+    fn a_list_reads_back_as_the_numbers_it_shows() {
+        assert_eq!(list(&[0.0, -0.0, 2.0]), "0,0,2");
+        assert_eq!(list(&[0.6, 1e-3, 0.1 + 0.2]), "0.6,0.001,0.30000000000000004");
+        for v in [[0.6, 0.0, 0.0], [0.1 + 0.2, -1.5, 1e-3]] {
+            assert_eq!(numbers::<3>(&list(&v)), Ok(v));
+        }
     }
 
     #[test]

@@ -114,12 +114,6 @@ pub fn args() -> Vec<String> {
     std::env::args().skip(1).collect()
 }
 
-/// Parses `X,Y` (two finite numbers) for clap: `--origin 1,0.5`, `--start -2,3`; see
-/// [`crate::args::pair`], which it is.
-pub fn parse_pair(s: &str) -> std::result::Result<[f64; 2], String> {
-    crate::args::pair(s)
-}
-
 /// A display name for an input path: `<stdin>` for `-`.
 pub fn input_name(path: &Path) -> String {
     if path == Path::new("-") {
@@ -220,9 +214,9 @@ impl Cli {
         if path == Path::new("-") {
             std::io::stdin()
                 .read_to_end(&mut buf)
-                .map_err(|e| Error::io(Path::new("<stdin>"), e))?;
+                .map_err(|e| Error::read(Path::new("<stdin>"), e))?;
         } else {
-            buf = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+            buf = std::fs::read(path).map_err(|e| Error::read(path, e))?;
         }
         Ok(buf)
     }
@@ -452,14 +446,6 @@ fn install_signal_handler(tool: &'static str) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn pairs_parse_with_signs_and_reject_junk() {
-        assert_eq!(parse_pair("-1.5, 2"), Ok([-1.5, 2.0]));
-        assert!(parse_pair("1").is_err());
-        assert!(parse_pair("1,x").is_err());
-        assert!(parse_pair("inf,0").is_err());
-    }
 
     #[test]
     fn output_checks_name_the_flag() {

@@ -4,8 +4,13 @@
 //! |--------------------|-------------------------------------------|-----------|
 //! | [`Error::Invalid`] | bad input: a document, SVG or list is wrong | 2        |
 //! | [`Error::Usage`]   | bad arguments                              | 2        |
-//! | [`Error::Io`]      | reading or writing a file failed           | 1        |
+//! | [`Error::Read`]    | an input file cannot be read (missing, a folder, no permission) | 2 |
+//! | [`Error::Io`]      | writing a file failed                      | 1        |
 //! | [`Error::Runtime`] | anything else that failed while running    | 1        |
+//!
+//! An input the user named that cannot be read is bad input, as a wrong document is: the user
+//! must fix the command line (ripgrep exits 2 the same way; coreutils' 1 is for their "some file
+//! failed" alone). A write that fails (disk full, a folder that vanished) is a runtime failure.
 //!
 //! Messages are lowercase and name where the problem is: a file, a JSON location such as
 //! `paths[3].points[1]`, a line number, or a path id. The binaries print them as
@@ -33,7 +38,16 @@ pub enum Error {
     /// The arguments are wrong.
     #[error("{0}")]
     Usage(String),
-    /// A file could not be read or written.
+    /// An input file could not be read: the user named a file that is missing, a folder, or not
+    /// readable.
+    #[error("{file}: {}", io_message(source))]
+    Read {
+        /// The file concerned (`<stdin>` for standard input).
+        file: String,
+        /// The operating system's error.
+        source: std::io::Error,
+    },
+    /// A file could not be written (or, after it was opened, read).
     #[error("{file}: {}", io_message(source))]
     Io {
         /// The file concerned.
@@ -88,6 +102,14 @@ impl Error {
         }
     }
 
+    /// An input file that cannot be read (see [`Error::Read`]).
+    pub fn read(file: &Path, source: std::io::Error) -> Self {
+        Error::Read {
+            file: file.display().to_string(),
+            source,
+        }
+    }
+
     /// Names the input file of an [`Error::Invalid`] that does not name one yet.
     pub fn in_file(self, name: &str) -> Self {
         match self {
@@ -103,7 +125,7 @@ impl Error {
     /// The process exit code for this error: 2 for bad input or usage, 1 otherwise.
     pub fn exit_code(&self) -> u8 {
         match self {
-            Error::Invalid { .. } | Error::Usage(_) => 2,
+            Error::Invalid { .. } | Error::Usage(_) | Error::Read { .. } => 2,
             Error::Io { .. } | Error::Runtime(_) => 1,
         }
     }
@@ -174,6 +196,17 @@ mod tests {
     fn in_file_keeps_an_existing_file_name() {
         let e = Error::invalid("", "empty").in_file("a.json").in_file("b.json");
         assert_eq!(e.to_string(), "a.json: empty");
+    }
+
+    #[test]
+    fn an_unreadable_input_is_bad_input_and_a_failed_write_a_runtime_failure() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("plan.json");
+        let e = Error::read(&missing, std::fs::read(&missing).unwrap_err());
+        assert_eq!(e.exit_code(), 2);
+        assert!(e.to_string().starts_with(&format!("{}: ", missing.display())));
+        let e = Error::io(&missing, std::io::Error::other("disk full"));
+        assert_eq!(e.exit_code(), 1);
     }
 
     #[test]

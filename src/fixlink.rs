@@ -73,7 +73,7 @@ impl Key {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
                 return Err(Error::invalid("", "the key file does not exist").in_file(&name));
             }
-            Err(e) => return Err(Error::io(path, e)),
+            Err(e) => return Err(Error::read(path, e)),
         };
         let text: Vec<u8> = bytes
             .iter()

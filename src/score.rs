@@ -39,13 +39,13 @@ use std::collections::HashMap;
 #[derive(Debug, Clone, PartialEq, clap::Args)]
 pub struct Options {
     /// Farthest a sample may be from a path of its colour and still count for it, metres.
-    #[arg(long, value_name = "M", default_value = "0.1", value_parser = crate::args::positive_metres)]
+    #[arg(long, value_name = "M", default_value = "0.1", value_parser = crate::args::positive_metres, allow_negative_numbers = true)]
     pub max_offset: f64,
     /// Longest time between two samples of one spray burst, seconds.
-    #[arg(long, value_name = "S", default_value = "0.1", value_parser = crate::args::seconds)]
+    #[arg(long, value_name = "S", default_value = "0.1", value_parser = crate::args::seconds, allow_negative_numbers = true)]
     pub max_gap: f64,
     /// Resolution of the area measurements, pixels per metre.
-    #[arg(long, value_name = "N", default_value = "100", value_parser = crate::args::positive)]
+    #[arg(long, value_name = "N", default_value = "100", value_parser = crate::args::positive, allow_negative_numbers = true)]
     pub px_per_m: f64,
 }
 

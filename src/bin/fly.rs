@@ -86,9 +86,10 @@ struct Args {
         long,
         value_name = "N,E,D",
         default_value = "0,0,0",
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = muralist::args::Numbers::<3>
     )]
-    wall_origin: String,
+    wall_origin: [f64; 3],
     /// The NED heading of the wall's x axis, degrees clockwise from north.
     #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true)]
     wall_heading: f64,
@@ -98,9 +99,10 @@ struct Args {
         long,
         value_name = "F,R,U",
         default_value = "0.6,0,0",
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = muralist::args::Numbers::<3>
     )]
-    nozzle: String,
+    nozzle: [f64; 3],
     /// Nozzle to wall while painting, metres (the caps' footprints are for 0.075).
     #[arg(long, value_name = "M", default_value_t = 0.075)]
     spray_distance: f64,
@@ -188,18 +190,6 @@ struct Args {
     sensors: muralist::fly::fused::SensorFlags,
 }
 
-fn numbers(s: &str, flag: &str, n: usize) -> Result<Vec<f64>> {
-    let v: Vec<f64> = s
-        .split(',')
-        .map(|t| t.trim().parse::<f64>())
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| Error::Usage(format!("--{flag} {s}: expected {n} numbers separated by commas")))?;
-    if v.len() != n || !v.iter().all(|x| x.is_finite()) {
-        return Err(Error::Usage(format!("--{flag} {s}: expected {n} finite numbers")));
-    }
-    Ok(v)
-}
-
 fn positive(v: f64, flag: &str) -> Result<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
@@ -209,8 +199,6 @@ fn positive(v: f64, flag: &str) -> Result<f64> {
 }
 
 fn options(a: &Args) -> Result<Options> {
-    let o = numbers(&a.wall_origin, "wall-origin", 3)?;
-    let n = numbers(&a.nozzle, "nozzle", 3)?;
     if !a.wall_heading.is_finite() {
         return Err(Error::Usage("--wall-heading must be finite".into()));
     }
@@ -255,8 +243,8 @@ fn options(a: &Args) -> Result<Options> {
         return Err(Error::Usage("--min-height must be >= 0".into()));
     }
     let opts = Options {
-        frame: WallFrame::new([o[0], o[1], o[2]], a.wall_heading.to_radians()),
-        nozzle: [n[0], n[1], n[2]],
+        frame: WallFrame::new(a.wall_origin, a.wall_heading.to_radians()),
+        nozzle: a.nozzle,
         spray_distance: a.spray_distance,
         transit_distance: a.transit_distance,
         takeoff_height: a.takeoff_height,

@@ -1,6 +1,7 @@
 //! `sim`: a simulated drone, wall and spray can that speaks MAVLink like ArduPilot Copter.
 
 use clap::Parser;
+use muralist::args;
 use muralist::doc::Color;
 use muralist::error::{Error, Result};
 use muralist::mav::Link;
@@ -59,13 +60,13 @@ struct Args {
     #[arg(
         long,
         value_name = "X,Y,D",
-        default_value = "0,0,2",
+        default_value = args::list(&d().start),
         allow_hyphen_values = true,
-        value_parser = muralist::args::numbers::<3>
+        value_parser = args::Numbers::<3>
     )]
     start: [f64; 3],
     /// Mean wind, m/s: X,Y,D in the wall frame, or one number along x.
-    #[arg(long, value_name = "MEAN", default_value = "0", allow_hyphen_values = true, value_parser = flags::wind)]
+    #[arg(long, value_name = "MEAN", default_value = args::list(&d().wind), allow_hyphen_values = true, value_parser = flags::wind)]
     wind: [f64; 3],
     /// Gust standard deviation, m/s (vertical gusts are half).
     #[arg(long, value_name = "STD", default_value_t = d().gust)]
@@ -95,11 +96,11 @@ struct Args {
     #[arg(long, value_name = "G/S", default_value_t = d().flow)]
     flow: f64,
     /// The can's colour, #rrggbb.
-    #[arg(long, value_name = "#RRGGBB", default_value = "#000000")]
+    #[arg(long, value_name = "#RRGGBB", default_value_t = d().color)]
     color: Color,
     /// The valve unit's latency, seconds: S sets it, MIN,MAX draws it once per run from the seed
     /// (servo travel and paint onset; the mean delay from the servo output to paint on the wall).
-    #[arg(long, value_name = "S|MIN,MAX", default_value = "0.1,0.2", value_parser = flags::latency)]
+    #[arg(long, value_name = "S|MIN,MAX", default_value = args::list(&[d().valve_latency.0, d().valve_latency.1]), value_parser = flags::latency)]
     valve_latency: [f64; 2],
     /// Each valve event's own variation beyond the 50 Hz PWM frame (+-10 ms), standard
     /// deviation in seconds (cut at 2 sigma).
@@ -109,14 +110,14 @@ struct Args {
     #[arg(
         long,
         value_name = "F,R,U",
-        default_value = "0.6,0,0",
+        default_value = args::list(&d().nozzle.offset),
         allow_hyphen_values = true,
-        value_parser = muralist::args::numbers::<3>
+        value_parser = args::Numbers::<3>
     )]
     nozzle: [f64; 3],
     /// The cap on the can: thin (a round cone: 4 cm at the 7.5 cm standoff) or wide (the flat
     /// vertical fan: a 10 cm bar, 6 mm thick, at 7.5 cm). docs/rig.md.
-    #[arg(long, value_name = "CAP", default_value = "thin", value_parser = muralist::args::cap)]
+    #[arg(long, value_name = "CAP", default_value_t = d().nozzle.cap, value_parser = args::cap)]
     cap: muralist::doc::Cap,
     /// Servo output that drives the valve, 7-16.
     #[arg(long, value_name = "N", default_value_t = d().spray_servo)]
@@ -150,13 +151,13 @@ struct Args {
     #[arg(
         long,
         value_name = "N,E,D",
-        default_value = "0,0,0",
+        default_value = args::list(&d().frame.origin),
         allow_hyphen_values = true,
-        value_parser = muralist::args::numbers::<3>
+        value_parser = args::Numbers::<3>
     )]
     wall_origin: [f64; 3],
     /// NED heading of the wall's x axis, degrees (0: x points north, flight.md's frame).
-    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, value_name = "DEG", default_value_t = d().frame.x_heading.to_degrees(), allow_hyphen_values = true)]
     wall_heading: f64,
     /// A fault `KIND@T[:DURATION]` (seconds): rc-takeover, link-loss, position-loss, battery-sag,
     /// paint-out, gust. Repeatable.
@@ -170,7 +171,7 @@ struct Args {
     px_per_m: f64,
     /// Part of the wall in --wall-png, X0,Y0,X1,Y1 metres (default: --plan's paths, else the paint,
     /// with 0.25 m all round).
-    #[arg(long, value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true, value_parser = muralist::args::numbers::<4>)]
+    #[arg(long, value_name = "X0,Y0,X1,Y1", allow_hyphen_values = true, value_parser = args::Numbers::<4>)]
     wall_bounds: Option<[f64; 4]>,
     /// A path document whose wall colour and extent frame --wall-png.
     #[arg(long, value_name = "FILE")]

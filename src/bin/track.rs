@@ -49,7 +49,7 @@ struct Args {
     spacing: f64,
     /// The middle LED's offset from the drone's reference point, X,Y,D metres (wall frame, the
     /// drone facing the wall); a fix is the reference point.
-    #[arg(long, value_name = "X,Y,D", value_parser = muralist::args::numbers::<3>, default_value = "0,0,0")]
+    #[arg(long, value_name = "X,Y,D", value_parser = muralist::args::Numbers::<3>, default_value = "0,0,0")]
     led_offset: [f64; 3],
     /// Margin of the region of interest around the last fix, pixels.
     #[arg(long, value_name = "PX", default_value = "40", value_parser = muralist::args::positive)]
@@ -94,7 +94,7 @@ fn list_frames(dir: &Path) -> muralist::Result<Vec<PathBuf>> {
     }
     let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => Error::Usage(format!("--frames {}: no such folder", dir.display())),
-        _ => Error::io(dir, e),
+        _ => Error::read(dir, e),
     })?;
     let mut v: Vec<PathBuf> = rd
         .filter_map(|e| e.ok())

@@ -231,4 +231,32 @@ mod tests {
         let e = err(&bad);
         assert!(e.contains("'blue' is not a colour"), "{e}");
     }
+
+    /// docs/format.md's defaults and write rules: `history`, `regions`, `paths` default to `[]`,
+    /// `wall.origin_height` to 0; `flights`, `closed: false` and an empty `joined` are omitted on
+    /// write; a colour is read in either case and written lowercase; points closer than 1 µm are
+    /// one point; coordinates and spray numbers beyond 100 km / 100 000 are refused.
+    #[test]
+    fn format_md_defaults_and_write_rules_hold() {
+        let d =
+            read_str(r#"{"format":"muralist/paths","version":1,"units":"m","wall":{"width":4}}"#).unwrap();
+        assert!(d.history.is_empty() && d.regions.is_empty() && d.paths.is_empty());
+        assert_eq!(d.wall.as_ref().map(|w| w.origin_height), Some(0.0));
+        let text = MINIMAL.replace("#102030", "#D0A0FF");
+        let v: Value = serde_json::from_str(&write_string(&read_str(&text).unwrap())).unwrap();
+        assert_eq!(v["paths"][0]["color"], "#d0a0ff");
+        assert!(v.get("flights").is_none(), "flights is omitted when empty");
+        for absent in ["closed", "joined", "lead_in", "speed", "spray"] {
+            assert!(v["paths"][0].get(absent).is_none(), "{absent} is omitted");
+        }
+        let close = MINIMAL.replace("[1,0]", "[0.0000009,0]");
+        assert!(err(&close).contains("zero length"), "{}", err(&close));
+        let far = MINIMAL.replace("[1,0]", "[100001000,0]");
+        assert!(err(&far).starts_with("paths[0].points[1]"), "{}", err(&far));
+        let spray = MINIMAL.replace(
+            r#""brush":"soft""#,
+            r#""speed":0.5,"spray":{"on":0,"off":200000,"latency":0.1}"#,
+        );
+        assert!(err(&spray).starts_with("paths[0].spray"), "{}", err(&spray));
+    }
 }

@@ -243,6 +243,22 @@ pub enum Cap {
     Wide,
 }
 
+impl Cap {
+    /// The name written in the document and taken on the command line: `thin`, `wide`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Cap::Thin => "thin",
+            Cap::Wide => "wide",
+        }
+    }
+}
+
+impl fmt::Display for Cap {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A region's fill rule, as in SVG.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]

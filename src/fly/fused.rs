@@ -380,7 +380,7 @@ pub struct SensorFlags {
     pub key: Option<std::path::PathBuf>,
     /// With --sensors real: the LEDs' offset as given to track (X,Y,D metres, level, facing the
     /// wall); fly corrects each fix for the drone's roll, pitch and yaw.
-    #[arg(long, value_name = "X,Y,D", default_value = "0,0,0", value_parser = crate::args::numbers::<3>, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y,D", default_value = "0,0,0", value_parser = crate::args::Numbers::<3>, allow_hyphen_values = true)]
     pub led_offset: [f64; 3],
 }
 

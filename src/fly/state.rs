@@ -161,7 +161,7 @@ impl State {
 
     /// Reads and checks a state file; errors name the file.
     pub fn load(path: &Path, doc: &Document) -> Result<State> {
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+        let text = std::fs::read_to_string(path).map_err(|e| Error::read(path, e))?;
         State::parse(&text, doc).map_err(|e| e.in_file(&path.display().to_string()))
     }
 

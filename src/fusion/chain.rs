@@ -154,15 +154,7 @@ mod tests {
         let mut opts = Options::new(std::path::PathBuf::new());
         // A small camera, quick in a debug build: 640x512, 5 m out.
         opts.camera = Camera {
-            k: Intrinsics {
-                fx: 520.0,
-                fy: 520.0,
-                cx: 319.5,
-                cy: 255.5,
-                dist: vec![-0.05, 0.01, 0.0, 0.0, 0.0],
-                width: 640,
-                height: 512,
-            },
+            k: Intrinsics::small(),
             pose: Pose::looking([1.5, 1.0, 5.0], [0.0, 0.5, -5.0]),
         };
         opts.markers = vec![(0, 0.2, 0.3), (7, 2.8, 0.3), (21, 0.2, 2.6), (33, 2.8, 2.6)]

@@ -113,7 +113,7 @@ pub struct Options {
     pub from: Side,
     /// The first point X,Y, metres, wall frame [default: the middle of the --from side of the
     /// drawing's bounding box, or its --from corner].
-    #[arg(long, value_name = "X,Y", value_parser = args::pair, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y", value_parser = args::Numbers::<2>, allow_hyphen_values = true)]
     pub start: Option<Point>,
     /// Colours in painting order, comma-separated `#rrggbb`; unlisted colours follow in order of
     /// first appearance [default: order of first appearance].

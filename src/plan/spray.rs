@@ -553,7 +553,7 @@ impl Summary {
             minutes(self.painting_minutes),
             minutes(self.day_minutes)
         )];
-        for c in &self.colors {
+        for c in self.colors.iter().take(SUMMARY_COLORS) {
             out.push(format!(
                 "{}: {}, {:.1} m, {:.0} g, {}, {}",
                 c.color,
@@ -564,7 +564,32 @@ impl Summary {
                 count(c.flights, "flight")
             ));
         }
-        for (i, f) in self.flights.iter().enumerate() {
+        if self.colors.len() > SUMMARY_COLORS {
+            out.push(format!(
+                "... and {} (every colour in --json-summary)",
+                count(self.colors.len() - SUMMARY_COLORS, "more colour")
+            ));
+        }
+        let caps: Vec<String> = [Cap::Thin, Cap::Wide]
+            .into_iter()
+            .filter_map(|cap| {
+                let fs: Vec<&FlightSummary> = self.flights.iter().filter(|f| f.cap == cap).collect();
+                (!fs.is_empty()).then(|| {
+                    format!(
+                        "{} cap: {}, {}, {} m, {} g",
+                        cap.name(),
+                        count(fs.len(), "flight"),
+                        count(fs.iter().map(|f| f.paths[1] - f.paths[0]).sum(), "path"),
+                        fixed(fs.iter().map(|f| f.painted_m).sum(), 1),
+                        fixed(fs.iter().map(|f| f.paint_g).sum(), 0)
+                    )
+                })
+            })
+            .collect();
+        if !caps.is_empty() {
+            out.push(caps.join("; "));
+        }
+        for (i, f) in self.flights.iter().enumerate().take(SUMMARY_FLIGHTS) {
             out.push(format!(
                 "flight {}: paths {}..{}, {} can {}{}, {} cap, {} g, {} m, {} (ends: {})",
                 i + 1,
@@ -573,19 +598,29 @@ impl Summary {
                 f.color,
                 f.can,
                 if f.fresh_can { " (fresh)" } else { "" },
-                match f.cap {
-                    Cap::Thin => "thin",
-                    Cap::Wide => "wide",
-                },
+                f.cap.name(),
                 fixed(f.paint_g, 0),
                 fixed(f.painted_m, 1),
                 minutes(f.minutes),
                 f.limit
             ));
         }
+        if self.flights.len() > SUMMARY_FLIGHTS {
+            out.push(format!(
+                "... and {} (every flight in --json-summary and `inspect`)",
+                count(self.flights.len() - SUMMARY_FLIGHTS, "more flight")
+            ));
+        }
         out
     }
 }
+
+/// Flights the summary on stderr lists one by one; the rest are counted, so a big mural's
+/// summary stays a screenful (every flight is in `--json-summary` and `inspect`).
+pub const SUMMARY_FLIGHTS: usize = 5;
+
+/// Colours the summary on stderr lists one by one; the rest are counted.
+pub const SUMMARY_COLORS: usize = 12;
 
 /// `1 can`, `2 cans`.
 fn count(n: usize, what: &str) -> String {
@@ -1557,5 +1592,56 @@ mod tests {
         let (d, s, w) = plan(Document::default(), &Params::default()).unwrap();
         assert!(d.flights.is_empty() && w.is_empty());
         assert_eq!((s.paths, s.flight_count, s.cans), (0, 0, 0));
+        assert_eq!(s.lines().len(), 1, "the totals alone: {:?}", s.lines());
+    }
+
+    #[test]
+    fn the_summary_of_a_big_plan_lists_a_few_flights_and_counts_the_rest() {
+        // 30 colours, two 1 m lines each, the wide cap on every third: 30 flights.
+        let mut d = Document::default();
+        for k in 0..30u8 {
+            let cap = if k % 3 == 0 { Cap::Wide } else { Cap::Thin };
+            let c = Color([k * 8, 0, 255 - k * 8]);
+            for j in 0..2 {
+                let y = 1.0 + f64::from(k) * 0.2 + f64::from(j) * 0.1;
+                d.paths.push(line(&format!("p{k}.{j}"), c, cap, 1.0, y, 1.0, 0.5));
+            }
+        }
+        let (out, s, _) = plan(d, &Params::default()).unwrap();
+        assert_eq!(out.flights.len(), 30);
+        let lines = s.lines();
+        // Totals, 12 colours and their count, the caps, 5 flights and their count.
+        assert_eq!(
+            lines.len(),
+            1 + SUMMARY_COLORS + 1 + 1 + SUMMARY_FLIGHTS + 1,
+            "{lines:#?}"
+        );
+        assert_eq!(
+            lines[SUMMARY_COLORS + 1],
+            "... and 18 more colours (every colour in --json-summary)"
+        );
+        let caps = &lines[SUMMARY_COLORS + 2];
+        assert!(
+            caps.starts_with("thin cap: 20 flights, 40 paths, 40.0 m, "),
+            "{caps}"
+        );
+        assert!(
+            caps.contains("; wide cap: 10 flights, 20 paths, 20.0 m, "),
+            "{caps}"
+        );
+        assert!(
+            lines[SUMMARY_COLORS + 3].starts_with("flight 1: paths 0..2, "),
+            "{lines:#?}"
+        );
+        assert!(
+            lines[SUMMARY_COLORS + 7].starts_with("flight 5: paths 8..10, "),
+            "{lines:#?}"
+        );
+        assert_eq!(
+            lines.last().unwrap(),
+            "... and 25 more flights (every flight in --json-summary and `inspect`)"
+        );
+        // The JSON summary keeps every flight and colour.
+        assert_eq!((s.flights.len(), s.colors.len()), (30, 30));
     }
 }

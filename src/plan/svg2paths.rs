@@ -43,7 +43,7 @@ pub struct Options {
     pub fit: String,
     /// Wall position of the canvas's (with --fit content: the content's) bottom-left corner, metres
     /// (x to the right, y up).
-    #[arg(long, value_name = "X,Y", value_parser = args::pair, default_value = "0,0", allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y", value_parser = args::Numbers::<2>, default_value = "0,0", allow_hyphen_values = true)]
     pub origin: [f64; 2],
     /// Maximum distance between a curve and its flattened polyline on the wall, metres.
     #[arg(long, value_name = "M", default_value_t = svg::DEFAULT_TOLERANCE, value_parser = args::positive_metres)]
@@ -55,7 +55,7 @@ pub struct Options {
     #[arg(long, value_name = "ID")]
     pub id: Vec<String>,
     /// Wall size written to the document's wall block, metres.
-    #[arg(long, value_name = "W,H", value_parser = args::pair)]
+    #[arg(long, value_name = "W,H", value_parser = args::Numbers::<2>)]
     pub wall: Option<[f64; 2]>,
     /// Height of the wall frame's origin above the ground, metres.
     #[arg(long, value_name = "M", default_value = "0", value_parser = args::metres, allow_negative_numbers = true)]

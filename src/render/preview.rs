@@ -840,28 +840,14 @@ pub fn png(preview: &Preview, fonts: usvg::fontdb::Database) -> Result<(Vec<u8>,
     if fonts.is_empty() {
         warnings.push(Warning::new("", "no fonts found: the PNG has no path labels"));
     }
-    let mut opt = usvg::Options {
-        font_family: "sans-serif".to_string(),
-        ..usvg::Options::default()
-    };
-    *opt.fontdb_mut() = fonts;
-    let tree = usvg::Tree::from_str(&preview.svg, &opt)
-        .map_err(|e| Error::Runtime(format!("cannot read the preview SVG: {e}")))?;
-    let mut pixmap =
+    let pixmap =
         resvg::tiny_skia::Pixmap::new(preview.width.max(1), preview.height.max(1)).ok_or_else(|| {
             Error::Runtime(format!(
                 "cannot make a {}x{} image",
                 preview.width, preview.height
             ))
         })?;
-    resvg::render(
-        &tree,
-        resvg::tiny_skia::Transform::default(),
-        &mut pixmap.as_mut(),
-    );
-    let bytes = pixmap
-        .encode_png()
-        .map_err(|e| Error::Runtime(format!("cannot encode the PNG: {e}")))?;
+    let bytes = super::svg_onto_png(&preview.svg, fonts, pixmap, "preview")?;
     Ok((bytes, warnings))
 }
 

@@ -76,6 +76,18 @@ pub struct Options {
     pub seed: u64,
 }
 
+/// Where the default ground camera stands: wall frame X,Y,D metres (`--camera-at`).
+pub const DEFAULT_CAMERA_AT: [f64; 3] = [3.0, 1.5, 10.0];
+
+/// The wall point the default ground camera looks at, X,Y metres (`--camera-look-at`).
+pub const DEFAULT_CAMERA_LOOK_AT: [f64; 2] = [3.0, 2.5];
+
+/// The camera standing at `at` (wall frame X,Y,D) looking at the wall point `look_at`.
+pub fn camera_pose(at: [f64; 3], look_at: [f64; 2]) -> Pose {
+    let [x, y, d] = at;
+    Pose::looking(at, [look_at[0] - x, look_at[1] - y, -d])
+}
+
 /// The default ground camera: 1280 x 1024 pixels, 1000 px focal length (65 x 54 degrees), on a
 /// tripod 10 m from the wall, 1.5 m up, looking at the wall at x = 3 m, y = 2.5 m.
 pub fn default_camera() -> Camera {
@@ -89,7 +101,7 @@ pub fn default_camera() -> Camera {
             width: 1280,
             height: 1024,
         },
-        pose: Pose::looking([3.0, 1.5, 10.0], [0.0, 1.0, -10.0]),
+        pose: camera_pose(DEFAULT_CAMERA_AT, DEFAULT_CAMERA_LOOK_AT),
     }
 }
 
@@ -183,6 +195,11 @@ pub enum SensorMode {
 /// Most sunlight glints in a frame (`--glints`).
 pub const MAX_GLINTS: usize = 1000;
 
+/// The sensors' defaults, the one place they are written (the flags show them).
+fn d() -> Options {
+    Options::new(PathBuf::new())
+}
+
 /// `sim`'s flags for the real sensors (flattened into its arguments).
 #[derive(Debug, Clone, clap::Args)]
 pub struct SensorArgs {
@@ -199,32 +216,32 @@ pub struct SensorArgs {
     #[arg(long, value_name = "FILE")]
     pub camera: Option<PathBuf>,
     /// Where the default camera stands, wall frame X,Y,D metres.
-    #[arg(long, value_name = "X,Y,D", default_value = "3,1.5,10", value_parser = crate::args::numbers::<3>, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y,D", default_value = crate::args::list(&DEFAULT_CAMERA_AT), value_parser = crate::args::Numbers::<3>, allow_hyphen_values = true)]
     pub camera_at: [f64; 3],
     /// The wall point the default camera looks at, X,Y metres.
-    #[arg(long, value_name = "X,Y", default_value = "3,2.5", value_parser = crate::args::pair, allow_hyphen_values = true)]
+    #[arg(long, value_name = "X,Y", default_value = crate::args::list(&DEFAULT_CAMERA_LOOK_AT), value_parser = crate::args::Numbers::<2>, allow_hyphen_values = true)]
     pub camera_look_at: [f64; 2],
     /// The ArUco markers on the wall, `ID X Y SIZE` a line, metres (default: ids 0, 7, 21, 33,
     /// 0.3 m, at x 0.2 and 5.8, y 0.3 and 5.0).
     #[arg(long, value_name = "FILE")]
     pub markers: Option<PathBuf>,
     /// Camera frame rate, Hz.
-    #[arg(long, value_name = "HZ", default_value = "60", value_parser = crate::args::positive)]
+    #[arg(long, value_name = "HZ", default_value_t = d().fps, value_parser = crate::args::positive)]
     pub camera_fps: f64,
     /// Camera latency from capture to the frame in the folder, seconds.
-    #[arg(long, value_name = "S", default_value = "0.03", value_parser = crate::args::seconds)]
+    #[arg(long, value_name = "S", default_value_t = d().latency, value_parser = crate::args::seconds)]
     pub camera_latency: f64,
     /// Fraction of camera frames dropped, 0-1.
-    #[arg(long, value_name = "FRACTION", default_value_t = 0.02)]
+    #[arg(long, value_name = "FRACTION", default_value_t = d().drop)]
     pub frame_drop: f64,
     /// Sunlight glints on the wall in the IR frames (at most 1000).
-    #[arg(long, value_name = "N", default_value_t = 12)]
+    #[arg(long, value_name = "N", default_value_t = d().scene.glints)]
     pub glints: usize,
     /// A window reflects the LEDs at this fraction of their brightness, 0-1 (default none).
     #[arg(long, value_name = "FRACTION")]
     pub reflection: Option<f64>,
     /// Fraction of LiDAR returns that are clutter (dust, a person, multipath), 0-1.
-    #[arg(long, value_name = "FRACTION", default_value_t = 0.05)]
+    #[arg(long, value_name = "FRACTION", default_value_t = d().wall.clutter)]
     pub lidar_clutter: f64,
 }
 
@@ -243,13 +260,12 @@ impl SensorArgs {
                 .camera();
         } else {
             let [x, y, d] = self.camera_at;
-            let [lx, ly] = self.camera_look_at;
             if d.is_nan() || d <= 0.3 {
                 return Err(Error::Usage(format!(
                     "--camera-at {x},{y},{d}: the camera must stand in front of the wall (D > 0.3 m)"
                 )));
             }
-            o.camera.pose = Pose::looking([x, y, d], [lx - x, ly - y, -d]);
+            o.camera.pose = camera_pose(self.camera_at, self.camera_look_at);
         }
         if let Some(f) = &self.markers {
             o.markers = crate::vision::calibrate::parse_markers(&read(f)?)
@@ -397,17 +413,7 @@ impl Devices {
         crate::atomic::write_atomic(&dir.join("markers.txt"), markers_text(&opts.markers).as_bytes())?;
         let k = serde_json::to_string_pretty(&opts.camera.k).expect("intrinsics serialise") + "\n";
         crate::atomic::write_atomic(&dir.join("intrinsics.json"), k.as_bytes())?;
-        let p = &opts.camera.pose;
-        let truth = CameraFile {
-            version: 1,
-            intrinsics: opts.camera.k.clone(),
-            rvec: p.rvec(),
-            tvec: [p.t.x, p.t.y, p.t.z],
-            position: p.position(),
-            looking: p.dir_to_wall([0.0, 0.0, 1.0]),
-            reprojection_rms_px: 0.0,
-            markers: Vec::new(),
-        };
+        let truth = CameraFile::exact(&opts.camera);
         crate::atomic::write_atomic(&dir.join("camera-truth.json"), truth.to_json().as_bytes())?;
         let lidar = if opts.lidar {
             Some(open_pty(&dir.join("lidar"))?)

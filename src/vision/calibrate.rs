@@ -328,16 +328,26 @@ pub struct CameraFile {
 impl CameraFile {
     /// The file for a calibration.
     pub fn from_calibration(c: &Calibration) -> CameraFile {
-        let p = &c.camera.pose;
+        CameraFile {
+            reprojection_rms_px: c.rms_px,
+            markers: c.markers.clone(),
+            ..CameraFile::exact(&c.camera)
+        }
+    }
+
+    /// The file of a camera known exactly (the simulator's truth, a test's camera): no
+    /// reprojection error, no markers.
+    pub fn exact(camera: &Camera) -> CameraFile {
+        let p = &camera.pose;
         CameraFile {
             version: 1,
-            intrinsics: c.camera.k.clone(),
+            intrinsics: camera.k.clone(),
             rvec: p.rvec(),
             tvec: [p.t.x, p.t.y, p.t.z],
             position: p.position(),
             looking: p.dir_to_wall([0.0, 0.0, 1.0]),
-            reprojection_rms_px: c.rms_px,
-            markers: c.markers.clone(),
+            reprojection_rms_px: 0.0,
+            markers: Vec::new(),
         }
     }
 

@@ -34,6 +34,20 @@ pub struct Intrinsics {
 }
 
 impl Intrinsics {
+    /// A small camera: 640 x 512 pixels, 520 px focal length, mild barrel distortion. Quick to
+    /// render and track in a debug build, so the tests' simulated ground camera.
+    pub fn small() -> Intrinsics {
+        Intrinsics {
+            fx: 520.0,
+            fy: 520.0,
+            cx: 319.5,
+            cy: 255.5,
+            dist: vec![-0.05, 0.01, 0.0, 0.0, 0.0],
+            width: 640,
+            height: 512,
+        }
+    }
+
     /// Parses intrinsics JSON and checks it; errors name the field.
     pub fn from_json(text: &str) -> Result<Intrinsics> {
         let de = &mut serde_json::Deserializer::from_str(text);

@@ -101,7 +101,7 @@ impl Gray {
 
     /// Reads an image file: the image and the capture time from a PGM `# t=` comment.
     pub fn read(path: &Path) -> Result<(Gray, Option<f64>)> {
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+        let bytes = std::fs::read(path).map_err(|e| Error::read(path, e))?;
         Gray::decode(&bytes, &path.display().to_string())
     }
 

@@ -283,23 +283,9 @@ pub fn compose(
     let (w, h) = img.dimensions();
     let size = resvg::tiny_skia::IntSize::from_wh(w, h)
         .ok_or_else(|| Error::invalid("", "the photo is empty").in_file(photo_name))?;
-    let mut pixmap = resvg::tiny_skia::Pixmap::from_vec(img.into_raw(), size)
+    let pixmap = resvg::tiny_skia::Pixmap::from_vec(img.into_raw(), size)
         .ok_or_else(|| Error::Runtime("cannot make the overlay image".into()))?;
-    let mut opt = usvg::Options {
-        font_family: "sans-serif".to_string(),
-        ..usvg::Options::default()
-    };
-    *opt.fontdb_mut() = fonts;
-    let tree = usvg::Tree::from_str(svg, &opt)
-        .map_err(|e| Error::Runtime(format!("cannot read the overlay SVG: {e}")))?;
-    resvg::render(
-        &tree,
-        resvg::tiny_skia::Transform::default(),
-        &mut pixmap.as_mut(),
-    );
-    let bytes = pixmap
-        .encode_png()
-        .map_err(|e| Error::Runtime(format!("cannot encode the PNG: {e}")))?;
+    let bytes = crate::render::svg_onto_png(svg, fonts, pixmap, "overlay")?;
     Ok((bytes, warnings))
 }
 

@@ -166,15 +166,7 @@ fn preview_with_a_huge_label_size_is_a_usage_error_not_an_abort() {
     );
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     let svg = String::from_utf8(out.stdout).unwrap();
-    let width: f64 = svg
-        .split("width=\"")
-        .nth(1)
-        .unwrap()
-        .split('"')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let width = common::attr_number(&svg, "width");
     assert!(width <= muralist::render::preview::MAX_SIDE_PX, "{width}");
 }
 

@@ -43,6 +43,45 @@ pub fn stderr(out: &Output) -> String {
     String::from_utf8_lossy(&out.stderr).into_owned()
 }
 
+/// The number in the first `name="..."` of an SVG (or XML) text.
+pub fn attr_number(text: &str, name: &str) -> f64 {
+    let v = text
+        .split(&format!("{name}=\""))
+        .nth(1)
+        .unwrap_or_else(|| panic!("no {name}=\"...\" in the text"));
+    let v = &v[..v.find('"').expect("the attribute's closing quote")];
+    v.parse()
+        .unwrap_or_else(|_| panic!("{name}=\"{v}\" is not a number"))
+}
+
+/// Runs `exe` (the tool `tool`) and asserts it refuses: exit `code`, a line on stderr that
+/// starts `TOOL: error: ` (warnings may come before it), `want` in the message, nothing on
+/// stdout. The one check of every bad-input table (fly's, sim's sensors', ...).
+pub fn refuses(tool: &str, exe: &str, args: &[&str], stdin: &[u8], code: i32, want: &str) {
+    let out = run(exe, args, stdin);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(code), "{tool} {args:?}: {err}");
+    assert!(
+        err.lines().any(|l| l.starts_with(&format!("{tool}: error: "))) && err.contains(want),
+        "{tool} {args:?}: expected an error containing {want:?}, got: {err}"
+    );
+    assert!(out.stdout.is_empty(), "{tool} {args:?} writes nothing to stdout");
+}
+
+/// A small camera (640x512: quick to render and track in a debug build) at `pose`, written as
+/// an exact camera file `true-camera.json` in `dir` (what `calibrate` would find, without error).
+pub fn camera_file(dir: &Path, pose: muralist::vision::camera::Pose) -> PathBuf {
+    use muralist::vision::camera::{Camera, Intrinsics};
+    let cam = Camera {
+        k: Intrinsics::small(),
+        pose,
+    };
+    let path = dir.join("true-camera.json");
+    let file = muralist::vision::calibrate::CameraFile::exact(&cam);
+    std::fs::write(&path, file.to_json()).expect("write the camera file");
+    path
+}
+
 /// The repository root.
 pub fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))

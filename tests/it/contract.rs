@@ -1,6 +1,6 @@
 //! The contract every tool keeps, checked for all of them at once (one table, as vpype does):
 //! what it does on an empty document, a wrong version, broken JSON, a zero-length path and a
-//! duplicate id, that unknown fields survive it, that a missing file is a runtime error, and the
+//! duplicate id, that unknown fields survive it, that a missing file is bad input, and the
 //! conventions every tool shares (one `--version` format, `TOOL: error: ...` for every error,
 //! clap's included). A new tool gets a row in [`tools`] (or its own rows, as svg2paths).
 
@@ -200,6 +200,16 @@ fn an_empty_document_gives_an_empty_document_with_history() {
             .cloned()
             .unwrap_or_default();
         assert_eq!(last["tool"], tool.name, "{} appends its history entry", tool.name);
+        // One entry (format.md: "each tool appends one entry"), with the arguments it ran with.
+        assert_eq!(d["history"].as_array().map(Vec::len), Some(1), "{}", tool.name);
+        assert!(
+            last["args"].as_array().is_some_and(|a| a
+                .iter()
+                .any(|x| x.as_str().is_some_and(|x| x.ends_with("input.json")))),
+            "{}: history args {:?}",
+            tool.name,
+            last["args"]
+        );
     }
 }
 
@@ -387,25 +397,83 @@ fn bad_documents_exit_2_naming_file_and_location() {
     }
 }
 
+/// A missing input file is bad input (exit 2), as a broken one is: the user named it, and must
+/// fix the command line (ripgrep exits 2 alike). A failed write stays a runtime failure (exit 1,
+/// `bounds::`'s all-or-none tests).
 #[test]
-fn a_missing_input_file_is_a_runtime_error() {
+fn a_missing_input_file_is_bad_input_naming_the_file() {
     for tool in tools() {
         let out = run(tool.exe, &args_for(&tool, "/nonexistent/plan.json"), b"");
         let err = stderr(&out);
-        assert_eq!(out.status.code(), Some(1), "{}: {err}", tool.name);
+        assert_eq!(out.status.code(), Some(2), "{}: {err}", tool.name);
         assert!(
             err.starts_with(&format!("{}: error: /nonexistent/plan.json: ", tool.name)),
             "{}: {err}",
             tool.name
         );
+        assert!(out.stdout.is_empty(), "{}", tool.name);
     }
-    let out = run(
-        env!("CARGO_BIN_EXE_svg2paths"),
-        &["--width", "1", "/nonexistent/art.svg"],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(stderr(&out).starts_with("svg2paths: error: /nonexistent/art.svg: "));
+    // Every other input file a tool reads, each alone missing.
+    let (_dir, plan) = temp_file("plan.json", annotated().to_string().as_bytes());
+    let plan = plan.display().to_string();
+    let f = fixtures();
+    let log = f.join("paint.jsonl").display().to_string();
+    let png = f.join("out.png").display().to_string();
+    let m = "/nonexistent/input";
+    let cases: Vec<(&str, &str, Vec<&str>)> = vec![
+        (
+            "svg2paths",
+            env!("CARGO_BIN_EXE_svg2paths"),
+            vec!["--width", "1", m],
+        ),
+        (
+            "erase",
+            env!("CARGO_BIN_EXE_erase"),
+            vec!["--segments", m, "--color", "#ffffff", plan.as_str()],
+        ),
+        (
+            "score",
+            env!("CARGO_BIN_EXE_score"),
+            vec!["--paint-log", m, plan.as_str()],
+        ),
+        (
+            "calibrate",
+            env!("CARGO_BIN_EXE_calibrate"),
+            vec!["--image", m, "--markers", m, "--intrinsics", m],
+        ),
+        (
+            "track",
+            env!("CARGO_BIN_EXE_track"),
+            vec!["--camera", m, "--frames", m],
+        ),
+        (
+            "overlay",
+            env!("CARGO_BIN_EXE_overlay"),
+            vec![
+                "--camera",
+                m,
+                "--photo",
+                m,
+                "--plan",
+                plan.as_str(),
+                "--paint-log",
+                log.as_str(),
+                "-o",
+                png.as_str(),
+            ],
+        ),
+    ];
+    for (name, exe, args) in cases {
+        let out = run(exe, &args, b"");
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name} {args:?}: {err}");
+        assert!(
+            err.starts_with(&format!("{name}: error: ")) && err.contains(m),
+            "{name} {args:?}: {err}"
+        );
+        assert!(out.stdout.is_empty(), "{name}");
+    }
+    assert!(!std::path::Path::new(&png).exists(), "overlay wrote nothing");
 }
 
 #[test]
@@ -639,4 +707,46 @@ fn every_numeric_flag_says_its_unit_in_its_help() {
         checked >= 50,
         "only {checked} quantity flags found: is the help parsed?"
     );
+}
+
+#[test]
+fn number_lists_name_the_flags_own_components() {
+    // Every flag whose value name is a list of numbers (`W,H`, `X,Y,D`, `F,R,U`, ...) says, given
+    // one number, how many it expects under those very names, and names a bad component.
+    let mut checked = 0;
+    for (name, exe) in all_tools() {
+        let help = String::from_utf8_lossy(&run(exe, &["--help"], b"").stdout).to_string();
+        for (flag, value, _) in help_options(&help) {
+            let names: Vec<&str> = value.split(',').collect();
+            let is_list = names.len() > 1
+                && names.iter().all(|n| {
+                    n.chars().next().is_some_and(|c| c.is_ascii_uppercase())
+                        && n.chars().all(|c| c.is_ascii_uppercase() || c.is_ascii_digit())
+                });
+            if !is_list {
+                continue;
+            }
+            checked += 1;
+            let flag = format!("--{flag}");
+            let out = run(exe, &[&flag, "1"], b"");
+            let err = stderr(&out);
+            assert_eq!(out.status.code(), Some(2), "{name} {flag} 1: {err}");
+            let want = format!(
+                "expected {} numbers {value} separated by commas, found 1",
+                names.len()
+            );
+            assert!(err.contains(&want), "{name} {flag} 1: {err}");
+            let mut bad = vec!["1"; names.len()];
+            bad[names.len() - 1] = "x";
+            let bad = bad.join(",");
+            let out = run(exe, &[&flag, &bad], b"");
+            let err = stderr(&out);
+            let last = names[names.len() - 1];
+            assert!(
+                err.contains(&format!("{last}: 'x' is not a")),
+                "{name} {flag} {bad}: {err}"
+            );
+        }
+    }
+    assert!(checked >= 10, "only {checked} number-list flags found");
 }

@@ -128,3 +128,41 @@ fn the_documented_fill_density_is_what_the_tools_plan() {
         assert!(!text.contains("~60 g/m²") && !text.contains("~93 g/m²"), "{doc}");
     }
 }
+
+#[test]
+fn sims_flags_show_the_librarys_defaults() {
+    // One source: the defaults `sim --help` shows are `sim::Config::default()`'s and the sensors'
+    // `Options::new`'s, written as the flags take them.
+    use muralist::args::list;
+    use muralist::sim::devices;
+    let c = muralist::sim::Config::default();
+    let o = devices::Options::new(std::path::PathBuf::new());
+    let want: Vec<(&str, String)> = vec![
+        ("--start", list(&c.start)),
+        ("--wind", list(&c.wind)),
+        ("--valve-latency", list(&[c.valve_latency.0, c.valve_latency.1])),
+        ("--nozzle", list(&c.nozzle.offset)),
+        ("--cap", c.nozzle.cap.to_string()),
+        ("--color", c.color.to_string()),
+        ("--wall-origin", list(&c.frame.origin)),
+        ("--wall-heading", c.frame.x_heading.to_degrees().to_string()),
+        ("--seed", c.seed.to_string()),
+        ("--dt", c.dt.to_string()),
+        ("--camera-at", list(&devices::DEFAULT_CAMERA_AT)),
+        ("--camera-look-at", list(&devices::DEFAULT_CAMERA_LOOK_AT)),
+        ("--camera-fps", o.fps.to_string()),
+        ("--camera-latency", o.latency.to_string()),
+        ("--frame-drop", o.drop.to_string()),
+        ("--glints", o.scene.glints.to_string()),
+        ("--lidar-clutter", o.wall.clutter.to_string()),
+    ];
+    let shown = help_defaults(env!("CARGO_BIN_EXE_sim"));
+    for (flag, value) in want {
+        let got = shown.iter().find(|(f, _)| f == flag).map(|(_, d)| d.clone());
+        assert_eq!(got.as_deref(), Some(value.as_str()), "sim {flag}");
+    }
+    // And the default camera is the one those two flags describe.
+    let pose = devices::camera_pose(devices::DEFAULT_CAMERA_AT, devices::DEFAULT_CAMERA_LOOK_AT);
+    assert_eq!(devices::default_camera().pose.position(), pose.position());
+    assert_eq!(o.camera.pose.position(), pose.position());
+}

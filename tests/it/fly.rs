@@ -738,8 +738,7 @@ fn bad_input_exits_2_and_flies_nothing() {
     let dir = tempfile::tempdir().unwrap();
     let d = two_lines();
     let plan = write_plan(dir.path(), &d);
-    let fly = env!("CARGO_BIN_EXE_fly");
-    let st = dir.path().join("s.json").display().to_string();
+    let st = dir.path().join("s.json");
     let p = plan.display().to_string();
     let mut no_speed = d.clone();
     no_speed.paths[1].speed = None;
@@ -747,138 +746,94 @@ fn bad_input_exits_2_and_flies_nothing() {
     std::fs::write(&ns, doc::write_string(&no_speed)).unwrap();
     let ns = ns.display().to_string();
     let closed = format!("tcpout:127.0.0.1:{}", free_port());
-    for (args, stdin, want) in [
+    // A state file of another plan, and a damaged one.
+    let mut other = d.clone();
+    other.paths[0].points[1] = [3.5, 1.5];
+    muralist::fly::state::State::new(&other, "other.json")
+        .save(&st)
+        .unwrap();
+    let other_state = std::fs::read(&st).unwrap();
+    let damaged = other_state[..other_state.len() / 2].to_vec();
+    // A plan cut by hand: its flight no longer covers the paths (stale, dropped on read).
+    let mut cut = d.clone();
+    cut.flights = vec![muralist::doc::Flight::new([0, 1], cut.paths[0].color, 1.0, 10.0)];
+    let stale = dir.path().join("stale.json");
+    std::fs::write(&stale, serde_json::to_string(&cut).unwrap()).unwrap();
+    let stale = stale.display().to_string();
+    // Port 9 (discard) is never flown to: every case is refused before.
+    let vehicle = "udpout:127.0.0.1:9";
+    // (the plan file, stdin, --connect, more flags, the state file before, what the message says)
+    #[allow(clippy::type_complexity)]
+    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 12] = [
+        (None, b"not json", vehicle, &[], None, "not valid JSON"),
+        (Some(ns.as_str()), b"", vehicle, &[], None, "has no speed"),
+        (Some(p.as_str()), b"", vehicle, &["--paths", "1..9"], None, "0..2"),
+        (Some(p.as_str()), b"", vehicle, &["--ids", "zz"], None, "zz"),
+        // format.md: fly never flies a stale flight.
         (
-            vec!["--connect", "udpout:127.0.0.1:9", "--yes", "--state", &st],
-            &b"not json"[..],
-            "not valid JSON",
+            Some(stale.as_str()),
+            b"",
+            vehicle,
+            &["--flight", "1"],
+            None,
+            "the plan has no flights",
         ),
+        (Some(p.as_str()), b"", "http://x", &[], None, "unknown scheme"),
+        (Some(p.as_str()), b"", closed.as_str(), &[], None, "cannot open"),
         (
-            vec![&ns, "--connect", "udpout:127.0.0.1:9", "--yes", "--state", &st],
-            &b""[..],
-            "has no speed",
-        ),
-        (
-            vec![
-                &p,
-                "--connect",
-                "udpout:127.0.0.1:9",
-                "--yes",
-                "--paths",
-                "1..9",
-                "--state",
-                &st,
-            ],
-            &b""[..],
-            "0..2",
-        ),
-        (
-            vec![
-                &p,
-                "--connect",
-                "udpout:127.0.0.1:9",
-                "--yes",
-                "--ids",
-                "zz",
-                "--state",
-                &st,
-            ],
-            &b""[..],
-            "zz",
-        ),
-        (
-            vec![&p, "--connect", "http://x", "--yes", "--state", &st],
-            &b""[..],
-            "unknown scheme",
-        ),
-        (
-            vec![&p, "--connect", &closed, "--yes", "--state", &st],
-            &b""[..],
-            "cannot open",
-        ),
-        (
-            vec![&p, "--connect", "udpout:10.1.2.3:14550", "--yes", "--state", &st],
-            &b""[..],
+            Some(p.as_str()),
+            b"",
+            "udpout:10.1.2.3:14550",
+            &[],
+            None,
             "loopback",
         ),
         (
-            vec![
-                &p,
-                "--connect",
-                "udpout:127.0.0.1:9",
-                "--yes",
-                "--resume",
-                "--state",
-                &st,
-            ],
-            &b""[..],
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--resume"],
+            None,
             "no state file",
         ),
-    ] {
-        let out = common::run(fly, &args, stdin);
-        let err = common::stderr(&out);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.starts_with("fly: error: ") && err.contains(want),
-            "{args:?}: {err}"
-        );
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--resume"],
+            Some(other_state.as_slice()),
+            "another plan",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &[],
+            Some(other_state.as_slice()),
+            "--resume",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--resume"],
+            Some(damaged.as_slice()),
+            "damaged",
+        ),
+    ];
+    let st = st.display().to_string();
+    for (plan, stdin, connect, extra, state, want) in cases {
+        match state {
+            Some(bytes) => std::fs::write(&st, bytes).unwrap(),
+            None => {
+                let _ = std::fs::remove_file(&st);
+            }
+        }
+        let mut args: Vec<&str> = plan.into_iter().collect();
+        args.extend(["--connect", connect, "--yes", "--state", st.as_str()]);
+        args.extend_from_slice(extra);
+        common::refuses("fly", env!("CARGO_BIN_EXE_fly"), &args, stdin, 2, want);
+        // The state file is left as it was: absent, or the same bytes.
+        assert_eq!(std::fs::read(&st).ok().as_deref(), state, "{args:?}: state file");
     }
-    assert!(!Path::new(&st).exists(), "nothing written");
-    // A state file of another plan, or a damaged one, is refused and left as it was.
-    let mut other = d.clone();
-    other.paths[0].points[1] = [3.5, 1.5];
-    let muralist_state = muralist::fly::state::State::new(&other, "other.json");
-    muralist_state.save(Path::new(&st)).unwrap();
-    let before = std::fs::read(&st).unwrap();
-    let out = common::run(
-        fly,
-        &[
-            &p,
-            "--connect",
-            "udpout:127.0.0.1:9",
-            "--yes",
-            "--resume",
-            "--state",
-            &st,
-        ],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        common::stderr(&out).contains("another plan"),
-        "{}",
-        common::stderr(&out)
-    );
-    let out = common::run(
-        fly,
-        &[&p, "--connect", "udpout:127.0.0.1:9", "--yes", "--state", &st],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        common::stderr(&out).contains("--resume"),
-        "{}",
-        common::stderr(&out)
-    );
-    assert_eq!(std::fs::read(&st).unwrap(), before);
-    std::fs::write(&st, &before[..before.len() / 2]).unwrap();
-    let out = common::run(
-        fly,
-        &[
-            &p,
-            "--connect",
-            "udpout:127.0.0.1:9",
-            "--yes",
-            "--resume",
-            "--state",
-            &st,
-        ],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        common::stderr(&out).contains("damaged"),
-        "{}",
-        common::stderr(&out)
-    );
 }

@@ -6,8 +6,7 @@ use crate::common;
 
 use muralist::doc::paint_log::read_log;
 use muralist::fly::run::testing::{path, plan};
-use muralist::vision::calibrate::CameraFile;
-use muralist::vision::camera::{Camera, Intrinsics, Pose};
+use muralist::vision::camera::Pose;
 use std::io::Read;
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -30,34 +29,9 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// A small camera (quick to render and track in a debug build) 5 m out, seeing the flight.
+/// A small camera 5 m out, seeing the flight.
 fn camera_file(dir: &Path) -> std::path::PathBuf {
-    let cam = Camera {
-        k: Intrinsics {
-            fx: 520.0,
-            fy: 520.0,
-            cx: 319.5,
-            cy: 255.5,
-            dist: vec![-0.05, 0.01, 0.0, 0.0, 0.0],
-            width: 640,
-            height: 512,
-        },
-        pose: Pose::looking([1.8, 0.8, 5.0], [0.0, 0.4, -5.0]),
-    };
-    let p = &cam.pose;
-    let f = CameraFile {
-        version: 1,
-        intrinsics: cam.k.clone(),
-        rvec: p.rvec(),
-        tvec: [p.t.x, p.t.y, p.t.z],
-        position: p.position(),
-        looking: p.dir_to_wall([0.0, 0.0, 1.0]),
-        reprojection_rms_px: 0.0,
-        markers: Vec::new(),
-    };
-    let path = dir.join("true-camera.json");
-    std::fs::write(&path, f.to_json()).unwrap();
-    path
+    common::camera_file(dir, Pose::looking([1.8, 0.8, 5.0], [0.0, 0.4, -5.0]))
 }
 
 #[test]

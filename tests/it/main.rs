@@ -4,6 +4,7 @@
 mod common;
 
 mod bounds;
+mod claims;
 mod contract;
 mod corpus;
 mod docs;

@@ -178,15 +178,7 @@ fn the_svg_goes_to_a_file_and_stays_compact_for_big_murals() {
     let labels = text.matches("</text>").count();
     assert!(labels > 1_000 && labels <= 10_000 + 5, "{labels}");
     // 100 px per metre: the 30 m wide mural is about 3000 px wide
-    let w: f64 = text
-        .split("width=\"")
-        .nth(1)
-        .unwrap()
-        .split('"')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let w = common::attr_number(&text, "width");
     assert!((3000.0..3400.0).contains(&w), "{w}");
 }
 

@@ -254,24 +254,8 @@ fn the_legend_wraps_to_fit_a_narrow_image() {
         .unwrap();
     let mut rows = std::collections::BTreeSet::new();
     for t in legend.split("<text ").skip(1) {
-        let x: f64 = t
-            .split("x=\"")
-            .nth(1)
-            .unwrap()
-            .split('"')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
-        let y: f64 = t
-            .split("y=\"")
-            .nth(1)
-            .unwrap()
-            .split('"')
-            .next()
-            .unwrap()
-            .parse()
-            .unwrap();
+        let x = common::attr_number(t, "x");
+        let y = common::attr_number(t, "y");
         let text = t.split('>').nth(1).unwrap().split('<').next().unwrap();
         rows.insert(y as i64);
         // 0.62 em a character, at 14 px: the estimate the layout uses, which is above the real

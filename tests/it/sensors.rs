@@ -8,39 +8,14 @@ use crate::common;
 use muralist::lidar::driver::X4;
 use muralist::lidar::fit::{FitParams, fit_wall};
 use muralist::vision::calibrate::CameraFile;
-use muralist::vision::camera::{Camera, Intrinsics, Pose};
+use muralist::vision::camera::Pose;
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-/// A small camera (quick to render in a debug build) 5 m out, looking at the drone's start.
+/// A small camera 5 m out, looking at the drone's start.
 fn camera_file(dir: &Path) -> std::path::PathBuf {
-    let cam = Camera {
-        k: Intrinsics {
-            fx: 520.0,
-            fy: 520.0,
-            cx: 319.5,
-            cy: 255.5,
-            dist: vec![-0.05, 0.01, 0.0, 0.0, 0.0],
-            width: 640,
-            height: 512,
-        },
-        pose: Pose::looking([1.5, 0.6, 5.0], [0.0, 0.6, -5.0]),
-    };
-    let p = &cam.pose;
-    let f = CameraFile {
-        version: 1,
-        intrinsics: cam.k.clone(),
-        rvec: p.rvec(),
-        tvec: [p.t.x, p.t.y, p.t.z],
-        position: p.position(),
-        looking: p.dir_to_wall([0.0, 0.0, 1.0]),
-        reprojection_rms_px: 0.0,
-        markers: Vec::new(),
-    };
-    let path = dir.join("true-camera.json");
-    std::fs::write(&path, f.to_json()).unwrap();
-    path
+    common::camera_file(dir, Pose::looking([1.5, 0.6, 5.0], [0.0, 0.6, -5.0]))
 }
 
 fn markers_file(dir: &Path) -> std::path::PathBuf {
@@ -191,71 +166,33 @@ fn calibrate_track_and_the_lidar_work_on_what_the_simulated_sensors_give() {
 }
 
 #[test]
-fn bad_sensor_settings_are_refused() {
+fn bad_sensor_settings_are_refused_before_anything_is_written() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().join("s");
     let ds = d.to_str().unwrap();
-    let sim = env!("CARGO_BIN_EXE_sim");
-    let out = common::run(
-        sim,
-        &[
-            "--listen",
-            "udpin:127.0.0.1:0",
-            "--sensors",
-            "real",
-            "--sensors-dir",
-            ds,
-            "--camera-at",
-            "3,1.5,0",
-        ],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        common::stderr(&out).contains("--camera-at 3,1.5,0: the camera must stand in front of the wall"),
-        "{}",
-        common::stderr(&out)
-    );
-    let out = common::run(
-        sim,
-        &[
-            "--listen",
-            "udpin:127.0.0.1:0",
-            "--sensors",
-            "real",
-            "--sensors-dir",
-            ds,
-            "--frame-drop",
-            "1",
-        ],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(2));
-    assert!(
-        common::stderr(&out).contains("--frame-drop"),
-        "{}",
-        common::stderr(&out)
-    );
     let missing = tmp.path().join("nope.json");
-    let out = common::run(
-        sim,
-        &[
+    let missing = missing.to_str().unwrap();
+    // (the flags beyond --sensors real, what the message says)
+    let cases: [(&[&str], &str); 3] = [
+        (
+            &["--camera-at", "3,1.5,0"],
+            "--camera-at 3,1.5,0: the camera must stand in front of the wall",
+        ),
+        (&["--frame-drop", "1"], "--frame-drop"),
+        // A camera file that is not there is bad input, as every input file (exit 2).
+        (&["--camera", missing], "nope.json"),
+    ];
+    for (extra, want) in cases {
+        let mut args = vec![
             "--listen",
             "udpin:127.0.0.1:0",
             "--sensors",
             "real",
             "--sensors-dir",
             ds,
-            "--camera",
-            missing.to_str().unwrap(),
-        ],
-        b"",
-    );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(
-        common::stderr(&out).contains("nope.json"),
-        "{}",
-        common::stderr(&out)
-    );
-    assert!(!d.join("frames").exists(), "nothing written after a refusal");
+        ];
+        args.extend_from_slice(extra);
+        common::refuses("sim", env!("CARGO_BIN_EXE_sim"), &args, b"", 2, want);
+        assert!(!d.join("frames").exists(), "nothing written after a refusal");
+    }
 }

@@ -211,11 +211,12 @@ fn calibrate_refuses_bad_input_with_the_reason() {
         "{}",
         common::stderr(&r)
     );
-    // A missing photo: the file named, exit 1; not an image: exit 2.
+    // A missing photo: the file named, exit 2 (bad input, as every missing input); not an
+    // image: exit 2.
     let mut a = args(&sc);
     a[1] = sc.dir.path().join("none.png").display().to_string();
     let r = run(&a);
-    assert_eq!(r.status.code(), Some(1));
+    assert_eq!(r.status.code(), Some(2));
     assert!(common::stderr(&r).starts_with("calibrate: ") && common::stderr(&r).contains("none.png"));
     std::fs::write(&sc.photo, b"not an image").unwrap();
     let r = run(&args(&sc));
@@ -479,7 +480,11 @@ fn track_refuses_bad_input() {
             2,
             "holds 9 bytes",
         ),
-        (vec!["--camera", s(&empty), "--frames", s(&empty)], 1, "empty"),
+        (
+            vec!["--camera", s(&empty), "--frames", s(&empty)],
+            2,
+            "Is a directory",
+        ),
     ] {
         let r = common::run(env!("CARGO_BIN_EXE_track"), &args, b"");
         assert_eq!(r.status.code(), Some(code), "{args:?}: {}", common::stderr(&r));
