@@ -103,7 +103,8 @@ struct Args {
         value_parser = muralist::args::Numbers::<3>
     )]
     nozzle: [f64; 3],
-    /// Nozzle to wall while painting, metres (the caps' footprints are for 0.075).
+    /// Nozzle to wall while painting, metres: 0.05-0.10 (the caps' window; their footprints
+    /// are for 0.075).
     #[arg(long, value_name = "M", default_value_t = 0.075)]
     spray_distance: f64,
     /// Centre of mass to wall between paths, metres.
@@ -221,6 +222,16 @@ fn options(a: &Args) -> Result<Options> {
         (a.max_current, "max-current"),
     ] {
         positive(v, f)?;
+    }
+    let (lo, hi) = (
+        muralist::footprint::STANDOFF_MIN,
+        muralist::footprint::STANDOFF_MAX,
+    );
+    if !(lo..=hi).contains(&a.spray_distance) {
+        return Err(Error::Usage(format!(
+            "--spray-distance {} m is outside the nozzle's {lo:.2}-{hi:.2} m window from the wall (closer, the jet splashes and the guard nears the wall; farther, lines land wide and faint)",
+            a.spray_distance
+        )));
     }
     if !(a.paint_g.is_finite() && a.paint_g >= 0.0) {
         return Err(Error::Usage("--paint-g must be >= 0".into()));

@@ -764,7 +764,7 @@ fn bad_input_exits_2_and_flies_nothing() {
     let vehicle = "udpout:127.0.0.1:9";
     // (the plan file, stdin, --connect, more flags, the state file before, what the message says)
     #[allow(clippy::type_complexity)]
-    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 12] = [
+    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 14] = [
         (None, b"not json", vehicle, &[], None, "not valid JSON"),
         (Some(ns.as_str()), b"", vehicle, &[], None, "has no speed"),
         (Some(p.as_str()), b"", vehicle, &["--paths", "1..9"], None, "0..2"),
@@ -777,6 +777,23 @@ fn bad_input_exits_2_and_flies_nothing() {
             &["--flight", "1"],
             None,
             "the plan has no flights",
+        ),
+        // The nozzle's 5-10 cm window (a line-width and guard question, refused before flying).
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--spray-distance", "0.2"],
+            None,
+            "outside the nozzle's 0.05-0.10 m window",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--spray-distance", "0.03"],
+            None,
+            "--spray-distance 0.03 m",
         ),
         (Some(p.as_str()), b"", "http://x", &[], None, "unknown scheme"),
         (Some(p.as_str()), b"", closed.as_str(), &[], None, "cannot open"),
