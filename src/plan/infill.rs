@@ -53,6 +53,15 @@
 //! the line never reaches past the span), and dropped otherwise: parts of a region narrower than
 //! that are not painted.
 //!
+//! # Detail the fan cannot paint
+//! What the wide lines leave (parts narrower than the fan, the staircase along slanted edges,
+//! corners) is painted with the thin cap's round disc ([`detail_lines`]): lines parallel to the
+//! hatch, `thin cap x (1 - overlap)` apart, each placed from what is left on the sub-scanlines it
+//! answers for, its ends where one more millimetre would paint half as much outside the region
+//! as it covers (paint outside weighs twice a miss). The same sub-scanlines measure each region's painted share for the `--min-coverage`
+//! warning. All of it is span arithmetic along 5 mm sub-scanlines: linear in the outline and the
+//! region's height, not its area.
+//!
 //! # Order and ids
 //! The spans of consecutive scanlines are grouped into monotone *columns* (a boustrophedon cell
 //! decomposition): a span continues the column of the span below when each overlaps only the
@@ -567,68 +576,414 @@ pub fn footprint(p: &Path) -> Vec<Vec<Point>> {
     out
 }
 
-/// The union of the lines' footprints.
-fn painted(lines: &[Path]) -> crate::plan::scene::Shapes {
-    use i_overlay::core::fill_rule::FillRule as IFill;
-    use i_overlay::float::simplify::SimplifyShape;
-    let contours: Vec<Vec<Point>> = lines.iter().flat_map(footprint).collect();
-    if contours.is_empty() {
-        return Vec::new();
-    }
-    contours.simplify_shape(IFill::NonZero)
+/// Sub-scanlines per thin-line spacing on which the detail pass and the coverage are measured.
+const SUB: usize = 4;
+
+/// Spans of convex polygons along horizontal lines visited bottom to top.
+struct Convex {
+    /// `(lowest y, highest y, polygon)`, by lowest y.
+    polys: Vec<(f64, f64, Vec<Point>)>,
+    next: usize,
+    active: Vec<usize>,
 }
 
-/// The thin-cap lines that paint what the wide-cap `lines` leave of the region (a fine fill of
-/// the uncovered part, `opts.detail` wide, ids `r3.d0`, `r3.d1`, ...), and the share of the
-/// region that all of them together paint.
-pub fn detail_lines(region: &Region, lines: &[Path], opts: &Options) -> (Vec<Path>, f64) {
-    use crate::plan::scene;
-    let shape = scene::from_rings(&region.rings, region.fill_rule == FillRule::Evenodd);
-    let total = scene::area(&shape);
-    if total <= 0.0 {
-        return (Vec::new(), 1.0);
-    }
-    let wide = painted(lines);
-    let mut out = Vec::new();
-    if !opts.no_detail {
-        let w = opts.detail_width;
-        let left = scene::difference(&shape, &wide);
-        if scene::area(&left) > (w * w) / 4.0 {
-            let mut sub = Region::new(
-                region.id.clone(),
-                region.color,
-                FillRule::Evenodd,
-                left.into_iter().flatten().collect(),
-            );
-            sub.source = region.source.clone();
-            sub.layer = region.layer;
-            sub.extra = region.extra.clone();
-            let thin = Options {
-                cap_width: w,
-                spacing: None,
-                inset: None,
-                thin: None,
-                band: None,
-                outline: false,
-                no_detail: true,
-                ..opts.clone()
-            };
-            if let Ok((paths, _)) = fill_region(&sub, &thin, "") {
-                for (n, mut p) in paths.into_iter().enumerate() {
-                    p.id = format!("{}.d{n}", region.id);
-                    p.cap = Cap::Thin;
-                    out.push(p);
-                }
-            }
+impl Convex {
+    fn new(mut polys: Vec<Vec<Point>>) -> Convex {
+        polys.retain(|p| p.len() >= 2);
+        let mut polys: Vec<(f64, f64, Vec<Point>)> = polys
+            .into_iter()
+            .map(|p| {
+                let (lo, hi) = p.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                    (a.min(q[1]), b.max(q[1]))
+                });
+                (lo, hi, p)
+            })
+            .collect();
+        polys.sort_by(|a, b| a.0.total_cmp(&b.0));
+        Convex {
+            polys,
+            next: 0,
+            active: Vec::new(),
         }
     }
-    let all = if out.is_empty() {
-        wide
-    } else {
-        scene::union(&wide, &painted(&out))
+
+    /// The union of the polygons' spans at `y` (not below the last `y` asked), sorted.
+    fn at(&mut self, y: f64) -> Vec<(f64, f64)> {
+        let polys = &self.polys;
+        self.active.retain(|&i| polys[i].1 >= y);
+        while self.next < polys.len() && polys[self.next].0 <= y {
+            if polys[self.next].1 >= y {
+                self.active.push(self.next);
+            }
+            self.next += 1;
+        }
+        let mut out: Vec<(f64, f64)> = Vec::with_capacity(self.active.len());
+        for &i in &self.active {
+            let poly = &polys[i].2;
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for k in 0..poly.len() {
+                let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+                if (a[1] - y) * (b[1] - y) > 0.0 {
+                    continue;
+                }
+                let x = if a[1] == b[1] {
+                    lo = lo.min(a[0].min(b[0]));
+                    hi = hi.max(a[0].max(b[0]));
+                    continue;
+                } else {
+                    a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1])
+                };
+                lo = lo.min(x);
+                hi = hi.max(x);
+            }
+            if hi > lo {
+                out.push((lo, hi));
+            }
+        }
+        union(out)
+    }
+}
+
+/// The union of spans, sorted and disjoint.
+fn union(mut s: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    s.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(s.len());
+    for (a, b) in s {
+        match out.last_mut() {
+            Some(last) if a <= last.1 => last.1 = last.1.max(b),
+            _ => out.push((a, b)),
+        }
+    }
+    out
+}
+
+/// `a` minus `b` (both sorted and disjoint), pieces shorter than `min` dropped.
+fn minus(a: &[(f64, f64)], b: &[(f64, f64)], min: f64) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    let mut j = 0;
+    for &(mut lo, hi) in a {
+        while j < b.len() && b[j].1 <= lo {
+            j += 1;
+        }
+        let mut k = j;
+        while k < b.len() && b[k].0 < hi {
+            if b[k].0 - lo >= min {
+                out.push((lo, b[k].0));
+            }
+            lo = lo.max(b[k].1);
+            k += 1;
+        }
+        if hi - lo >= min {
+            out.push((lo, hi));
+        }
+    }
+    out
+}
+
+/// Total length of sorted disjoint spans.
+fn length(s: &[(f64, f64)]) -> f64 {
+    s.iter().map(|(a, b)| b - a).sum()
+}
+
+/// Length of the intersection of sorted disjoint spans.
+fn overlap(a: &[(f64, f64)], b: &[(f64, f64)]) -> f64 {
+    let (mut i, mut j, mut sum) = (0, 0, 0.0);
+    while i < a.len() && j < b.len() {
+        let lo = a[i].0.max(b[j].0);
+        let hi = a[i].1.min(b[j].1);
+        if hi > lo {
+            sum += hi - lo;
+        }
+        if a[i].1 < b[j].1 {
+            i += 1;
+        } else {
+            j += 1;
+        }
+    }
+    sum
+}
+
+/// What a metre of thin-line paint outside the region costs against a metre it covers of what
+/// the wide lines left, in the detail pass: paint outside lands on the bare wall or another
+/// colour and cannot be taken back, a miss can be touched up. Twice the weight keeps the corpus's
+/// overspray where the polygon-boolean pass had it (1.63% at 4 m against 1.94% with equal
+/// weights, every 3rd simple-icon; docs/benchmarks.md) for 0.4 points of coverage.
+const OUTSIDE_WEIGHT: f64 = 2.0;
+
+/// One sub-scanline of the detail pass: the region's spans, what the wide lines paint, what the
+/// thin lines placed so far paint.
+struct Sub {
+    y: f64,
+    region: Vec<(f64, f64)>,
+    wide: Vec<(f64, f64)>,
+    thin: Vec<(f64, f64)>,
+}
+
+/// The thin-cap lines that paint what the wide-cap `lines` leave of the region (ids `r3.d0`,
+/// `r3.d1`, ...), and the share of the region that all of them together paint.
+///
+/// Everything is measured along sub-scanlines across the hatch, [`SUB`] per thin-line spacing
+/// (5 mm for the 4 cm thin cap at 50% overlap): on each, the region's spans (the sweep the fill
+/// uses), the spans the wide lines' footprints cover (their swept fan bars, exactly) and the
+/// spans of the thin lines' discs. What the wide lines leave is a set of spans per sub-scanline;
+/// each thin line, `thin spacing` apart, takes care of the sub-scanlines nearest it: it runs
+/// where its disc reaches every one of their uncovered spans, and each of its ends then moves to
+/// where painting a millimetre more would paint half as much outside the region as it covers of
+/// the uncovered part (the least missed plus twice the outside, [`OUTSIDE_WEIGHT`]); a line that
+/// paints more than half as much outside as it covers is not made. The cost is linear in the number of sub-scanlines plus the edges and
+/// crossings, never in the region's area; the coverage is exact along each sub-scanline (a
+/// midpoint rule across them).
+pub fn detail_lines(region: &Region, lines: &[Path], opts: &Options) -> (Vec<Path>, f64) {
+    let (sin, cos) = opts.angle.sin_cos();
+    let rotate = |p: &Point| [p[0] * cos + p[1] * sin, -p[0] * sin + p[1] * cos];
+    let unrotate = |p: [f64; 2]| [p[0] * cos - p[1] * sin, p[0] * sin + p[1] * cos];
+    let rings: Vec<Vec<Point>> = region
+        .rings
+        .iter()
+        .filter(|r| has_area(r))
+        .map(|r| r.iter().map(rotate).collect())
+        .collect();
+    let Some(b) = crate::doc::bounds_of(rings.iter().flatten()) else {
+        return (Vec::new(), 1.0);
     };
-    let covered = scene::area(&scene::intersection(&shape, &all));
-    (out, (covered / total).min(1.0))
+    let r = opts.detail_width / 2.0;
+    let st = opts.detail_width * (1.0 - opts.overlap);
+    let delta = st / SUB as f64;
+    let (lo, hi) = (b[1], b[3]);
+    let n = (((hi - lo) / st).ceil() as usize).max(1);
+    let base = lo + (hi - lo - n as f64 * st) / 2.0;
+    let y_line = |m: usize| base + (m as f64 + 0.5) * st;
+    let y_sub = |j: usize| base + (j as f64 + 0.5) * delta;
+    let mut sweep = Sweep::new(&rings, region.fill_rule);
+    let mut wide = Convex::new(
+        lines
+            .iter()
+            .flat_map(footprint)
+            .map(|poly| poly.iter().map(rotate).collect())
+            .collect(),
+    );
+    let reach = |dy: f64| (r * r - dy * dy).max(0.0).sqrt();
+    let subs_total = n * SUB;
+    let mut window: std::collections::VecDeque<(usize, Sub)> = std::collections::VecDeque::new();
+    let mut made = 0usize;
+    let (mut area, mut covered) = (0.0f64, 0.0f64);
+    let mut thin_lines: Vec<Vec<(f64, f64)>> = vec![Vec::new(); if opts.no_detail { 0 } else { n }];
+    let finish = |s: &Sub, area: &mut f64, covered: &mut f64| {
+        let all = union(s.wide.iter().chain(&s.thin).copied().collect());
+        *area += length(&s.region) * delta;
+        *covered += overlap(&s.region, &all) * delta;
+    };
+    for m in 0..n {
+        let ym = y_line(m);
+        // Sub-scanlines up to the disc's reach above this line.
+        while made < subs_total && y_sub(made) < ym + r {
+            let y = y_sub(made);
+            window.push_back((
+                made,
+                Sub {
+                    y,
+                    region: sweep.at(y, opts.min_gap),
+                    wide: wide.at(y),
+                    thin: Vec::new(),
+                },
+            ));
+            made += 1;
+        }
+        if !opts.no_detail {
+            let spans = thin_line(&window, m, ym, r, opts.min_length, &reach);
+            for &(x0, x1) in &spans {
+                for (_, s) in window.iter_mut() {
+                    let dy = s.y - ym;
+                    if dy.abs() < r {
+                        let h = reach(dy);
+                        s.thin.push((x0 - h, x1 + h));
+                    }
+                }
+            }
+            for (_, s) in window.iter_mut() {
+                s.thin = union(std::mem::take(&mut s.thin));
+            }
+            if let Some(slot) = thin_lines.get_mut(m) {
+                *slot = spans;
+            }
+        }
+        // No later line reaches the sub-scanlines below the next line's reach.
+        let next = y_line(m + 1) - r;
+        while window.front().is_some_and(|(_, s)| s.y < next) {
+            let (_, s) = window.pop_front().expect("not empty");
+            finish(&s, &mut area, &mut covered);
+        }
+    }
+    while made < subs_total {
+        let y = y_sub(made);
+        let s = Sub {
+            y,
+            region: sweep.at(y, opts.min_gap),
+            wide: wide.at(y),
+            thin: Vec::new(),
+        };
+        finish(&s, &mut area, &mut covered);
+        made += 1;
+    }
+    for (_, s) in window {
+        finish(&s, &mut area, &mut covered);
+    }
+    let ys: Vec<f64> = (0..n).map(y_line).collect();
+    let mut out = Vec::new();
+    for (k, (i, x0, x1)) in order(&columns(&thin_lines), &ys).into_iter().enumerate() {
+        let y = ys[i];
+        let mut p = Path::new(
+            format!("{}.d{k}", region.id),
+            Role::Fill,
+            region.color,
+            Cap::Thin,
+            opts.detail_width,
+            vec![unrotate([x0, y]), unrotate([x1, y])],
+        );
+        p.points = p.points.iter().map(|q| [clean(q[0]), clean(q[1])]).collect();
+        p.source = region.source.clone();
+        p.layer = region.layer;
+        p.extra = region.extra.clone();
+        out.push(p);
+    }
+    let coverage = if area > 0.0 {
+        (covered / area).min(1.0)
+    } else if lines.is_empty() && out.is_empty() {
+        0.0
+    } else {
+        1.0
+    };
+    (out, coverage)
+}
+
+/// The spans of thin line `m` at height `ym` (see [`detail_lines`]): `window` holds the
+/// sub-scanlines within the disc's reach `r` of it, by index; line `m` answers for sub-scanlines
+/// `m SUB .. (m + 1) SUB`.
+fn thin_line(
+    window: &std::collections::VecDeque<(usize, Sub)>,
+    m: usize,
+    ym: f64,
+    r: f64,
+    min_length: f64,
+    reach: &dyn Fn(f64) -> f64,
+) -> Vec<(f64, f64)> {
+    let owned = |j: usize| j / SUB == m;
+    // What is left to paint on the sub-scanlines this line answers for.
+    let left: Vec<(f64, Vec<(f64, f64)>)> = window
+        .iter()
+        .filter(|(j, _)| owned(*j))
+        .map(|(_, s)| {
+            let done = union(s.wide.iter().chain(&s.thin).copied().collect());
+            (s.y, minus(&s.region, &done, 1e-3))
+        })
+        .collect();
+    // Where the disc reaches all of it: each uncovered span less the disc's half-width at its
+    // height (its middle, when narrower).
+    let mut need: Vec<(f64, f64)> = Vec::new();
+    for (y, spans) in &left {
+        let h = reach(y - ym);
+        for &(a, b) in spans {
+            need.push(if b - a >= 2.0 * h {
+                (a + h, b - h)
+            } else {
+                let c = (a + b) / 2.0;
+                (c, c)
+            });
+        }
+    }
+    if need.is_empty() {
+        return Vec::new();
+    }
+    // Candidates: the needs, joined where the disc would paint their gap anyway (closer than the
+    // disc's width) and the gap is inside the region on every sub-scanline the disc reaches.
+    need.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let near: Vec<&Sub> = window
+        .iter()
+        .map(|(_, s)| s)
+        .filter(|s| (s.y - ym).abs() < r)
+        .collect();
+    let inside = |a: f64, b: f64| {
+        near.iter().all(|s| {
+            let h = reach(s.y - ym);
+            s.region
+                .iter()
+                .any(|&(lo, hi)| lo <= a - h + 1e-9 && hi >= b + h - 1e-9)
+        })
+    };
+    let mut cands: Vec<(f64, f64)> = Vec::new();
+    for (a, b) in need {
+        match cands.last_mut() {
+            Some(last) if a <= last.1 || (a - last.1 < 2.0 * r && inside(last.1, a)) => {
+                last.1 = last.1.max(b)
+            }
+            _ => cands.push((a, b)),
+        }
+    }
+    // Missed plus outside, on the reached sub-scanlines, with the line at [x0, x1].
+    let near: Vec<(f64, &[(f64, f64)])> = near
+        .iter()
+        .map(|s| (reach(s.y - ym), s.region.as_slice()))
+        .collect();
+    let gain: Vec<(f64, &[(f64, f64)])> = left.iter().map(|(y, s)| (reach(y - ym), s.as_slice())).collect();
+    let cost = |x0: f64, x1: f64| {
+        let mut c = 0.0;
+        for &(h, region) in &near {
+            let d = [(x0 - h, x1 + h)];
+            c += OUTSIDE_WEIGHT * (length(&d) - overlap(&d, region));
+        }
+        for &(h, spans) in &gain {
+            c -= overlap(&[(x0 - h, x1 + h)], spans);
+        }
+        c
+    };
+    // Each end walks (in steps of an eighth of the disc's radius, at most a radius) to where one
+    // step more would cost more (twice the paint outside) than it covers.
+    let step = r / 8.0;
+    let walk = |best: &mut f64, at: f64, other: f64, left_end: bool| -> f64 {
+        let ok = |x: f64| {
+            if left_end {
+                other - x >= min_length
+            } else {
+                x - other >= min_length
+            }
+        };
+        let eval = |x: f64| if left_end { cost(x, other) } else { cost(other, x) };
+        let mut x = at;
+        for dir in [-1.0, 1.0] {
+            let mut moved = false;
+            for _ in 0..8 {
+                let next = x + dir * step;
+                if !ok(next) {
+                    break;
+                }
+                let c = eval(next);
+                if c < *best {
+                    (*best, x, moved) = (c, next, true);
+                } else {
+                    break;
+                }
+            }
+            if moved {
+                break;
+            }
+        }
+        x
+    };
+    let mut out = Vec::new();
+    for (a, b) in cands {
+        let (mut x0, mut x1) = (a, b);
+        if x1 - x0 < min_length {
+            let c = (x0 + x1) / 2.0;
+            (x0, x1) = (c - min_length / 2.0, c + min_length / 2.0);
+        }
+        let mut best = cost(x0, x1);
+        x0 = walk(&mut best, x0, x1, true);
+        x1 = walk(&mut best, x1, x0, false);
+        if best < 0.0 {
+            out.push((x0, x1));
+        }
+    }
+    union(out)
 }
 
 /// Rounds away float noise below a nanometre, so that axis-aligned results stay exact.
@@ -695,53 +1050,74 @@ impl Edge {
 /// An edge counts on line `y` when `min(y0, y1) <= y < max(y0, y1)`. The sweep visits each edge
 /// once per line it crosses, so the cost is near-linear in edges plus crossings.
 pub fn spans(rings: &[Vec<Point>], rule: FillRule, ys: &[f64], min_gap: f64) -> Vec<Vec<(f64, f64)>> {
-    let mut edges: Vec<Edge> = Vec::new();
-    for ring in rings {
-        let n = ring.len();
-        for i in 0..n {
-            let a = ring[i];
-            let b = ring[(i + 1) % n];
-            if a[1] == b[1] {
-                continue;
+    let mut sweep = Sweep::new(rings, rule);
+    ys.iter().map(|&y| sweep.at(y, min_gap)).collect()
+}
+
+/// The scanline sweep behind [`spans`], one line at a time, bottom to top.
+struct Sweep {
+    edges: Vec<Edge>,
+    next: usize,
+    active: Vec<Edge>,
+    crossings: Vec<(f64, i32)>,
+    rule: FillRule,
+}
+
+impl Sweep {
+    fn new(rings: &[Vec<Point>], rule: FillRule) -> Sweep {
+        let mut edges: Vec<Edge> = Vec::new();
+        for ring in rings {
+            let n = ring.len();
+            for i in 0..n {
+                let a = ring[i];
+                let b = ring[(i + 1) % n];
+                if a[1] == b[1] {
+                    continue;
+                }
+                edges.push(if a[1] < b[1] {
+                    Edge {
+                        x0: a[0],
+                        y0: a[1],
+                        x1: b[0],
+                        y1: b[1],
+                        dir: 1,
+                    }
+                } else {
+                    Edge {
+                        x0: b[0],
+                        y0: b[1],
+                        x1: a[0],
+                        y1: a[1],
+                        dir: -1,
+                    }
+                });
             }
-            edges.push(if a[1] < b[1] {
-                Edge {
-                    x0: a[0],
-                    y0: a[1],
-                    x1: b[0],
-                    y1: b[1],
-                    dir: 1,
-                }
-            } else {
-                Edge {
-                    x0: b[0],
-                    y0: b[1],
-                    x1: a[0],
-                    y1: a[1],
-                    dir: -1,
-                }
-            });
+        }
+        edges.sort_by(|a, b| a.y0.total_cmp(&b.y0));
+        Sweep {
+            edges,
+            next: 0,
+            active: Vec::new(),
+            crossings: Vec::new(),
+            rule,
         }
     }
-    edges.sort_by(|a, b| a.y0.total_cmp(&b.y0));
-    let mut next = 0;
-    let mut active: Vec<Edge> = Vec::new();
-    let mut crossings: Vec<(f64, i32)> = Vec::new();
-    let mut out = Vec::with_capacity(ys.len());
-    for &y in ys {
-        active.retain(|e| e.y1 > y);
-        while next < edges.len() && edges[next].y0 <= y {
-            if edges[next].y1 > y {
-                active.push(edges[next]);
+
+    /// The inside spans at `y`, which is not below the last `y` asked.
+    fn at(&mut self, y: f64, min_gap: f64) -> Vec<(f64, f64)> {
+        self.active.retain(|e| e.y1 > y);
+        while self.next < self.edges.len() && self.edges[self.next].y0 <= y {
+            if self.edges[self.next].y1 > y {
+                self.active.push(self.edges[self.next]);
             }
-            next += 1;
+            self.next += 1;
         }
-        crossings.clear();
-        crossings.extend(active.iter().map(|e| (e.x_at(y), e.dir)));
-        crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
-        out.push(line_spans(&crossings, rule, min_gap));
+        self.crossings.clear();
+        self.crossings
+            .extend(self.active.iter().map(|e| (e.x_at(y), e.dir)));
+        self.crossings.sort_by(|a, b| a.0.total_cmp(&b.0));
+        line_spans(&self.crossings, self.rule, min_gap)
     }
-    out
 }
 
 /// The spans of each line `ys[k]` that are inside on the whole band `ys[k] +- band`: the
@@ -1240,6 +1616,170 @@ mod tests {
                 o.length()
             );
         }
+    }
+
+    #[test]
+    fn span_lists_unite_subtract_and_overlap() {
+        assert_eq!(
+            union(vec![(3.0, 4.0), (0.0, 1.0), (0.5, 2.0)]),
+            vec![(0.0, 2.0), (3.0, 4.0)]
+        );
+        let a = [(0.0, 10.0), (20.0, 30.0)];
+        let b = [(2.0, 3.0), (9.0, 21.0), (29.5, 40.0)];
+        assert_eq!(minus(&a, &b, 0.0), vec![(0.0, 2.0), (3.0, 9.0), (21.0, 29.5)]);
+        assert_eq!(minus(&a, &b, 2.5), vec![(3.0, 9.0), (21.0, 29.5)]);
+        assert_eq!(overlap(&a, &b), 1.0 + 1.0 + 1.0 + 0.5);
+        assert_eq!(length(&a), 20.0);
+    }
+
+    #[test]
+    fn convex_spans_follow_the_polygons_bottom_to_top() {
+        let mut c = Convex::new(vec![
+            square(0.0, 0.0, 1.0, 1.0),
+            vec![[2.0, 0.5], [4.0, 0.5], [3.0, 1.5]],
+            square(0.5, 0.2, 1.5, 0.4),
+        ]);
+        assert_eq!(c.at(-0.5), vec![]);
+        assert_eq!(c.at(0.3), vec![(0.0, 1.5)]);
+        let at1 = c.at(1.0);
+        assert_eq!(at1.len(), 2);
+        assert_eq!(at1[0], (0.0, 1.0));
+        assert!((at1[1].0 - 2.5).abs() < 1e-12 && (at1[1].1 - 3.5).abs() < 1e-12);
+        assert_eq!(c.at(2.0), vec![]);
+    }
+
+    /// The painted share of `region` by exact polygon booleans (`i_overlay`): the union of the
+    /// paths' footprints intersected with the region.
+    fn exact_coverage(region: &Region, paths: &[Path]) -> f64 {
+        use crate::plan::scene;
+        use i_overlay::core::fill_rule::FillRule as IFill;
+        use i_overlay::float::simplify::SimplifyShape;
+        let shape = scene::from_rings(&region.rings, region.fill_rule == FillRule::Evenodd);
+        let mut contours: Vec<Vec<Point>> = paths.iter().flat_map(footprint).collect();
+        for p in paths.iter().filter(|p| p.cap == Cap::Thin) {
+            // Round ends (the capsules' polygons are 16-gons; add finer discs at the ends).
+            for q in [p.start(), p.end()] {
+                contours.push(
+                    (0..64)
+                        .map(|k| {
+                            let a = k as f64 * std::f64::consts::TAU / 64.0;
+                            [q[0] + p.width / 2.0 * a.cos(), q[1] + p.width / 2.0 * a.sin()]
+                        })
+                        .collect(),
+                );
+            }
+        }
+        let painted = contours.simplify_shape(IFill::NonZero);
+        scene::area(&scene::intersection(&shape, &painted)) / scene::area(&shape)
+    }
+
+    #[test]
+    fn detail_narrower_than_the_fan_gets_thin_lines_and_the_coverage_is_measured() {
+        // A 1 m square with a 6 cm wide, 0.4 m tall spike on top and a slanted side: the fan
+        // cannot paint the spike (narrower than --thin, 8 cm), the thin cap (4 cm) can.
+        let spiked = |w: f64| {
+            vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [1.3, 1.0],
+                [0.5 + w, 1.0],
+                [0.5 + w, 1.4],
+                [0.5, 1.4],
+                [0.5, 1.0],
+                [0.0, 1.0],
+            ]
+        };
+        let opts = Options::default();
+        // A spike narrower than the thin cap: a line across it would paint more outside than it
+        // covers, so none is made there.
+        let narrow = region(FillRule::Nonzero, vec![spiked(0.02)]);
+        let (wide, _) = fill_region(&narrow, &opts, "regions[0]").unwrap();
+        let (thin, _) = detail_lines(&narrow, &wide, &opts);
+        assert!(
+            thin.iter().all(|p| p.start()[1] < 1.05),
+            "no thin line across a 2 cm spike"
+        );
+        // A 1 m square with a slanted side and a horizontal arm 3 cm tall and 0.6 m long: the
+        // fan's lines, 5 cm apart, each keep only what their 2.5 cm band holds, so they miss the
+        // arm; a thin line runs along it.
+        let r = region(
+            FillRule::Nonzero,
+            vec![vec![
+                [0.0, 0.0],
+                [1.0, 0.0],
+                [1.0, 0.51],
+                [1.6, 0.51],
+                [1.6, 0.54],
+                [1.0, 0.54],
+                [1.2, 1.0],
+                [0.0, 1.0],
+            ]],
+        );
+        let (wide, _) = fill_region(&r, &opts, "regions[0]").unwrap();
+        let (thin, coverage) = detail_lines(&r, &wide, &opts);
+        assert!(!thin.is_empty());
+        for (n, p) in thin.iter().enumerate() {
+            assert_eq!(p.id, format!("r3.d{n}"));
+            assert_eq!((p.role, p.cap, p.width), (Role::Fill, Cap::Thin, 0.04));
+            assert!(p.length() >= opts.min_length - 1e-9, "{} {}", p.id, p.length());
+        }
+        // The arm is painted along its length.
+        let arm: f64 = thin
+            .iter()
+            .filter(|p| (0.51..0.54).contains(&p.start()[1]))
+            .map(|p| (p.start()[0].max(p.end()[0]).min(1.6) - p.start()[0].min(p.end()[0]).max(1.0)).max(0.0))
+            .sum();
+        assert!(arm > 0.5, "{arm} m of thin line along the 0.6 m arm: {thin:?}");
+        let all: Vec<Path> = wide.iter().chain(&thin).cloned().collect();
+        let exact = exact_coverage(&r, &all);
+        let wide_only = exact_coverage(&r, &wide);
+        assert!(exact > wide_only + 0.005, "{exact} {wide_only}");
+        assert!(
+            (coverage - exact).abs() < 0.005,
+            "measured {coverage}, exact {exact}"
+        );
+        // Without the thin pass, the coverage of the wide lines alone.
+        let none = Options {
+            no_detail: true,
+            ..Options::default()
+        };
+        let (nothing, c) = detail_lines(&r, &wide, &none);
+        assert!(nothing.is_empty());
+        assert!((c - wide_only).abs() < 0.005, "measured {c}, exact {wide_only}");
+    }
+
+    #[test]
+    fn a_region_the_caps_cannot_paint_is_warned_with_its_id_and_coverage() {
+        let doc = Document {
+            regions: vec![
+                Region::new(
+                    "hair",
+                    Color::BLACK,
+                    FillRule::Nonzero,
+                    vec![square(0.0, 0.0, 0.012, 1.0)],
+                ),
+                Region::new(
+                    "ok",
+                    Color::BLACK,
+                    FillRule::Nonzero,
+                    vec![square(1.0, 0.0, 2.0, 1.0)],
+                ),
+            ],
+            ..Document::default()
+        };
+        let mut c = Collect::new();
+        run(doc, &Options::default(), &mut c).unwrap();
+        let low: Vec<&Warning> = c
+            .warnings
+            .iter()
+            .filter(|w| w.what.contains("painted under 95%"))
+            .collect();
+        assert_eq!(low.len(), 1, "{:?}", c.warnings);
+        assert!(
+            low[0].what.contains("1 region(s)") && low[0].what.contains("hair 0.0%"),
+            "{}",
+            low[0].what
+        );
     }
 
     #[test]
