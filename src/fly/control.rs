@@ -13,6 +13,14 @@
 //!   (where the nozzle's axis meets the wall), its derivative from the measured velocity;
 //! - **to the wall**, a PID on the distance error, derivative from the measured velocity.
 //!
+//! With the velocity goes an acceleration feed-forward ([`Step::acc`]; ArduPilot's GUIDED takes
+//! it with the velocity, mask 2055): the path's own centripetal `v² κ` on a curve (the
+//! profile's tangential acceleration is already led by the velocity command), and the rate of
+//! change of the corrections (their derivative from the measured velocity and error). ArduPilot shapes a velocity target through
+//! a jerk-limited square-root controller (flight.md: 63% of a step only after ~0.65 s); an
+//! acceleration given with it goes through the shaping at once, so the corrections act with the
+//! vehicle's own delay (the attitude loop, ~0.2 s), not the shaping's.
+//!
 //! [`Chaser`] is the baseline: a position setpoint moving along the path at the same speed,
 //! which the autopilot's position controller chases (the waypoint approach).
 
@@ -44,6 +52,11 @@ pub struct Gains {
     pub accel: f64,
     /// Largest correction speed across the path and to the wall, m/s.
     pub max_correction: f64,
+    /// Share of the corrections' rate of change sent as acceleration feed-forward (0: velocity
+    /// setpoints alone), dimensionless.
+    pub k_rate: f64,
+    /// Largest acceleration feed-forward, m/s².
+    pub max_accel: f64,
 }
 
 impl Default for Gains {
@@ -60,6 +73,8 @@ impl Default for Gains {
             preview: 0.15,
             accel: 1.0,
             max_correction: 0.6,
+            k_rate: 1.0,
+            max_accel: 2.0,
         }
     }
 }
@@ -77,6 +92,8 @@ pub struct Step {
     pub d_err: f64,
     /// The velocity setpoint, wall frame, m/s.
     pub cmd: Wall3,
+    /// The acceleration feed-forward sent with it, wall frame, m/s².
+    pub acc: Wall3,
 }
 
 /// One pass along a line with velocity setpoints.
@@ -175,15 +192,46 @@ impl Tracker {
         let look = line.tangent(proj.s + v_ref * g.preview);
         let e = proj.lateral;
         self.i_ct = (self.i_ct + e * dt).clamp(-0.05, 0.05);
-        let v_n = (-g.kp * e - g.kd * lat_v - g.ki * self.i_ct).clamp(-g.max_correction, g.max_correction);
+        let raw_n = -g.kp * e - g.kd * lat_v - g.ki * self.i_ct;
+        let v_n = raw_n.clamp(-g.max_correction, g.max_correction);
         let d_err = d - self.standoff;
         self.i_d = (self.i_d + d_err * dt).clamp(-0.1, 0.1);
-        let v_d = (-g.kp_d * d_err - g.kd_d * vel[2] - g.ki_d * self.i_d)
-            .clamp(-g.max_correction, g.max_correction);
+        let raw_d = -g.kp_d * d_err - g.kd_d * vel[2] - g.ki_d * self.i_d;
+        let v_d = raw_d.clamp(-g.max_correction, g.max_correction);
         let cmd = [
             v_along * look[0] + v_n * n[0],
             v_along * look[1] + v_n * n[1],
             v_d,
+        ];
+        // The path's own acceleration: v² κ towards the centre of the curve, κ the signed
+        // curvature of the circle through the path's points [`CURVE_WINDOW`] before and after
+        // the look-ahead point (a polyline's tangent turns only at its vertices; the circle
+        // through three points spreads the turn over the window). The tangential acceleration
+        // of the profile is not sent: the velocity command already leads it (`tau a_ref`).
+        let s_look = proj.s + v_ref * g.preview;
+        let kappa = menger(
+            line.at(s_look - CURVE_WINDOW),
+            line.at(s_look),
+            line.at(s_look + CURVE_WINDOW),
+        );
+        let lk = [-look[1], look[0]];
+        let a_path = [v_ref * v_ref * kappa * lk[0], v_ref * v_ref * kappa * lk[1]];
+        // The corrections' rate of change (zero while a correction is at its limit).
+        let rate_n = if raw_n.abs() < g.max_correction {
+            -g.kp * lat_v - g.ki * e
+        } else {
+            0.0
+        };
+        let rate_d = if raw_d.abs() < g.max_correction {
+            -g.kp_d * vel[2] - g.ki_d * d_err
+        } else {
+            0.0
+        };
+        let lim = |a: f64| a.clamp(-g.max_accel, g.max_accel);
+        let acc = [
+            lim(a_path[0] + g.k_rate * rate_n * n[0]),
+            lim(a_path[1] + g.k_rate * rate_n * n[1]),
+            lim(g.k_rate * rate_d),
         ];
         Step {
             proj,
@@ -191,6 +239,7 @@ impl Tracker {
             v_ref,
             d_err,
             cmd,
+            acc,
         }
     }
 }
@@ -245,6 +294,19 @@ impl Chaser {
     pub fn done(&self, t: f64) -> bool {
         self.s_ref(t) >= self.s_stop && self.s_proj >= self.s_stop - 0.05
     }
+}
+
+/// Half the stretch of path the feed-forward's curvature is taken over, m: longer than the
+/// segments of a planned curve (a 0.7 m arc in 40 segments has 5.5 cm ones), short against the
+/// curves a drone paints (split-corners cuts the sharp turns).
+const CURVE_WINDOW: f64 = 0.1;
+
+/// The signed curvature (1/m, positive turning left) of the circle through `a`, `b`, `c`.
+fn menger(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
+    let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
+    let cross = u[0] * v[1] - u[1] * v[0];
+    let l = u[0].hypot(u[1]) * (c[0] - b[0]).hypot(c[1] - b[1]) * v[0].hypot(v[1]);
+    if l > 1e-12 { 2.0 * cross / l } else { 0.0 }
 }
 
 #[cfg(test)]
@@ -302,6 +364,46 @@ mod tests {
             assert!(s.proj.lateral.abs() < 0.004, "cross-track {}", s.proj.lateral);
             assert!(s.d_err.abs() < 0.006, "distance {}", s.d_err);
         }
+    }
+
+    #[test]
+    fn the_acceleration_feed_forward_leads_the_corrections_and_bends_with_the_curve() {
+        let g = Gains::default();
+        // On a straight line, on it, at speed, drifting 0.1 m/s to the left (+n) and 0.05 m/s
+        // towards the wall: the feed-forward opposes both at the corrections' rate.
+        let line = Line::through(&[[0.0, 1.0], [4.0, 1.0]]);
+        let mut tr = Tracker::new(g, 0.5, 0.6, 0.0, 3.0, 3.5, 0.0);
+        let _ = tr.step(&line, 1.9, [1.0, 1.0], [0.5, 0.1, -0.05], 0.6);
+        let st = tr.step(&line, 2.0, [1.05, 1.0], [0.5, 0.1, -0.05], 0.6);
+        assert!(st.acc[0].abs() < 1e-9, "no curve, no speed change: {:?}", st.acc);
+        assert!((st.acc[1] - (-g.kp * 0.1)).abs() < 0.02, "{:?}", st.acc);
+        assert!((st.acc[2] - g.kp_d * 0.05).abs() < 0.02, "{:?}", st.acc);
+        // On a circle of radius 0.7 m at 0.5 m/s, on the path: v^2 / r towards the centre.
+        let c = [2.0, 2.0];
+        let arc: Vec<[f64; 2]> = (0..=200)
+            .map(|k| {
+                let a = std::f64::consts::PI * f64::from(k) / 200.0;
+                [c[0] + 0.7 * a.cos(), c[1] + 0.7 * a.sin()]
+            })
+            .collect();
+        let line = Line::through(&arc);
+        let mut tr = Tracker::new(g, 0.5, 0.6, 1.0, 1.9, 2.1, 0.0);
+        let s = 0.7 * std::f64::consts::FRAC_PI_2;
+        let at = line.at(s);
+        let tn = line.tangent(s);
+        let v = [0.5 * tn[0], 0.5 * tn[1], 0.0];
+        let _ = tr.step(&line, 9.98, at, v, 0.6);
+        let st = tr.step(&line, 10.0, at, v, 0.6);
+        let to_centre = [c[0] - at[0], c[1] - at[1]];
+        let r = to_centre[0].hypot(to_centre[1]);
+        let inward = (st.acc[0] * to_centre[0] + st.acc[1] * to_centre[1]) / r;
+        assert!(
+            st.v_ref > 0.45 && (inward - st.v_ref * st.v_ref / 0.7).abs() < 0.03,
+            "centripetal {inward} at {} m/s: {:?}",
+            st.v_ref,
+            st.acc
+        );
+        assert!(st.acc[0].abs() <= g.max_accel && st.acc[1].abs() <= g.max_accel);
     }
 
     #[test]

@@ -48,6 +48,8 @@ const DEFAULT_LATENCY: f64 = 0.15;
 pub const MASK_POSITION_YAW: u16 = 2552;
 /// Velocity and yaw (2503).
 pub const MASK_VELOCITY_YAW: u16 = crate::mav::typemask::VELOCITY_YAW;
+/// Velocity, acceleration feed-forward and yaw (2055).
+pub const MASK_VELOCITY_ACCEL_YAW: u16 = crate::mav::typemask::VELOCITY_ACCEL_YAW;
 
 /// The control law while painting.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -1766,11 +1768,21 @@ impl Executive {
     // Flying.
 
     fn setpoint(&mut self, now: f64, pos: Option<Wall3>, vel: Option<Wall3>) {
+        self.setpoint_acc(now, pos, vel, None);
+    }
+
+    /// A setpoint; `acc` (with a velocity) is an acceleration feed-forward.
+    fn setpoint_acc(&mut self, now: f64, pos: Option<Wall3>, vel: Option<Wall3>, acc: Option<Wall3>) {
         let f = self.opts.frame;
         let (mask, p, v) = match (pos, vel) {
             (Some(p), _) => (MASK_POSITION_YAW, f.to_ned(p), [0.0; 3]),
+            (None, Some(v)) if acc.is_some() => (MASK_VELOCITY_ACCEL_YAW, [0.0; 3], f.vec_to_ned(v)),
             (None, Some(v)) => (MASK_VELOCITY_YAW, [0.0; 3], f.vec_to_ned(v)),
             _ => return,
+        };
+        let a = match (pos, acc) {
+            (None, Some(a)) => f.vec_to_ned(a),
+            _ => [0.0; 3],
         };
         self.effects.push(Effect::Log(
             "/fly/setpoint",
@@ -1778,7 +1790,8 @@ impl Executive {
                 Some(p) => json!({"kind": "position", "x": p[0], "y": p[1], "d": p[2]}),
                 None => {
                     let v = vel.unwrap_or_default();
-                    json!({"kind": "velocity", "vx": v[0], "vy": v[1], "vd": v[2]})
+                    let a = acc.unwrap_or_default();
+                    json!({"kind": "velocity", "vx": v[0], "vy": v[1], "vd": v[2], "ax": a[0], "ay": a[1], "ad": a[2]})
                 }
             },
         ));
@@ -1791,6 +1804,9 @@ impl Executive {
                 vx: v[0] as f32,
                 vy: v[1] as f32,
                 vz: v[2] as f32,
+                afx: a[0] as f32,
+                afy: a[1] as f32,
+                afz: a[2] as f32,
                 yaw: f.facing_yaw() as f32,
                 type_mask: dialect::PositionTargetTypemask::from_bits_truncate(mask),
                 target_system: self.vehicle.unwrap_or(1),
@@ -2227,7 +2243,7 @@ impl Executive {
             (proj.s, proj.lateral, along, d - p.tracker.standoff, done)
         } else {
             let st = p.tracker.step(&line, now, paint, fix.vel, d);
-            self.velocity(st.cmd, now);
+            self.setpoint_acc(now, None, Some(st.cmd), Some(st.acc));
             (
                 st.proj.s,
                 st.proj.lateral,

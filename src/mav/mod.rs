@@ -82,6 +82,9 @@ pub mod typemask {
     pub const POSITION: u16 = 3576;
     /// Velocity and yaw: 0x09C7.
     pub const VELOCITY_YAW: u16 = 2503;
+    /// Velocity, acceleration (a feed-forward: ArduPilot's GUIDED `set_velaccel`) and yaw:
+    /// 0x0807.
+    pub const VELOCITY_ACCEL_YAW: u16 = 2055;
 }
 
 /// The transport of an [`Address`].
