@@ -367,6 +367,8 @@ fn wall(dir: &Path, py: Option<&str>) {
             y: noise.between(0.5, 4.0),
             d: noise.between(0.35, 0.8),
             yaw: noise.between(-8.0, 8.0).to_radians(),
+            roll: 0.0,
+            pitch: 0.0,
         };
         scans.push(wall.samples(&pose, &mut noise));
         truth.push((wall.truth_distance(&pose), pose.yaw));

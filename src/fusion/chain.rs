@@ -119,7 +119,7 @@ impl Chain {
             && at <= now + 1e-9
         {
             self.pending_fit = None;
-            core.lidar(now, t, d, yaw);
+            let d = core.lidar_fit(now, t, d, yaw, self.lidar_offset);
             self.tracker.set_standoff(d);
             self.stats.fits += 1;
         }

@@ -54,8 +54,10 @@ pub struct Config {
     pub serial_baud: u32,
     /// The X4 LiDAR's serial port, if any.
     pub lidar: Option<String>,
-    /// The LiDAR's offset forward of the centre of mass, m (its distance is corrected by it).
-    pub lidar_forward: f64,
+    /// The LiDAR's offset from the centre of mass, body frame `[forward, right, up]` metres:
+    /// its distance is corrected by where the attitude puts it (the seed's 0.12 m above the
+    /// centre of mass is 10 mm nearer the wall at 5 degrees nose down).
+    pub lidar_offset: [f64; 3],
     /// Frames older than this (or from the future) are stale, s.
     pub max_age: f64,
     /// Wi-Fi fixes older than this switch to the backup radio, s.
@@ -82,7 +84,7 @@ impl Config {
             serial: None,
             serial_baud: 115_200,
             lidar: None,
-            lidar_forward: 0.0,
+            lidar_offset: crate::sim::devices::SEED_LIDAR_OFFSET,
             max_age: 0.5,
             link_stale: 0.3,
             link_recover: 1.0,
@@ -204,6 +206,19 @@ impl FusedCore {
         self.last_lidar = Some((t, distance));
         self.stats.lidar_fits += 1;
         self.lidar_quiet_warned = false;
+    }
+
+    /// A wall fit as the LiDAR gave it (its centre's distance and yaw in its tilted scan
+    /// plane), levelled with the latest attitude ([`crate::lidar::fit::level`]) and moved from
+    /// the LiDAR at body offset `offset` (`[forward, right, up]` m) to the centre of mass, into
+    /// [`FusedCore::lidar`]. Returns the centre of mass's distance.
+    pub fn lidar_fit(&mut self, now: f64, t: f64, distance: f64, yaw: f64, offset: [f64; 3]) -> f64 {
+        let [roll, pitch, _] = self.attitude;
+        let (d, yaw) = crate::lidar::fit::level(distance, yaw, roll, pitch);
+        let v = crate::sim::devices::body_to_wall(offset, roll, pitch, yaw - std::f64::consts::FRAC_PI_2);
+        let d = d - v[2];
+        self.lidar(now, t, d, yaw);
+        d
     }
 
     /// The vehicle's velocity (wall frame, m/s) at vehicle time `t`, as the autopilot reports it.
@@ -490,9 +505,8 @@ impl FusedSensors {
             }
         }
         for (t, d, yaw) in fits {
-            let d = d + self.cfg.lidar_forward * yaw.cos();
             let tv = self.to_vehicle(now, unix, t);
-            self.core.lidar(now, tv, d, yaw);
+            let d = self.core.lidar_fit(now, tv, d, yaw, self.cfg.lidar_offset);
             // track intersects the camera's rays at the measured standoff.
             if let Some(to) = self.track {
                 let frame = self.signer.sign(Kind::Standoff, t, d, 0.0, 1.0);
@@ -720,12 +734,7 @@ mod tests {
         let f = signer.sign(Kind::Fix, fixlink::now(), 1.0, 2.0, 1.0);
         track.send_to(&f, src.local_addr().unwrap()).unwrap();
         let wall = BrickWall::default();
-        let pose = LidarPose {
-            x: 1.0,
-            y: 2.0,
-            d: 0.62,
-            yaw: 0.01,
-        };
+        let pose = LidarPose::level(1.0, 2.0, 0.62, 0.01);
         let mut noise = crate::sim::rng::Noise::new(3);
         let mut out = Vec::new();
         let start = Instant::now();

@@ -134,12 +134,7 @@ mod pty_tests {
         assert_eq!(cmd, [0xA5, 0x65, 0xA5, 0x60], "stop, then start");
         let wall = BrickWall::default();
         let mut noise = Noise::new(1);
-        let pose = LidarPose {
-            x: 0.0,
-            y: 0.5,
-            d: 0.5,
-            yaw: 0.0,
-        };
+        let pose = LidarPose::level(0.0, 0.5, 0.5, 0.0);
         let mut bytes = crate::lidar::protocol::START_RESPONSE.to_vec();
         for _ in 0..3 {
             bytes.extend(wall.bytes(&pose, &mut noise));

@@ -60,6 +60,26 @@ pub struct WallFit {
     pub points: usize,
 }
 
+/// A fit of a tilted LiDAR, levelled: the perpendicular distance from the LiDAR's centre to the
+/// wall and the yaw from facing it, from the fit's `distance` and `yaw` in the scan plane and
+/// the body's `roll` and `pitch` (radians, the autopilot's ATTITUDE).
+///
+/// The scan plane is the body's horizontal plane. With the body's forward and right axes
+/// having wall-normal components `F_d = -cos(p) cos(h)` and `R_d = cos(r) sin(h) - sin(p)
+/// sin(r) cos(h)` (yaw `h` from facing the wall), the plane cuts the wall in a line at
+/// `d / hypot(F_d, R_d)` from the LiDAR, at the in-plane angle `atan2(R_d, -F_d)`: 5 degrees of
+/// pitch read 0.4% too far, 1.9 mm at 0.5 m. Solved for `h` and `d` here.
+pub fn level(distance: f64, yaw: f64, roll: f64, pitch: f64) -> (f64, f64) {
+    let (sr, cr) = roll.sin_cos();
+    let (sp, cp) = pitch.sin_cos();
+    let (sm, cm) = yaw.sin_cos();
+    let h = (cp * sm + sp * sr * cm).atan2(cr * cm);
+    let (sh, ch) = h.sin_cos();
+    let f_d = -cp * ch;
+    let r_d = cr * sh - sp * sr * ch;
+    (distance * f_d.hypot(r_d), h)
+}
+
 /// Reusable fitter: its point buffer survives between scans.
 #[derive(Debug, Clone, Default)]
 pub struct Fitter {
@@ -246,6 +266,61 @@ mod tests {
             "{f:?}"
         );
         assert!(f.inliers < f.points);
+    }
+
+    #[test]
+    fn a_tilted_scan_reads_too_far_and_levelling_gives_the_wall_back() {
+        use crate::lidar::render::{BrickWall, LidarPose};
+        let wall = BrickWall {
+            clutter: 0.0,
+            ..BrickWall::default()
+        };
+        let mut noise = crate::sim::rng::Noise::new(4);
+        for (roll, pitch, yaw) in [
+            (6.0f64, -5.0f64, 3.0f64),
+            (-8.0, 4.0, -6.0),
+            (0.0, 9.0, 0.0),
+            (10.0, 0.0, 5.0),
+        ] {
+            let pose = LidarPose {
+                roll: roll.to_radians(),
+                pitch: pitch.to_radians(),
+                ..LidarPose::level(1.0, 1.03, 0.5, yaw.to_radians())
+            };
+            let mut dist = Vec::new();
+            let mut yaws = Vec::new();
+            for _ in 0..8 {
+                let f = fit_wall(&wall.samples(&pose, &mut noise), &FitParams::default()).unwrap();
+                let (d, h) = level(f.distance, f.yaw, pose.roll, pose.pitch);
+                dist.push((f.distance, d));
+                yaws.push(h);
+            }
+            let n = dist.len() as f64;
+            let raw = dist.iter().map(|p| p.0).sum::<f64>() / n;
+            let lev = dist.iter().map(|p| p.1).sum::<f64>() / n;
+            let h = yaws.iter().sum::<f64>() / n;
+            let truth = wall.truth_distance(&pose);
+            // The tilted plane meets the wall further away than the wall is: by 1.2 mm or more
+            // with 4 degrees of pitch at 0.5 m; roll alone with a small yaw tilts the line of
+            // the cut, hardly its distance (0.25 mm at 10 degrees and 5 of yaw).
+            if pitch != 0.0 {
+                assert!(raw - truth > 0.001, "{roll} {pitch}: raw {raw} vs {truth}");
+            }
+            // Levelled: within 1 mm, and at most half of what the tilt made of it (a residual of
+            // 0.6 mm is left at -8 / 4 degrees of roll / pitch, not explained yet).
+            assert!(
+                (lev - truth).abs() < 0.001 && (lev - truth).abs() < 0.5 * (raw - truth).abs().max(0.001),
+                "{roll} {pitch}: levelled {lev} vs {truth}"
+            );
+            assert!(
+                (h - yaw.to_radians()).abs() < 0.05f64.to_radians(),
+                "{roll} {pitch}: yaw {} vs {yaw}",
+                h.to_degrees()
+            );
+        }
+        // Level: nothing changes.
+        let (d, h) = level(0.5, 0.1, 0.0, 0.0);
+        assert!((d - 0.5).abs() < 1e-12 && (h - 0.1).abs() < 1e-12, "{d} {h}");
     }
 
     #[test]

@@ -79,7 +79,9 @@ impl Default for BrickWall {
     }
 }
 
-/// Where the LiDAR is: its centre in the wall frame and the drone's yaw from facing the wall.
+/// Where the LiDAR is: its centre in the wall frame, the drone's yaw from facing the wall, and
+/// its roll and pitch (the scan plane is the body's horizontal plane: tilted, it cuts the wall
+/// in a line further away than the wall, [`crate::lidar::fit::level`] undoes that).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LidarPose {
     /// Along the wall, metres.
@@ -90,6 +92,35 @@ pub struct LidarPose {
     pub d: f64,
     /// Yaw from facing the wall, radians (positive: nose towards `+x`).
     pub yaw: f64,
+    /// Roll, radians (NED body convention, right side down positive).
+    pub roll: f64,
+    /// Pitch, radians (nose up positive).
+    pub pitch: f64,
+}
+
+impl LidarPose {
+    /// A level LiDAR at `x`, `y`, `d` with `yaw` from facing the wall.
+    pub fn level(x: f64, y: f64, d: f64, yaw: f64) -> LidarPose {
+        LidarPose {
+            x,
+            y,
+            d,
+            yaw,
+            roll: 0.0,
+            pitch: 0.0,
+        }
+    }
+
+    /// The beam at body angle `a` (radians, clockwise from ahead) as a wall-frame unit vector
+    /// `[x, y, d]`.
+    pub fn beam(&self, a: f64) -> [f64; 3] {
+        crate::sim::devices::body_to_wall(
+            [a.cos(), a.sin(), 0.0],
+            self.roll,
+            self.pitch,
+            self.yaw - std::f64::consts::FRAC_PI_2,
+        )
+    }
 }
 
 /// Samples per revolution and their spacing (a multiple of the protocol's 1/64 degree).
@@ -131,7 +162,8 @@ impl BrickWall {
     }
 
     /// The true distance from the LiDAR to the wall *surface* its scan plane cuts at this
-    /// height (the brick faces' plane, or the mortar's in a bed joint): what a fit should read.
+    /// height (the brick faces' plane, or the mortar's in a bed joint), perpendicular to the
+    /// wall: what a fit should read, levelled ([`crate::lidar::fit::level`]) when tilted.
     pub fn truth_distance(&self, pose: &LidarPose) -> f64 {
         let pitch_y = self.course + self.joint;
         let row = (pose.y / pitch_y).floor();
@@ -145,30 +177,32 @@ impl BrickWall {
     /// The range along the beam at body angle `a` (radians, clockwise from ahead), without
     /// noise: `None` for no return.
     fn trace(&self, pose: &LidarPose, a: f64, noise: &mut Noise) -> Option<f64> {
-        let h = pose.yaw + a;
-        let (s, c) = h.sin_cos();
-        // Beam direction in (x, d): (sin h, -cos h).
+        let [ex, ey, ed] = pose.beam(a);
         let mut best: Option<f64> = None;
         if let Some(pp) = self.person {
-            // Ray-circle in the horizontal plane.
+            // The person is an upright cylinder: the ray against its circle in the (x, d) plane.
             let (ox, od) = (pose.x - pp.x, pose.d - pp.d);
-            let b = ox * s - od * c;
+            let aa = ex * ex + ed * ed;
+            let b = ox * ex + od * ed;
             let cc = ox * ox + od * od - pp.radius * pp.radius;
-            let disc = b * b - cc;
-            if disc >= 0.0 {
-                let t = -b - disc.sqrt();
+            let disc = b * b - aa * cc;
+            if disc >= 0.0 && aa > 1e-12 {
+                let t = (-b - disc.sqrt()) / aa;
                 if t > 0.0 {
                     best = Some(t);
                 }
             }
         }
+        // How fast the beam closes on the wall.
+        let c = -ed;
         if c > 1e-6 {
             let t0 = pose.d / c;
-            let x = pose.x + t0 * s;
+            let x = pose.x + t0 * ex;
+            let y = pose.y + t0 * ey;
             if let Some(_w) = self
                 .windows
                 .iter()
-                .find(|w| x >= w.x0 && x <= w.x1 && pose.y >= w.y0 && pose.y <= w.y1)
+                .find(|w| x >= w.x0 && x <= w.x1 && y >= w.y0 && y <= w.y1)
             {
                 let u = noise.uniform();
                 let t = if u < 0.6 {
@@ -182,7 +216,7 @@ impl BrickWall {
                     best = Some(best.map_or(t, |b| b.min(t)));
                 }
             } else {
-                let depth = self.surface_depth(x, pose.y);
+                let depth = self.surface_depth(x, y);
                 let t = (pose.d + depth) / c;
                 best = Some(best.map_or(t, |b| b.min(t)));
             }
@@ -280,24 +314,9 @@ mod tests {
         let mut scanner = Scanner::new();
         let mut scans = Vec::new();
         let poses = [
-            LidarPose {
-                x: 1.0,
-                y: 1.03,
-                d: 0.45,
-                yaw: 0.03,
-            },
-            LidarPose {
-                x: 1.1,
-                y: 1.5,
-                d: 0.52,
-                yaw: -0.05,
-            },
-            LidarPose {
-                x: 1.2,
-                y: 1.2,
-                d: 0.40,
-                yaw: 0.0,
-            },
+            LidarPose::level(1.0, 1.03, 0.45, 0.03),
+            LidarPose::level(1.1, 1.5, 0.52, -0.05),
+            LidarPose::level(1.2, 1.2, 0.40, 0.0),
         ];
         for p in &poses {
             for pk in parser.push(&wall.bytes(p, &mut noise)) {

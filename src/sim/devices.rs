@@ -117,6 +117,10 @@ pub fn default_markers() -> Vec<WallMarker> {
         .collect()
 }
 
+/// The seed drone's LiDAR: 0.12 m above the centre of mass, body frame `[forward, right, up]`
+/// metres (`fusion::sensors::Config::lidar_offset` by default).
+pub const SEED_LIDAR_OFFSET: [f64; 3] = [0.0, 0.0, 0.12];
+
 /// The seed drone's LEDs: three in a row across its back, 0.15 m apart, 0.25 m behind and 0.1 m
 /// above the centre of mass (`track --led-offset 0,0.1,0.25` when it faces the wall).
 pub const SEED_LEDS: [[f64; 3]; 3] = [[-0.25, -0.15, 0.1], [-0.25, 0.0, 0.1], [-0.25, 0.15, 0.1]];
@@ -143,7 +147,7 @@ impl Options {
                 seed: 1,
             },
             leds: SEED_LEDS,
-            lidar_offset: [0.0, 0.0, 0.12],
+            lidar_offset: SEED_LIDAR_OFFSET,
             wall: BrickWall::default(),
             lidar_rate: 7.0,
             lidar: true,
@@ -610,6 +614,8 @@ pub fn lidar_pose(offset: [f64; 3], sim: &Sim) -> LidarPose {
         y: b.pos[1] + v[1],
         d: b.pos[2] + v[2],
         yaw: crate::mav::frame::wrap(b.yaw + std::f64::consts::FRAC_PI_2),
+        roll: b.roll,
+        pitch: b.pitch,
     }
 }
 
