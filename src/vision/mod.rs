@@ -9,6 +9,7 @@
 pub mod aruco;
 pub mod calibrate;
 pub mod camera;
+pub mod chessboard;
 pub mod gray;
 pub mod leds;
 pub mod overlay;

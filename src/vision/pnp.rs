@@ -62,7 +62,7 @@ fn normaliser(p: &[[f64; 2]]) -> Matrix3<f64> {
 }
 
 /// The homography mapping `src` to `dst` (DLT on normalised points).
-fn homography(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<Matrix3<f64>> {
+pub(crate) fn homography(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<Matrix3<f64>> {
     let ts = normaliser(src);
     let td = normaliser(dst);
     let n = src.len();
@@ -92,7 +92,7 @@ fn homography(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<Matrix3<f64>> {
 }
 
 /// Rotation and translation from a plane-to-normalised-image homography.
-fn decompose(h: &Matrix3<f64>) -> Option<Pose> {
+pub(crate) fn decompose(h: &Matrix3<f64>) -> Option<Pose> {
     let h1 = h.column(0).into_owned();
     let h2 = h.column(1).into_owned();
     let h3 = h.column(2).into_owned();

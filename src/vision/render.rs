@@ -1,7 +1,8 @@
 //! Synthetic camera images with known truth: the morning's calibration photo of the wall with
-//! its ArUco markers, and the tracking camera's IR frames of the drone's three LEDs.
+//! its ArUco markers, chessboard photos for the lens's intrinsics, and the tracking camera's IR
+//! frames of the drone's three LEDs.
 //!
-//! Both are rendered through the full camera model ([`Camera`]: pose and OpenCV distortion):
+//! All are rendered through the full camera model ([`Camera`]: pose and OpenCV distortion):
 //! every pixel integrates the scene over its area (supersampled where it is not uniform), then
 //! the optics blur it (Gaussian), the sensor adds Gaussian noise, and values clip to 0-255.
 //! The tests and benchmarks measure detectors against the truth these renderers know, and the
@@ -9,6 +10,7 @@
 
 use super::aruco;
 use super::camera::Camera;
+use super::chessboard::Board;
 use super::gray::Gray;
 use crate::sim::rng::Noise;
 
@@ -86,8 +88,52 @@ fn wall_texture(markers: &[WallMarker], x: f64, y: f64) -> f64 {
 
 /// Renders the calibration photo: the wall with `markers`, seen by `cam`.
 pub fn marker_photo(cam: &Camera, markers: &[WallMarker], deg: Degrade) -> Gray {
+    photo(
+        cam,
+        |x, y| wall_texture(markers, x, y),
+        |c| straddles(markers, c),
+        deg,
+    )
+}
+
+/// Renders a chessboard lying in the plane `d = 0` (its inner corner `(c, r)` at
+/// `(c * square, r * square)`, [`Board::corners`]) with a white margin one square wide, on a
+/// mid-grey background: the photos `calibrate intrinsics` reads, with known truth.
+pub fn chessboard_photo(cam: &Camera, board: &Board, deg: Degrade) -> Gray {
+    let s = board.square;
+    let (cols, rows) = (board.cols as f64, board.rows as f64);
+    let texture = |x: f64, y: f64| {
+        let (i, j) = ((x / s).floor(), (y / s).floor());
+        if i < -2.0 || j < -2.0 || i > cols || j > rows {
+            WALL
+        } else if i < -1.0 || j < -1.0 || i > cols - 1.0 || j > rows - 1.0 {
+            WHITE
+        } else if (i + j).rem_euclid(2.0) == 0.0 {
+            BLACK
+        } else {
+            WHITE
+        }
+    };
+    // Every square's edges are grid lines: a pixel crossing one is supersampled.
+    let crosses = |c: &[[f64; 2]; 4]| {
+        let cell = |p: &[f64; 2]| ((p[0] / s).floor(), (p[1] / s).floor());
+        let first = cell(&c[0]);
+        c.iter().any(|p| cell(p) != first)
+    };
+    photo(cam, texture, crosses, deg)
+}
+
+/// Renders a plane `d = 0` whose brightness at `(x, y)` is `texture`, seen by `cam`: every
+/// pixel is the mean of the texture over its footprint, supersampled where its corners disagree
+/// or `crosses` (given the footprint's four corners on the plane) says an edge runs through it.
+fn photo(
+    cam: &Camera,
+    texture: impl Fn(f64, f64) -> f64,
+    crosses: impl Fn(&[[f64; 2]; 4]) -> bool,
+    deg: Degrade,
+) -> Gray {
     let (w, h) = (cam.k.width as usize, cam.k.height as usize);
-    // Wall coordinates of every pixel corner (pixel (i, j) spans i-0.5..i+0.5).
+    // Plane coordinates of every pixel corner (pixel (i, j) spans i-0.5..i+0.5).
     let gw = w + 1;
     let mut grid = vec![[f64::NAN; 2]; gw * (h + 1)];
     for j in 0..=h {
@@ -111,8 +157,8 @@ pub fn marker_photo(cam: &Camera, markers: &[WallMarker], deg: Degrade) -> Gray 
                 img[j * w + i] = 0.0;
                 continue;
             }
-            let v: Vec<f64> = c.iter().map(|p| wall_texture(markers, p[0], p[1])).collect();
-            let val = if v.iter().all(|&a| a == v[0]) && !straddles(markers, &c) {
+            let v: Vec<f64> = c.iter().map(|p| texture(p[0], p[1])).collect();
+            let val = if v.iter().all(|&a| a == v[0]) && !crosses(&c) {
                 v[0]
             } else {
                 let mut s = 0.0;
@@ -124,7 +170,7 @@ pub fn marker_photo(cam: &Camera, markers: &[WallMarker], deg: Degrade) -> Gray 
                             + (c[2][0] * (1.0 - fx) + c[3][0] * fx) * fy;
                         let y = (c[0][1] * (1.0 - fx) + c[1][1] * fx) * (1.0 - fy)
                             + (c[2][1] * (1.0 - fx) + c[3][1] * fx) * fy;
-                        s += wall_texture(markers, x, y);
+                        s += texture(x, y);
                     }
                 }
                 s / (SS * SS) as f64

@@ -14,6 +14,7 @@ mod fly;
 mod fly_sensors;
 mod infill;
 mod inspect;
+mod intrinsics;
 mod messages;
 mod plan_spray;
 mod preview;

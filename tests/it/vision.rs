@@ -110,7 +110,7 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 /// The test environment's Python with OpenCV, or `None` after [`common::skip`] (which fails
 /// under CI).
-fn opencv_python() -> Option<String> {
+pub(crate) fn opencv_python() -> Option<String> {
     let Ok(py) = std::env::var("MURALIST_TEST_PYTHON") else {
         common::skip("MURALIST_TEST_PYTHON is unset (make test installs opencv-python-headless and sets it)");
         return None;
