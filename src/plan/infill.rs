@@ -508,42 +508,45 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
         .collect();
     for (n, (k, a, b)) in order(&columns(&lines), &ys).into_iter().enumerate() {
         let y = ys[k];
-        let mut p = Path::new(
+        out.push(region_path(
+            region,
             format!("{}.{n}", region.id),
             Role::Fill,
-            region.color,
             Cap::Wide,
             opts.cap_width,
-            vec![unrotate([a, y]), unrotate([b, y])],
-        );
-        p.points = p.points.iter().map(|q| [clean(q[0]), clean(q[1])]).collect();
-        // The region's SVG `source` and unknown fields (a crew's notes) live on in its lines.
-        p.source = region.source.clone();
-        p.layer = region.layer;
-        p.extra = region.extra.clone();
-        out.push(p);
+            [unrotate([a, y]), unrotate([b, y])]
+                .map(|q| [clean(q[0]), clean(q[1])])
+                .to_vec(),
+        ));
     }
     if opts.outline {
         for (n, ring) in outline_rings(region, opts.outline_width / 2.0)
             .into_iter()
             .enumerate()
         {
-            let mut p = Path::new(
+            let mut p = region_path(
+                region,
                 format!("{}.o{n}", region.id),
                 Role::Stroke,
-                region.color,
                 Cap::Thin,
                 opts.outline_width,
                 ring,
             );
             p.closed = true;
-            p.source = region.source.clone();
-            p.layer = region.layer;
-            p.extra = region.extra.clone();
             out.push(p);
         }
     }
     Ok((out, warnings))
+}
+
+/// A path of `region`: its colour, and its SVG `source`, layer and unknown fields (a crew's
+/// notes), which live on in every line made from it.
+fn region_path(region: &Region, id: String, role: Role, cap: Cap, width: f64, points: Vec<Point>) -> Path {
+    let mut p = Path::new(id, role, region.color, cap, width, points);
+    p.source = region.source.clone();
+    p.layer = region.layer;
+    p.extra = region.extra.clone();
+    p
 }
 
 /// What a line paints on the wall, as polygons, with its cap's footprint ([`crate::footprint`],
@@ -832,19 +835,16 @@ pub fn detail_lines(region: &Region, lines: &[Path], opts: &Options) -> (Vec<Pat
     let mut out = Vec::new();
     for (k, (i, x0, x1)) in order(&columns(&thin_lines), &ys).into_iter().enumerate() {
         let y = ys[i];
-        let mut p = Path::new(
+        out.push(region_path(
+            region,
             format!("{}.d{k}", region.id),
             Role::Fill,
-            region.color,
             Cap::Thin,
             opts.detail_width,
-            vec![unrotate([x0, y]), unrotate([x1, y])],
-        );
-        p.points = p.points.iter().map(|q| [clean(q[0]), clean(q[1])]).collect();
-        p.source = region.source.clone();
-        p.layer = region.layer;
-        p.extra = region.extra.clone();
-        out.push(p);
+            [unrotate([x0, y]), unrotate([x1, y])]
+                .map(|q| [clean(q[0]), clean(q[1])])
+                .to_vec(),
+        ));
     }
     let coverage = if area > 0.0 {
         (covered / area).min(1.0)

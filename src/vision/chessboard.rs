@@ -22,7 +22,7 @@
 //! reduced to the nine intrinsics by the Schur complement, as each pose only sees its own view).
 
 use super::camera::{Intrinsics, Pose};
-use super::gray::Gray;
+use super::gray::{Gray, bilinear};
 use super::pnp;
 use super::render::gaussian_blur;
 use crate::error::{Error, Result, Warning};
@@ -211,16 +211,7 @@ fn candidates(s: &[f32], w: usize, h: usize) -> Vec<Candidate> {
 /// True when a ring around `p` crosses from dark to light exactly four times with contrast.
 fn is_x_junction(s: &[f32], w: usize, h: usize, p: [f64; 2], radius: f64) -> bool {
     const N: usize = 32;
-    let sample = |x: f64, y: f64| -> f64 {
-        let x = x.clamp(0.0, (w - 1) as f64);
-        let y = y.clamp(0.0, (h - 1) as f64);
-        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
-        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-        let g = |x: usize, y: usize| f64::from(s[y * w + x]);
-        (g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx) * (1.0 - fy)
-            + (g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx) * fy
-    };
+    let sample = |x: f64, y: f64| bilinear(s, w, h, x, y);
     let v: Vec<f64> = (0..N)
         .map(|k| {
             let a = k as f64 * std::f64::consts::TAU / N as f64;
@@ -473,16 +464,7 @@ fn gradients(s: &[f32], w: usize, h: usize) -> (Vec<f32>, Vec<f32>) {
 /// `cornerSubPix`: iterates `q` to the point where the gradients in a window of half-size
 /// `half` pixels are orthogonal to the lines from `q` to their pixels (Gaussian weights).
 fn refine_corner(gx: &[f32], gy: &[f32], w: usize, h: usize, start: [f64; 2], half: i64) -> [f64; 2] {
-    let bil = |g: &[f32], x: f64, y: f64| -> f64 {
-        let x = x.clamp(0.0, (w - 1) as f64);
-        let y = y.clamp(0.0, (h - 1) as f64);
-        let (x0, y0) = (x.floor() as usize, y.floor() as usize);
-        let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
-        let (fx, fy) = (x - x0 as f64, y - y0 as f64);
-        let v = |x: usize, y: usize| f64::from(g[y * w + x]);
-        (v(x0, y0) * (1.0 - fx) + v(x1, y0) * fx) * (1.0 - fy)
-            + (v(x0, y1) * (1.0 - fx) + v(x1, y1) * fx) * fy
-    };
+    let bil = |g: &[f32], x: f64, y: f64| bilinear(g, w, h, x, y);
     let sigma2 = 2.0 * (half as f64 / 1.5).powi(2);
     let mut q = start;
     for _ in 0..30 {
@@ -808,14 +790,7 @@ fn zhang(homs: &[Matrix3<f64>], w: f64, h: f64) -> Option<[f64; 4]> {
     }
     // Zero skew: B12 = 0.
     a[(2 * homs.len(), 1)] = 1.0;
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let (imin, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|x, y| x.1.total_cmp(y.1))?;
-    let mut b: Vec<f64> = vt.row(imin).iter().copied().collect();
+    let mut b = pnp::null_vector(a)?;
     if b[0] < 0.0 {
         b.iter_mut().for_each(|x| *x = -*x);
     }

@@ -47,21 +47,7 @@ impl Gray {
 
     /// Bilinear sample at a subpixel position (pixel centres at integers); edges are clamped.
     pub fn sample(&self, x: f64, y: f64) -> f64 {
-        let xm = (self.width - 1) as f64;
-        let ym = (self.height - 1) as f64;
-        let x = x.clamp(0.0, xm);
-        let y = y.clamp(0.0, ym);
-        let x0 = x.floor() as usize;
-        let y0 = y.floor() as usize;
-        let x1 = (x0 + 1).min(self.width - 1);
-        let y1 = (y0 + 1).min(self.height - 1);
-        let fx = x - x0 as f64;
-        let fy = y - y0 as f64;
-        let a = f64::from(self.at(x0, y0));
-        let b = f64::from(self.at(x1, y0));
-        let c = f64::from(self.at(x0, y1));
-        let d = f64::from(self.at(x1, y1));
-        (a * (1.0 - fx) + b * fx) * (1.0 - fy) + (c * (1.0 - fx) + d * fx) * fy
+        bilinear(&self.data, self.width, self.height, x, y)
     }
 
     /// Decodes PGM (P5), PNG or JPEG bytes; colour images are converted to luma. `name` is the
@@ -186,6 +172,18 @@ fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
         },
         t,
     ))
+}
+
+/// Bilinear sampling of a `w x h` row-major image at `(x, y)` pixels (pixel centres at
+/// integers), clamped to the image: [`Gray::sample`], and the detectors' float images.
+pub fn bilinear<T: Copy + Into<f64>>(data: &[T], w: usize, h: usize, x: f64, y: f64) -> f64 {
+    let x = x.clamp(0.0, (w - 1) as f64);
+    let y = y.clamp(0.0, (h - 1) as f64);
+    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+    let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+    let g = |x: usize, y: usize| -> f64 { data[y * w + x].into() };
+    (g(x0, y0) * (1.0 - fx) + g(x1, y0) * fx) * (1.0 - fy) + (g(x0, y1) * (1.0 - fx) + g(x1, y1) * fx) * fy
 }
 
 #[cfg(test)]

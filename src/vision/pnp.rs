@@ -61,6 +61,19 @@ fn normaliser(p: &[[f64; 2]]) -> Matrix3<f64> {
     Matrix3::new(s, 0.0, -s * mx, 0.0, s, -s * my, 0.0, 0.0, 1.0)
 }
 
+/// The least-squares solution of `a x = 0` with `|x| = 1`: the right singular vector of the
+/// smallest singular value (the DLT's and Zhang's closed forms).
+pub(crate) fn null_vector(a: DMatrix<f64>) -> Option<Vec<f64>> {
+    let svd = a.svd(false, true);
+    let vt = svd.v_t?;
+    let (imin, _) = svd
+        .singular_values
+        .iter()
+        .enumerate()
+        .min_by(|a, b| a.1.total_cmp(b.1))?;
+    Some(vt.row(imin).iter().copied().collect())
+}
+
 /// The homography mapping `src` to `dst` (DLT on normalised points).
 pub(crate) fn homography(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<Matrix3<f64>> {
     let ts = normaliser(src);
@@ -78,14 +91,7 @@ pub(crate) fn homography(src: &[[f64; 2]], dst: &[[f64; 2]]) -> Option<Matrix3<f
             a[(2 * i + 1, j)] = r1[j];
         }
     }
-    let svd = a.svd(false, true);
-    let vt = svd.v_t?;
-    let (imin, _) = svd
-        .singular_values
-        .iter()
-        .enumerate()
-        .min_by(|a, b| a.1.total_cmp(b.1))?;
-    let h = vt.row(imin);
+    let h = null_vector(a)?;
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     let full = td.try_inverse()? * hn * ts;
     full.iter().all(|v| v.is_finite()).then_some(full)
