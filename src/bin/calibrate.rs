@@ -90,7 +90,7 @@ fn run_intrinsics(cli: &mut cli::Cli, args: IntrinsicsArgs) -> muralist::Result<
             "{n}: reprojection error {:.3} px RMS, {:.3} px max; board {:.3} m away",
             v.rms_px,
             v.max_px,
-            v.pose.t.norm()
+            chessboard::middle_distance(&v.pose, &board)
         ));
     }
     let k = &fit.k;

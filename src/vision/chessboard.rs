@@ -678,7 +678,7 @@ pub fn from_photos(
 }
 
 /// The distance from the camera of a view's `pose` to the middle of `board`'s inner corners, m.
-fn middle_distance(pose: &Pose, board: &Board) -> f64 {
+pub fn middle_distance(pose: &Pose, board: &Board) -> f64 {
     let c = pose.position();
     let mid = [
         (board.cols - 1) as f64 * board.square / 2.0,
