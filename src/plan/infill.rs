@@ -868,6 +868,21 @@ fn thin_line(
     reach: &dyn Fn(f64) -> f64,
 ) -> Vec<(f64, f64)> {
     let owned = |j: usize| j / SUB == m;
+    // How far the region reaches on every one of those sub-scanlines (the line lies between
+    // them, so along a straight edge the region reaches at least as far at the line).
+    let extent = window
+        .iter()
+        .filter(|(j, _)| owned(*j))
+        .map(|(_, s)| {
+            s.region
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |e, &(a, b)| {
+                    (e.0.min(a), e.1.max(b))
+                })
+        })
+        .fold((f64::NEG_INFINITY, f64::INFINITY), |e, (a, b)| {
+            (e.0.max(a), e.1.min(b))
+        });
     // What is left to paint on the sub-scanlines this line answers for.
     let left: Vec<(f64, Vec<(f64, f64)>)> = window
         .iter()
@@ -979,7 +994,10 @@ fn thin_line(
         let mut best = cost(x0, x1);
         x0 = walk(&mut best, x0, x1, true);
         x1 = walk(&mut best, x1, x0, false);
-        if best < 0.0 {
+        // The disc's centre stays over the region on the line's own sub-scanlines: the ends
+        // may paint past the edge, the line itself does not leave the region.
+        let (x0, x1) = (x0.max(extent.0), x1.min(extent.1));
+        if best < 0.0 && x1 - x0 >= min_length {
             out.push((x0, x1));
         }
     }
