@@ -630,7 +630,18 @@ fn a_spray_that_cannot_start_properly_is_retried_then_skipped() {
         dir.path(),
         &sim,
         &plan,
-        &["--max-cross-track", "0.0002", "--retries", "2"],
+        // Limits no flown line meets (a micrometre, a millionth of the speed): a single one,
+        // 0.2 mm of cross-track, was met by chance once in a while and the path painted.
+        &[
+            "--max-cross-track",
+            "1e-6",
+            "--max-distance-error",
+            "1e-6",
+            "--max-speed-error",
+            "1e-6",
+            "--retries",
+            "2",
+        ],
         300,
     );
     assert_eq!(out.code, Some(0), "{}", out.stderr);
