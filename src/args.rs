@@ -244,7 +244,7 @@ impl<const N: usize> clap::builder::TypedValueParser for Numbers<N> {
 pub fn list(v: &[f64]) -> String {
     // -0 shows as 0: the same number, and the one a crew types.
     v.iter()
-        .map(|x| if *x == 0.0 { 0.0 } else { *x }.to_string())
+        .map(|x| crate::show::plus_zero(*x).to_string())
         .collect::<Vec<_>>()
         .join(",")
 }

@@ -26,7 +26,7 @@
 use crate::doc::flights::StaleFlights;
 use crate::doc::{Cap, Color, Document, Path, Role, bounds_of};
 use crate::plan::extend::DEFAULT_MIN_HEIGHT;
-use crate::show::fixed;
+use crate::show::{fixed, plus_zero};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -247,7 +247,7 @@ pub fn wall_rect(doc: &Document) -> Option<[f64; 4]> {
     let w = doc.wall.as_ref()?;
     let (width, height) = (w.width?, w.height?);
     let o = w.origin_height;
-    Some([0.0, -o, width, height - o])
+    Some([0.0, plus_zero(-o), width, height - o])
 }
 
 fn flown_points(p: &Path) -> impl Iterator<Item = &[f64; 2]> {
@@ -326,17 +326,19 @@ pub fn inspect(doc: &Document, stale: Option<&StaleFlights>, opts: &Options) -> 
     };
 
     let has_flights = !doc.flights.is_empty();
+    // Sums of nothing (no leads, no speeds) are -0: written as 0.
     let totals = Totals {
-        painted_m: doc.paths.iter().map(Path::length).sum(),
-        painted_m2: doc.paths.iter().map(|p| p.length() * p.width).sum(),
-        lead_m: doc.paths.iter().map(lead_length).sum(),
-        painting_s: doc
-            .paths
-            .iter()
-            .filter_map(|p| p.speed.map(|v| p.length() / v))
-            .sum(),
-        paint_g: has_flights.then(|| doc.flights.iter().map(|f| f.paint_g).sum()),
-        air_s: has_flights.then(|| doc.flights.iter().map(|f| f.time_s).sum()),
+        painted_m: plus_zero(doc.paths.iter().map(Path::length).sum()),
+        painted_m2: plus_zero(doc.paths.iter().map(|p| p.length() * p.width).sum()),
+        lead_m: plus_zero(doc.paths.iter().map(lead_length).sum()),
+        painting_s: plus_zero(
+            doc.paths
+                .iter()
+                .filter_map(|p| p.speed.map(|v| p.length() / v))
+                .sum(),
+        ),
+        paint_g: has_flights.then(|| plus_zero(doc.flights.iter().map(|f| f.paint_g).sum())),
+        air_s: has_flights.then(|| plus_zero(doc.flights.iter().map(|f| f.time_s).sum())),
     };
 
     let mut colors: Vec<ColorRow> = Vec::new();
@@ -446,7 +448,7 @@ pub fn inspect(doc: &Document, stale: Option<&StaleFlights>, opts: &Options) -> 
                 limit: f.limit.map(|l| l.name().to_string()),
                 paint_g: f.paint_g,
                 time_s: f.time_s,
-                painted_m: ps.iter().map(Path::length).sum(),
+                painted_m: plus_zero(ps.iter().map(Path::length).sum()),
                 first: ps.first().map(|p| p.id.clone()).unwrap_or_default(),
                 last: ps.last().map(|p| p.id.clone()).unwrap_or_default(),
             }

@@ -1,9 +1,11 @@
 //! Numbers a crew reads: fixed decimals without `-0.00`, long durations in hours and minutes,
-//! lengths in a sensible unit. Used by every summary line and table.
+//! lengths in a sensible unit. Used by every summary line and table; [`plus_zero`] keeps `-0.0`
+//! out of the JSON a tool writes.
 //!
 //! ```
-//! use muralist::show::{fixed, minutes, metres};
+//! use muralist::show::{fixed, minutes, metres, plus_zero};
 //! assert_eq!(fixed(-0.001, 2), "0.00");
+//! assert_eq!(plus_zero(-0.0).to_string(), "0");
 //! assert_eq!(fixed(-1.239, 2), "-1.24");
 //! assert_eq!(minutes(12.34), "12.3 min");
 //! assert_eq!(minutes(0.5), "30 s");
@@ -20,6 +22,13 @@ pub fn fixed(v: f64, decimals: usize) -> String {
         Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
         _ => s,
     }
+}
+
+/// `v`, with -0 as 0: the same number, but one that prints (and serialises) without a minus sign.
+/// A sum of nothing is -0 (`[].iter().sum::<f64>()`), as is `-x` for an `x` of 0, so a total or a
+/// bound a summary or a JSON writer reports goes through this.
+pub fn plus_zero(v: f64) -> f64 {
+    if v == 0.0 { 0.0 } else { v }
 }
 
 /// A duration given in minutes: `42 s` under a minute, `12.3 min` under an hour, `2 h 05 min`
@@ -71,6 +80,11 @@ mod tests {
         }
         assert_eq!(fixed(-0.006, 2), "-0.01");
         assert_eq!(fixed(-0.4, 0), "0");
+        let empty: [f64; 0] = [];
+        let sum = plus_zero(empty.iter().sum());
+        assert!(sum == 0.0 && sum.is_sign_positive(), "{sum}");
+        assert_eq!(serde_json::to_string(&plus_zero(-0.0)).unwrap(), "0.0");
+        assert_eq!(plus_zero(-1.5), -1.5);
     }
 
     #[test]

@@ -100,9 +100,8 @@ impl Document {
     /// first point; spray arc lengths are left as computed.
     pub fn round_coordinates(&mut self) {
         let r = |v: f64| {
-            let q = (v * PER_METRE).round() / PER_METRE;
             // No -0: it would print as "-0.0".
-            if q == 0.0 { 0.0 } else { q }
+            crate::show::plus_zero((v * PER_METRE).round() / PER_METRE)
         };
         let round = |ps: &[Point]| -> Vec<Point> { ps.iter().map(|p| [r(p[0]), r(p[1])]).collect() };
         for p in &mut self.paths {

@@ -159,8 +159,12 @@ impl fmt::Display for Summary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} path(s): travel {:.2} m -> {:.2} m, {} reversed, {} loop(s) rotated",
-            self.paths, self.travel_before, self.travel_after, self.reversed, self.rotated
+            "{} path(s): travel {} m -> {} m, {} reversed, {} loop(s) rotated",
+            self.paths,
+            crate::show::fixed(self.travel_before, 2),
+            crate::show::fixed(self.travel_after, 2),
+            self.reversed,
+            self.rotated
         )?;
         if self.objective == Objective::Travel {
             write!(
@@ -218,9 +222,9 @@ pub struct Summary {
 }
 
 /// Pen-up travel of paths in this order: the sum of distances from each path's last point to the
-/// next path's first point, metres.
+/// next path's first point, metres (0, not -0, for fewer than two paths).
 pub fn travel(paths: &[Path]) -> f64 {
-    paths.windows(2).map(|w| dist(w[0].end(), w[1].start())).sum()
+    crate::show::plus_zero(paths.windows(2).map(|w| dist(w[0].end(), w[1].start())).sum())
 }
 
 /// Sorts the document's paths (see the module docs); warnings go to `report`, whose progress

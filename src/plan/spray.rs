@@ -1258,17 +1258,20 @@ fn summarise(doc: &Document, p: &Params, info: Vec<FlightInfo>, adj: &Adjusted) 
             limit: inf.limit,
         });
     }
-    let air_s: f64 = doc.flights.iter().map(|f| f.time_s).sum();
-    let painting_s: f64 = doc
-        .paths
-        .iter()
-        .map(|x| x.length() / x.speed.unwrap_or(p.speed))
-        .sum();
+    // Sums of nothing (an empty document) are -0: written as 0 in the JSON summary.
+    use crate::show::plus_zero;
+    let air_s = plus_zero(doc.flights.iter().map(|f| f.time_s).sum());
+    let painting_s = plus_zero(
+        doc.paths
+            .iter()
+            .map(|x| x.length() / x.speed.unwrap_or(p.speed))
+            .sum(),
+    );
     let swaps = doc.flights.len().saturating_sub(1) as f64;
     Summary {
         paths: doc.paths.len(),
-        painted_m: doc.paths.iter().map(Path::length).sum(),
-        paint_g: colors.iter().map(|c| c.paint_g).sum(),
+        painted_m: plus_zero(doc.paths.iter().map(Path::length).sum()),
+        paint_g: plus_zero(colors.iter().map(|c| c.paint_g).sum()),
         flight_count: doc.flights.len(),
         cans: colors.iter().map(|c| c.cans).sum(),
         cap_swaps,

@@ -99,6 +99,47 @@ fn stale_flights_are_shown_not_refused_and_bad_heights_are_findings() {
 }
 
 #[test]
+fn sums_of_nothing_and_a_ground_level_wall_have_no_negative_zero() {
+    // One path without leads or speed on a wall whose origin is on the ground: the lead and
+    // painting totals are sums of nothing and the wall's bottom is -origin_height, all -0 in Rust.
+    let mut d = doc::Document {
+        wall: Some(doc::Wall {
+            width: Some(4.0),
+            height: Some(4.0),
+            ..Default::default()
+        }),
+        ..Default::default()
+    };
+    d.paths.push(doc::Path::new(
+        "a",
+        doc::Role::Stroke,
+        Color::BLACK,
+        doc::Cap::Thin,
+        0.04,
+        vec![[0.2, 1.8], [1.8, 1.8]],
+    ));
+    let text = doc::write_string(&d);
+    let out = run(EXE, &["--json"], text.as_bytes());
+    assert!(out.status.success(), "{}", stderr(&out));
+    let json = String::from_utf8(out.stdout).unwrap();
+    assert!(!json.contains("-0.0"), "{json}");
+    let v: Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["totals"]["lead_m"].as_f64(), Some(0.0));
+    assert_eq!(v["extent"]["wall"], serde_json::json!([0.0, 0.0, 4.0, 4.0]));
+    // An empty document: every total a sum of nothing.
+    let empty = run(
+        EXE,
+        &["--json"],
+        doc::write_string(&doc::Document::default()).as_bytes(),
+    );
+    let json = String::from_utf8(empty.stdout).unwrap();
+    assert!(
+        !json.contains("-0.0") && json.contains("\"painted_m\": 0.0"),
+        "{json}"
+    );
+}
+
+#[test]
 fn a_traced_document_says_infill_comes_next() {
     let mut d = doc::Document::default();
     d.regions.push(Region::new(

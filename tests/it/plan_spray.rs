@@ -249,6 +249,21 @@ fn an_empty_document_plans_to_no_flights() {
     assert!(out.flights.is_empty() && out.paths.is_empty());
 }
 
+#[test]
+fn an_empty_documents_json_summary_has_no_negative_zero() {
+    // Its totals are sums of nothing, -0 in Rust: written as 0.
+    let dir = tempfile::tempdir().unwrap();
+    let sum = dir.path().join("summary.json");
+    let input = doc::write_string(&Document::default());
+    let out = common::run(EXE, &["--json-summary", sum.to_str().unwrap()], input.as_bytes());
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let text = std::fs::read_to_string(&sum).unwrap();
+    assert!(!text.contains("-0"), "{text}");
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["painted_m"].as_f64(), Some(0.0));
+    assert!(!common::stderr(&out).contains("-0"), "{}", common::stderr(&out));
+}
+
 /// Checks every flight of a plan against the budgets, independently of the planner's loop.
 fn check_flights(plan: &Document, params: &Params) {
     let n = plan.paths.len();

@@ -469,6 +469,21 @@ fn an_empty_document_passes_through() {
 }
 
 #[test]
+fn one_path_reports_no_negative_zero_travel() {
+    // Its travel is a sum of nothing, -0 in Rust: printed as 0.00.
+    for objective in ["height", "travel"] {
+        let d = doc_of(vec![line("a", &[[1.0, 1.0], [2.0, 1.0]])]);
+        let out = common::run(EXE, &["--objective", objective], &json(&d));
+        let err = common::stderr(&out);
+        assert!(out.status.success(), "{err}");
+        assert!(
+            err.contains("1 path(s): travel 0.00 m -> 0.00 m") && !err.contains("-0.00"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
 fn objective_travel_library_call_reports_convergence() {
     let opts = Options {
         objective: Objective::Travel,
