@@ -71,7 +71,7 @@ pub fn main(tool: &'static str, body: impl FnOnce(&mut Cli) -> Result<()>) -> Ex
         Ok(()) => ExitCode::SUCCESS,
         Err(Error::Io { source, .. }) if source.kind() == std::io::ErrorKind::BrokenPipe => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("{tool}: error: {e}");
+            stderr_line(&format!("{tool}: error: {e}"));
             ExitCode::from(e.exit_code())
         }
     }
@@ -102,6 +102,13 @@ pub fn stage<S: Stage>(about: &'static str, after_help: &'static str) -> ExitCod
         }
         cli.write_document_with(&io, out, extra)
     })
+}
+
+/// Writes a line on stderr, ignoring a failure: a closed stderr (`tool 2>&1 >out.json | head`
+/// with `head` gone) must not stop a tool before it writes its outputs, as `eprintln!` does by
+/// panicking (exit 101, the output left empty).
+pub fn stderr_line(line: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
 }
 
 /// A clap command named `tool`, with the version format every tool shares (`TOOL 0.1.0`).
@@ -369,8 +376,8 @@ impl Terminal {
     /// Prints a line on stderr, above the progress bar if one is drawn.
     fn print(&self, line: &str) {
         match &self.bar {
-            Some((bar, _, true)) => bar.suspend(|| eprintln!("{line}")),
-            _ => eprintln!("{line}"),
+            Some((bar, _, true)) => bar.suspend(|| stderr_line(line)),
+            _ => stderr_line(line),
         }
     }
 }
@@ -438,7 +445,7 @@ fn install_signal_handler(tool: &'static str) {
             return;
         }
         atomic::remove_temporaries();
-        eprintln!("{tool}: interrupted");
+        stderr_line(&format!("{tool}: interrupted"));
         std::process::exit(i32::from(EXIT_INTERRUPTED));
     });
 }

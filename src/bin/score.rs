@@ -50,7 +50,7 @@ fn main() -> ExitCode {
             ));
         }
         for line in report.table().lines() {
-            eprintln!("{line}");
+            muralist::cli::stderr_line(line);
         }
         let json = serde_json::to_string_pretty(&report).expect("the report serialises");
         cli.write_output(args.io.output.as_deref(), format!("{json}\n").as_bytes())
