@@ -345,10 +345,13 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
         swatch: None,
         text: "number: path index at its start".into(),
     });
-    if !doc.flights.is_empty() {
+    // The flight label's key, with a flight whose label the picture has: the first whose first
+    // path is in focus (none without flights, or with none in focus).
+    if let Some(f) = doc.flights.iter().position(|f| focused(f.paths[0])) {
+        let f = f + 1;
         keys.push(Key {
             swatch: None,
-            text: "(F3): first path of flight 3".into(),
+            text: format!("(F{f}): first path of flight {f}"),
         });
     }
     keys.push(Key {
@@ -934,6 +937,54 @@ mod tests {
             },
         ];
         assert_eq!(travel(&svg(&doc, &Options::default()).unwrap().svg), 1);
+    }
+
+    #[test]
+    fn the_flight_key_names_a_flight_the_picture_labels() {
+        let red = Color([200, 0, 0]);
+        let mut doc = Document::default();
+        for i in 0..4 {
+            let y = i as f64;
+            doc.paths
+                .push(line(&format!("p{i}"), red, vec![[0.0, y], [1.0, y]]));
+        }
+        let key = |doc: &Document, focus: Option<Range<usize>>| {
+            let p = svg(
+                doc,
+                &Options {
+                    focus,
+                    ..Options::default()
+                },
+            )
+            .unwrap();
+            let legend = p.svg.split("id=\"legend\"").nth(1).unwrap().to_string();
+            (p.svg, legend)
+        };
+        let (_, legend) = key(&doc, None);
+        assert!(!legend.contains("(F"), "no flights, no flight key: {legend}");
+        let flight = |paths: [usize; 2]| Flight {
+            paths,
+            color: red,
+            paint_g: 1.0,
+            time_s: 1.0,
+            can: None,
+            fresh_can: None,
+            limit: None,
+            extra: Extra::new(),
+        };
+        // Two flights: the key's example is flight 1, labelled at path 0; there is no flight 3.
+        doc.flights = vec![flight([0, 2]), flight([2, 4])];
+        let (s, legend) = key(&doc, None);
+        assert!(legend.contains("(F1): first path of flight 1"), "{legend}");
+        assert!(!s.contains("(F3)"), "{s}");
+        assert!(s.contains(">0 (F1)</text>"), "{s}");
+        // Only the second flight shown: its number.
+        let (s, legend) = key(&doc, Some(2..4));
+        assert!(legend.contains("(F2): first path of flight 2"), "{legend}");
+        assert!(s.contains(">2 (F2)</text>") && !s.contains("(F1)"), "{s}");
+        // No flight starts in focus: no flight labels, no key.
+        let (s, _) = key(&doc, Some(1..2));
+        assert!(!s.contains("(F"), "{s}");
     }
 
     #[test]
