@@ -128,6 +128,12 @@ pub const DEFAULT_DETAIL_WIDTH: f64 = 0.04;
 /// Default painted share of a region under which it is warned about.
 pub const DEFAULT_MIN_COVERAGE: f64 = 0.95;
 
+/// Finest spacing between lines, metres (0.3 mm, three grid steps): a written document rounds
+/// every coordinate to [`crate::doc::ROUND_TO`] (0.1 mm), and lines are spread evenly at most the
+/// spacing apart (as little as half of it); points of two lines less than `ROUND_TO x sqrt(2)`
+/// apart can round onto the same grid point, and two lines onto the same points (one line
+/// painted twice).
+pub const MIN_SPACING: f64 = 3e-4;
 /// Most scanlines over one region: beyond this the spacing is surely a unit mistake.
 const MAX_LINES: f64 = 5.0e6;
 /// Most fill lines over a whole document (a 100 m x 50 m wall at 5 cm spacing needs 1000 per
@@ -301,6 +307,23 @@ impl Options {
             )));
         }
         positive(self.spacing(), "--spacing")?;
+        // A hair of tolerance: `0.3mm` parses to 0.3 x 0.001, which need not be exactly 3e-4.
+        if self.spacing() < MIN_SPACING * (1.0 - 1e-9) {
+            let why = format!(
+                "the document stores coordinates to {} m, and lines closer than {MIN_SPACING} m can \
+                 round onto the same points",
+                crate::doc::ROUND_TO
+            );
+            return Err(Error::Usage(match self.spacing {
+                Some(s) => format!("--spacing {s} m is too fine: {why}; use at least {MIN_SPACING} m"),
+                None => format!(
+                    "the default spacing of {} (the band the --cap-width fan paints x \
+                     (1 - --overlap)) is too fine: {why}; use a wider --cap-width or a smaller \
+                     --overlap, or give --spacing of at least {MIN_SPACING} m",
+                    crate::show::metres(self.spacing())
+                ),
+            }));
+        }
         if !self.angle.is_finite() {
             return Err(Error::Usage("--angle must be finite".into()));
         }
@@ -375,12 +398,23 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
         .sum();
     let lines = height / opts.spacing();
     if lines > MAX_FILL_LINES {
-        return Err(Error::Usage(format!(
-            "--spacing {} m would draw about {lines:.0} fill lines over the regions' {height:.1} m of \
-             height (at most {MAX_FILL_LINES}): the spacing is too fine; use at least {:.2e} m",
-            opts.spacing(),
-            height / MAX_FILL_LINES
-        )));
+        let draws = format!(
+            "would draw about {lines:.0} fill lines over the regions' {height:.1} m of height (at \
+             most {MAX_FILL_LINES})"
+        );
+        let least = height / MAX_FILL_LINES;
+        return Err(Error::Usage(match opts.spacing {
+            Some(s) => {
+                format!("--spacing {s} m {draws}: the spacing is too fine; use at least {least:.2e} m")
+            }
+            // Not the user's spacing: regions this tall are more likely a unit mistake upstream.
+            None => format!(
+                "the default spacing of {} (the band the --cap-width fan paints x (1 - --overlap)) \
+                 {draws}: are the regions that large (svg2paths --width is in metres)? If they are, \
+                 give a --spacing of at least {least:.2e} m",
+                crate::show::metres(opts.spacing())
+            ),
+        }));
     }
     let mut ids: HashSet<String> = doc.paths.iter().map(|p| p.id.clone()).collect();
     let mut new_paths = Vec::new();
@@ -1538,6 +1572,34 @@ mod tests {
         let w = c.warnings;
         assert_eq!(w.len(), 1);
         assert!(w[0].what.contains("unpainted stripes"), "{}", w[0].what);
+    }
+
+    #[test]
+    fn spacing_finer_than_the_document_keeps_apart_is_a_usage_error_naming_its_source() {
+        let with = |spacing: Option<f64>, overlap: f64| Options {
+            spacing,
+            overlap,
+            ..Options::default()
+        };
+        for s in [MIN_SPACING, 0.3 * 0.001, 0.05] {
+            with(Some(s), DEFAULT_OVERLAP).check().unwrap();
+        }
+        let e = with(Some(1e-4), DEFAULT_OVERLAP).check().unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(
+            e.to_string().starts_with("--spacing 0.0001 m is too fine")
+                && e.to_string().ends_with("use at least 0.0003 m"),
+            "{e}"
+        );
+        // The default, 0.1 m x (1 - 0.999): not the user's --spacing.
+        let e = with(None, 0.999).check().unwrap_err();
+        assert_eq!(e.exit_code(), 2);
+        assert!(
+            e.to_string().starts_with("the default spacing of 0.100 mm")
+                && e.to_string().contains("--overlap")
+                && e.to_string().ends_with("give --spacing of at least 0.0003 m"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -316,6 +316,86 @@ fn bad_input_is_named_and_exits_2() {
 }
 
 #[test]
+fn a_spacing_finer_than_the_document_keeps_apart_is_refused_and_the_finest_allowed_repeats_no_line() {
+    let empty = br#"{"format":"muralist/paths","version":1,"units":"m"}"#;
+    for s in ["0.0001", "0.00005", "0.29mm"] {
+        common::refuses(
+            "infill",
+            EXE,
+            &["--spacing", s],
+            empty,
+            2,
+            "m is too fine: the document stores coordinates to 0.0001 m",
+        );
+    }
+    let out = common::run(EXE, &["--spacing", "0.0001"], empty);
+    let err = common::stderr(&out);
+    assert!(
+        err.contains("--spacing 0.0001 m") && err.contains("use at least 0.0003 m"),
+        "{err}"
+    );
+    // Not blamed on --spacing when the default is too fine.
+    let out = common::run(EXE, &["--overlap", "0.999"], empty);
+    let err = common::stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("infill: error: the default spacing of 0.100 mm") && !err.contains("--spacing 0."),
+        "{err}"
+    );
+
+    // At the finest spacing, over rectangles along the hatch whose heights leave the lines less
+    // than the spacing apart (0.1 mm lines had two on one height over the 0.20003 m one): no two
+    // fill lines share a point once written.
+    for deg in [0.0_f64, 45.0] {
+        let (sin, cos) = deg.to_radians().sin_cos();
+        for h in [0.1004, 0.20003, 0.30017] {
+            let ring = [[0.0, 0.0], [0.3, 0.0], [0.3, h], [0.0, h]]
+                .map(|[x, y]| [1.0 + x * cos - y * sin, 1.0 + x * sin + y * cos])
+                .to_vec();
+            let d = doc_of(vec![region("r", FillRule::Nonzero, vec![ring])]);
+            let out = fill(&d, &["--spacing", "0.3mm", "--angle", &deg.to_string()]);
+            let wide: Vec<&Path> = out.paths.iter().filter(|p| p.cap == Cap::Wide).collect();
+            assert!(wide.len() >= 2, "{deg} deg, {h} m: {} lines", wide.len());
+            let mut points: Vec<[u64; 2]> = wide
+                .iter()
+                .flat_map(|p| p.points.iter().map(|q| q.map(f64::to_bits)))
+                .collect();
+            let n = points.len();
+            points.sort_unstable();
+            points.dedup();
+            assert_eq!(points.len(), n, "{deg} deg, {h} m: lines share points");
+        }
+    }
+}
+
+#[test]
+fn too_many_lines_at_the_default_spacing_are_not_blamed_on_spacing() {
+    // A region 60 km tall (metres taken for millimetres upstream): 1.2 million lines 5 cm apart.
+    let d = doc_of(vec![region(
+        "r",
+        FillRule::Nonzero,
+        vec![rect(0.0, 0.0, 1.0, 6e4)],
+    )]);
+    let input = doc::write_string(&d);
+    let out = common::run(EXE, &[], input.as_bytes());
+    let err = common::stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("infill: error: the default spacing of 0.050 m ")
+            && err.contains("would draw about 1200000 fill lines")
+            && err.contains("give a --spacing of at least 6.00e-2 m")
+            && !err.contains("--spacing 0.05"),
+        "{err}"
+    );
+    let out = common::run(EXE, &["--spacing", "0.04"], input.as_bytes());
+    let err = common::stderr(&out);
+    assert!(
+        err.contains("infill: error: --spacing 0.04 m would draw about") && err.contains("too fine"),
+        "{err}"
+    );
+}
+
+#[test]
 fn min_gap_joins_spans_across_hairline_gaps_only() {
     // Two 1 m squares 3 mm apart (as two abutting shapes often come out of a drawing program).
     let r = region(
