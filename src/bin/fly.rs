@@ -140,6 +140,15 @@ struct Args {
     /// Largest speed error at the valve trigger, a fraction of the path's speed.
     #[arg(long, value_name = "FRACTION", default_value_t = 0.15)]
     max_speed_error: f64,
+    /// The strongest push of the wind near the wall, m/s² (its horizontal acceleration on the
+    /// drone, estimated from the attitude and velocity; 1.5 m/s² is a lean of about 9 degrees):
+    /// over it paint stops and the drone backs off to --transit-distance, and it approaches
+    /// only after 30 s under it.
+    #[arg(long, value_name = "M/S2", default_value_t = Options::default().max_wind_push)]
+    max_wind_push: f64,
+    /// How long to wait off the wall for the wind to calm before flying home, seconds.
+    #[arg(long, value_name = "S", default_value_t = Options::default().wind_wait)]
+    wind_wait: f64,
     /// A position older than this is stale, seconds.
     #[arg(long, value_name = "S", default_value_t = 0.3)]
     stale_after: f64,
@@ -211,6 +220,8 @@ fn options(a: &Args) -> Result<Options> {
         (a.max_cross_track, "max-cross-track"),
         (a.max_distance_error, "max-distance-error"),
         (a.max_speed_error, "max-speed-error"),
+        (a.max_wind_push, "max-wind-push"),
+        (a.wind_wait, "wind-wait"),
         (a.stale_after, "stale-after"),
         (a.stale_land_after, "stale-land-after"),
         (a.link_timeout, "link-timeout"),
@@ -268,6 +279,8 @@ fn options(a: &Args) -> Result<Options> {
         max_cross_track: a.max_cross_track,
         max_distance_error: a.max_distance_error,
         max_speed_error: a.max_speed_error,
+        max_wind_push: a.max_wind_push,
+        wind_wait: a.wind_wait,
         stale_after: a.stale_after,
         stale_land_after: a.stale_land_after,
         link_timeout: a.link_timeout,

@@ -146,6 +146,29 @@ const TOPICS: &[(&str, &str, &[Prop])] = &[
         ],
     ),
     (
+        "/fly/wind",
+        "fly.Wind",
+        &[
+            ("t", "number", "vehicle time, s"),
+            ("x", "number", "the wind's estimated push along the wall, m/s²"),
+            (
+                "d",
+                "number",
+                "the wind's estimated push away from the wall (negative: towards it), m/s²",
+            ),
+            (
+                "lean",
+                "number",
+                "the thrust's horizontal acceleration, smoothed over 1 s, m/s²",
+            ),
+            (
+                "push",
+                "number",
+                "what --max-wind-push is compared with: the larger of the push and the lean, m/s²",
+            ),
+        ],
+    ),
+    (
         "/fly/statustext",
         "fly.StatusText",
         &[

@@ -28,6 +28,7 @@
 //! position or wall distance, link loss, battery and paint, the operator's stop.
 
 use super::control::{Chaser, Gains, Tracker};
+use super::disturbance::Disturbance;
 use super::line::Line;
 use super::safety::{BatteryLimits, Energy, Paint};
 use super::source::{Fix, PoseSource, spray_point};
@@ -43,6 +44,17 @@ use std::collections::{BTreeMap, VecDeque};
 /// Valve latency assumed for a path without `spray`, seconds (fly refuses such plans on
 /// read; this only keeps the executive total).
 const DEFAULT_LATENCY: f64 = 0.15;
+
+/// Bandwidth of the wind observer, rad/s.
+const WIND_BANDWIDTH: f64 = 4.0;
+/// The wind's push must have stayed under [`Options::max_wind_push`] this long, airborne, before
+/// an approach, s: gusts come and go over seconds (the simulator's correlation time is 2 s), so a
+/// short lull says little about the next half minute near the wall.
+pub const WIND_CALM: f64 = 30.0;
+/// Time constant of the lean's smoothing, s.
+const LEAN_SMOOTHING: f64 = 1.0;
+/// The observer's estimate is trusted after this long in the air, s.
+const WIND_OBSERVE: f64 = 3.0;
 
 /// SET_POSITION_TARGET_LOCAL_NED type mask: position and yaw (flight.md: 2552).
 pub const MASK_POSITION_YAW: u16 = 2552;
@@ -127,6 +139,13 @@ pub struct Options {
     pub lidar_latency: f64,
     /// Use roll and pitch (not only yaw) for where the spray lands.
     pub tilt_compensation: bool,
+    /// The strongest push of the wind (its horizontal acceleration, as estimated from the
+    /// attitude and velocity) in which `fly` goes near the wall, m/s²: over it paint stops and
+    /// the drone backs off to the transit distance; it approaches again after the push has
+    /// stayed under it for [`WIND_CALM`] seconds.
+    pub max_wind_push: f64,
+    /// How long to wait off the wall for the wind to calm before flying home, s.
+    pub wind_wait: f64,
 }
 
 impl Default for Options {
@@ -163,6 +182,8 @@ impl Default for Options {
             yes: false,
             lidar_latency: 0.05,
             tilt_compensation: true,
+            max_wind_push: 1.5,
+            wind_wait: 120.0,
         }
     }
 }
@@ -310,6 +331,19 @@ pub struct Executive {
     src: Box<dyn PoseSource>,
     picked: Vec<usize>,
     lines: BTreeMap<usize, Line>,
+    wind: Disturbance,
+    /// Last time the wind's push was over the limit.
+    wind_high_at: f64,
+    /// First time the wind was observed in the air.
+    wind_since: Option<f64>,
+    /// The thrust's horizontal acceleration, smoothed over [`LEAN_SMOOTHING`], m/s².
+    lean: f64,
+    /// The fix time of the last lean.
+    lean_t: f64,
+    /// The fix time of the last `/fly/wind` record.
+    wind_logged: f64,
+    /// Waiting off the wall for the wind to calm: since when, holding where.
+    wind_hold: Option<(f64, Wall3)>,
     queue: VecDeque<usize>,
     route: VecDeque<Leg>,
     phase: Phase,
@@ -393,6 +427,13 @@ impl Executive {
             lines,
             queue,
             route: VecDeque::new(),
+            wind: Disturbance::new(WIND_BANDWIDTH),
+            wind_high_at: f64::NEG_INFINITY,
+            wind_since: None,
+            lean: 0.0,
+            lean_t: 0.0,
+            wind_logged: f64::NEG_INFINITY,
+            wind_hold: None,
             phase: Phase::WaitHeartbeat,
             effects: Vec::new(),
             vehicle: None,
@@ -1072,6 +1113,166 @@ impl Executive {
             self.hold = None;
             self.start_landing(now);
         }
+    }
+
+    // ---------------------------------------------------------------------------------------
+    // The wind.
+
+    /// Closes the valve of the leg being given up, recording a pass's paint (to be finished
+    /// later from where it stopped).
+    fn break_off(&mut self, now: f64, leg: Leg, why: &str) {
+        if let Leg::Pass(mut p) = leg
+            && (p.opened || self.valve_open)
+        {
+            self.interrupt_pass_with(now, &mut p, why);
+        } else if self.valve_open {
+            self.close_now(now);
+        }
+    }
+
+    /// Feeds the disturbance observer a fix it has not seen, with the attitude of its time.
+    fn observe_wind(&mut self, fix: &Fix) {
+        let Some((ta, att)) = self.tel.attitude else {
+            return;
+        };
+        if (ta - fix.t).abs() > 0.1 {
+            return;
+        }
+        if !self.in_air() {
+            self.wind_since = None;
+            self.wind.reset();
+            return;
+        }
+        self.wind_since.get_or_insert(fix.t);
+        let thrust = Disturbance::thrust_accel(att, &self.opts.frame);
+        self.wind.update(fix.t, fix.vel, thrust);
+        // The lean, smoothed over a second: a manoeuvre's brief lean is not the wind's.
+        let k = (fix.t - self.lean_t).clamp(0.0, 1.0) / LEAN_SMOOTHING;
+        self.lean += (thrust[0].hypot(thrust[1]) - self.lean) * k.min(1.0);
+        self.lean_t = fix.t;
+        if self.wind_push_now() > self.opts.max_wind_push {
+            self.wind_high_at = fix.t;
+        }
+        if fix.t - self.wind_logged >= 0.2 {
+            self.wind_logged = fix.t;
+            let a = self.wind.accel();
+            self.effects.push(Effect::Log(
+                "/fly/wind",
+                json!({"x": a[0], "d": a[2], "lean": self.lean, "push": self.wind_push_now()}),
+            ));
+        }
+    }
+
+    /// How hard the wind pushes, m/s²: the estimated push, or the lean (the thrust's horizontal
+    /// acceleration) if more. A drone the wind carries away feels less push than the wind
+    /// would give one holding still, but it leans as far as it may.
+    fn wind_push_now(&self) -> f64 {
+        let a = self.wind.accel();
+        a[0].hypot(a[2]).max(self.lean)
+    }
+
+    /// Guards the legs near the wall against wind the control cannot hold: `leg` as it should
+    /// go on, or `Err` with the leg to fly instead. An approach waits off the wall until the
+    /// push has been under the limit for [`WIND_CALM`] s (and flies home after
+    /// [`Options::wind_wait`]); a pass, a settle or an approach in progress near the wall is
+    /// broken off (valve closed first) and the drone backs off to the transit distance.
+    fn wind_guard(&mut self, now: f64, pos: Wall3, leg: Leg) -> Result<Leg, Option<Leg>> {
+        if self.ending.is_some() {
+            return Ok(leg);
+        }
+        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        let limit = self.opts.max_wind_push;
+        let push = self.wind_push_now();
+        if push > 2.0 * limit && now - self.wind_since.unwrap_or(now) >= WIND_OBSERVE {
+            // A push the autopilot cannot hold the drone against even away from the wall.
+            let why = format!("wind pushing {push:.1} m/s², over twice --max-wind-push ({limit:.1})");
+            self.say(Level::Warning, format!("{why}: flying home to land"));
+            self.break_off(now, leg, &why);
+            self.wind_hold = None;
+            self.abort_after_land = true;
+            self.go_home(now, why);
+            return Err(self.route.pop_front());
+        }
+        let towards = match &leg {
+            Leg::Move { to, .. } => to[2] < transit - 0.05 && to[2] < pos[2] - 0.02,
+            Leg::Settle { .. } | Leg::Pass(_) => true,
+            _ => false,
+        };
+        if !towards {
+            return Ok(leg);
+        }
+        let near = pos[2] < transit - 0.1;
+        if near && push > limit && self.wind_hold.is_none() {
+            let why = format!("wind pushing {push:.1} m/s² (limit {limit:.1}, --max-wind-push)");
+            let painting = self.valve_open || matches!(&leg, Leg::Pass(p) if p.opened);
+            self.say(
+                Level::Warning,
+                format!(
+                    "{why}: {}backing off to {transit:.2} m from the wall",
+                    if painting { "paint stopped, " } else { "" }
+                ),
+            );
+            self.break_off(now, leg, &why);
+            self.route.clear();
+            self.route.push_back(Leg::Brake { since: None });
+            self.route.push_back(Leg::Move {
+                to: [pos[0], pos[1], transit],
+                speed: 0.5,
+                start: None,
+                tol: 0.15,
+            });
+            return Err(self.route.pop_front());
+        }
+        let starting = matches!(&leg, Leg::Move { start: None, .. });
+        if !starting && self.wind_hold.is_none() {
+            return Ok(leg);
+        }
+        let calm_for = now - self.wind_high_at;
+        let observed = now - self.wind_since.unwrap_or(now);
+        if calm_for >= WIND_CALM && observed >= WIND_OBSERVE {
+            if let Some((since, _)) = self.wind_hold.take() {
+                self.say(
+                    Level::Info,
+                    format!(
+                        "wind under {limit:.1} m/s² for {WIND_CALM:.0} s (waited {:.0} s): approaching the wall",
+                        now - since
+                    ),
+                );
+            }
+            return Ok(leg);
+        }
+        let (since, at) = match self.wind_hold {
+            Some(h) => h,
+            None if calm_for < WIND_CALM => {
+                // Waiting farther out than the transit distance, where a gust has room.
+                let out = (transit + 0.5).max(self.home.map_or(0.0, |h| h[2]));
+                let at = [pos[0], pos[1], pos[2].max(out)];
+                self.say(
+                    Level::Warning,
+                    format!(
+                        "wind: a push over {limit:.1} m/s² (--max-wind-push) in the last {WIND_CALM:.0} s, {push:.1} now: waiting {:.2} m off the wall until it calms (at most {:.0} s)",
+                        at[2], self.opts.wind_wait
+                    ),
+                );
+                self.wind_hold = Some((now, at));
+                (now, at)
+            }
+            // Just airborne: a few seconds of the observer before the first approach.
+            None => (now, pos),
+        };
+        if now - since > self.opts.wind_wait {
+            self.wind_hold = None;
+            let why = format!(
+                "the wind did not calm under {limit:.1} m/s² in {:.0} s (--wind-wait)",
+                self.opts.wind_wait
+            );
+            self.say(Level::Warning, format!("{why}: flying home to land"));
+            self.abort_after_land = true;
+            self.go_home(now, why);
+            return Err(None);
+        }
+        self.setpoint(now, Some(at), None);
+        Err(Some(leg))
     }
 
     // ---------------------------------------------------------------------------------------
@@ -1957,7 +2158,12 @@ impl Executive {
     /// Runs one leg for one tick; gives it back unless it is done.
     fn run_leg(&mut self, now: f64, leg: Leg) -> Option<Leg> {
         let fix = self.src.position()?;
+        self.observe_wind(&fix);
         let pos = fix.at(now);
+        let leg = match self.wind_guard(now, pos, leg) {
+            Ok(leg) => leg,
+            Err(instead) => return instead,
+        };
         match leg {
             Leg::Move {
                 to,

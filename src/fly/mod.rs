@@ -17,6 +17,7 @@
 //! - [`log`]: the MCAP flight log; [`operator`]: keys in the terminal and the voice.
 
 pub mod control;
+pub mod disturbance;
 pub mod fused;
 pub mod line;
 pub mod log;

@@ -392,6 +392,8 @@ pub mod accuracy {
         coverage: f64,
         crashed: bool,
         hit_wall: bool,
+        /// Ended off the wall because of the wind (`Options::max_wind_push`).
+        wind: bool,
     }
 
     /// Flies `doc` with `controller` at `wind` m/s (gusts of half), seed `seed`.
@@ -431,6 +433,7 @@ pub mod accuracy {
             coverage: rep.coverage,
             crashed,
             hit_wall: h.sim.crash.is_some(),
+            wind: matches!(&out, Some(Outcome::Aborted(w)) if w.contains("wind")),
         }
     }
 
@@ -456,6 +459,7 @@ pub mod accuracy {
                     r.coverage * 100.0 + 0.0,
                     match (r.crashed, r.hit_wall) {
                         (_, true) => " (crashed: the guard touched the wall)",
+                        (true, false) if r.wind => " (flew home: wind over --max-wind-push)",
                         (true, false) => " (did not finish)",
                         _ => "",
                     }
@@ -586,5 +590,121 @@ mod lockstep_tests {
             "seed {seed}: seam {:.4} m, valve spread {spread:.4} m",
             second[0] - first[1]
         );
+    }
+}
+
+#[cfg(test)]
+mod wind_tests {
+    use super::testing::*;
+    use crate::fly::mission::{Options, Outcome};
+    use crate::sim::{Config, Fault, FaultKind};
+
+    #[test]
+    fn a_gust_during_a_pass_stops_the_paint_backs_off_and_the_path_is_finished_later() {
+        // fly's limits as they are: the pass breaks off beyond 1.5 x --max-cross-track or
+        // --max-distance-error, 0.46 s into the gust, before the wind guard sees the push.
+        gust_case(Options::default(), None, 0.8);
+        // With limits too wide to break it off, the wind guard does, 1.9 s in (the observer's
+        // lag and the gust's rise): slower, so the paint of those seconds strays off the line
+        // (88% of the line's footprint covered), hence the guard is no substitute for the
+        // trigger and interruption limits.
+        let wide = Options {
+            max_cross_track: 0.3,
+            max_distance_error: 0.3,
+            ..Options::default()
+        };
+        gust_case(wide, Some("paint stopped, backing off"), 2.5);
+    }
+
+    fn gust_case(opts: Options, said_first: Option<&str>, close_within: f64) {
+        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
+        let doc = plan(vec![p]);
+        let mut dry = harness(doc.clone(), sim_config(), Options::default());
+        dry.run(400.0, |_| {});
+        let t0 = dry.sim.paint_log().first().expect("the dry run paints").t;
+        // The sim's gust fault: 6 m/s more towards the wall (a push of ~1.8 m/s²) for 6 s, 2 s
+        // into the paint.
+        let cfg = Config {
+            faults: vec![Fault {
+                kind: FaultKind::Gust,
+                at: t0 + 2.0,
+                duration: 6.0,
+            }],
+            ..sim_config()
+        };
+        let mut h = harness(doc.clone(), cfg, opts);
+        let mut closest = f64::INFINITY;
+        let gust = t0 + 2.0;
+        let mut open_until = gust;
+        let out = h.run(600.0, |h| {
+            closest = closest.min(h.sim.body.pos[2]);
+            if h.sim.valve.open && h.sim.t > gust && h.sim.t < gust + 6.0 {
+                open_until = open_until.max(h.sim.t);
+            }
+        });
+        eprintln!(
+            "valve open {:.2} s into the gust, closest centre {closest:.3} m",
+            open_until - gust
+        );
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        assert!(h.sim.crash.is_none(), "{:?}", h.sim.crash);
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {said:?}");
+        if let Some(first) = said_first {
+            assert!(said.iter().any(|s| s.contains(first)), "{said:?}");
+        }
+        // The paint stops (the pass breaks off when the drone is pushed beyond the limits, or
+        // the wind guard sees the push first), the drone waits off the wall until the push has
+        // been under the limit for 30 s, and finishes the path.
+        let held = said
+            .iter()
+            .position(|s| s.contains("waiting") && s.contains("until it calms"))
+            .unwrap_or_else(|| panic!("{said:?}"));
+        assert!(
+            said[held..].iter().any(|s| s.contains("approaching the wall")),
+            "{said:?}"
+        );
+        // The valve closed soon after the gust rose and stayed closed while it blew.
+        assert!(
+            open_until - gust < close_within,
+            "valve open {:.2} s into the gust",
+            open_until - gust
+        );
+        let rep = crate::score::score(&doc, h.sim.paint_log(), &crate::score::Options::default()).unwrap();
+        let want = if close_within < 1.0 { 0.95 } else { 0.85 };
+        assert!(rep.coverage > want, "{}", rep.table());
+        // The whole line was painted, the second time from where the first burst stopped.
+        let st = &h.exec.state.paths[&0];
+        assert!(st.painted.covered() > 3.98, "{:?}", st.painted);
+        // The guard never touches the wall. The margin is thin: the gust's first 2 s push the
+        // centre to 0.482 m from the wall, the guard to 6 mm of it (issue 8: fly's control in
+        // gusts), whatever the gust's length, as the wind guard acts only after that.
+        let guard = crate::rig::Rig::SEED.guard_front();
+        assert!(closest > guard, "closest centre {closest:.3} m");
+    }
+
+    #[test]
+    fn in_wind_the_loop_cannot_hold_fly_stays_off_the_wall_and_lands() {
+        // 4 m/s along the wall with 2 m/s gusts: without the guard the drone touched the wall
+        // (docs/benchmarks.md).
+        let doc = plan(vec![path("h", vec![[1.0, 1.5], [3.0, 1.5]], 0.5, 0.15)]);
+        let cfg = Config {
+            wind: [4.0, 0.0, 0.0],
+            gust: 2.0,
+            seed: 7,
+            ..sim_config()
+        };
+        let opts = Options {
+            wind_wait: 40.0,
+            ..Options::default()
+        };
+        let mut h = harness(doc, cfg, opts);
+        let out = h.run(600.0, |_| {});
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        assert!(h.sim.crash.is_none(), "{:?}", h.sim.crash);
+        match &out {
+            Some(Outcome::Aborted(why)) => assert!(why.contains("wind"), "{why}"),
+            _ => panic!("{out:?} {said:?}"),
+        }
+        assert!(h.sim.paint_log().is_empty(), "painted in the gusts");
     }
 }

@@ -413,10 +413,29 @@ fn fly_paints_a_plan_and_lands_at_home() {
         "/fly/valve",
         "/fly/events",
         "/fly/state",
+        "/fly/wind",
         "/log",
     ] {
         assert!(msgs.iter().any(|m| m.0 == topic), "no {topic} in the log");
     }
+    // In the sim's calm air the wind observer sees no push to speak of, and the guard (push
+    // or lean over 1.5 m/s²) never acts.
+    let wind: Vec<(f64, f64)> = msgs
+        .iter()
+        .filter(|m| m.0 == "/fly/wind")
+        .map(|m| {
+            let (x, d) = (m.2["x"].as_f64().unwrap(), m.2["d"].as_f64().unwrap());
+            (x.hypot(d), m.2["push"].as_f64().unwrap())
+        })
+        .collect();
+    let est = wind.iter().map(|w| w.0).fold(0.0, f64::max);
+    let push = wind.iter().map(|w| w.1).fold(0.0, f64::max);
+    assert!(
+        wind.len() > 20 && est < 0.3 && push < 1.0,
+        "{} records, estimate up to {est}, push {push}",
+        wind.len()
+    );
+    assert!(!out.stderr.contains("wind pushing"), "{}", out.stderr);
     let opens = msgs
         .iter()
         .filter(|m| m.0 == "/fly/valve" && m.2["command"] == "open")

@@ -146,6 +146,14 @@ fn fly_paints_on_track_and_the_lidar_closed_loop() {
             &format!("udpout:127.0.0.1:{sim_port}"),
             "--yes",
             "--no-log",
+            // What this test checks is the closed loop on the real chain, not the stale-position
+            // policy (tests/it/fly.rs has that): three processes rendering, detecting and flying
+            // on a loaded 2-core CI machine, at --speedup 2, once starved track for 0.15 s of
+            // wall clock (0.3 s of vehicle time, the default) and fly landed.
+            "--stale-after",
+            "1.0",
+            "--stale-land-after",
+            "30",
         ])
         .arg("--state")
         .arg(dir.join("state.json"))
