@@ -1531,28 +1531,44 @@ pub struct Conversion {
 }
 
 /// Merges warnings of one kind (the same text) into one that names the first three places and
-/// counts the rest.
+/// counts every occurrence (an element without an id warned 500 times is 500, not one place).
+/// Linear in the number of warnings.
 pub fn group_warnings(ws: Vec<Warning>) -> Vec<Warning> {
-    let mut kinds: Vec<(String, Vec<String>)> = Vec::new();
+    struct Kind {
+        what: String,
+        ats: Vec<String>,
+        count: usize,
+    }
+    let mut index: std::collections::HashMap<String, usize> = std::collections::HashMap::new();
+    let mut kinds: Vec<Kind> = Vec::new();
     for w in ws {
-        match kinds.iter_mut().find(|(what, _)| *what == w.what) {
-            Some((_, ats)) => {
-                if !ats.contains(&w.at) {
-                    ats.push(w.at);
-                }
+        let k = match index.get(&w.what) {
+            Some(&k) => k,
+            None => {
+                index.insert(w.what.clone(), kinds.len());
+                kinds.push(Kind {
+                    what: w.what,
+                    ats: Vec::new(),
+                    count: 0,
+                });
+                kinds.len() - 1
             }
-            None => kinds.push((w.what, vec![w.at])),
+        };
+        let kind = &mut kinds[k];
+        kind.count += 1;
+        if kind.ats.len() < 3 && !kind.ats.contains(&w.at) {
+            kind.ats.push(w.at);
         }
     }
     kinds
         .into_iter()
-        .map(|(what, ats)| {
-            let n = ats.len();
-            let mut at = ats.iter().take(3).cloned().collect::<Vec<_>>().join(", ");
-            if n > 3 {
-                at.push_str(&format!(" and {} more ({n} in all)", n - 3));
+        .map(|k| {
+            let mut at = k.ats.join(", ");
+            let more = k.count - k.ats.len();
+            if more > 0 {
+                at.push_str(&format!(" and {more} more ({} in all)", k.count));
             }
-            Warning::new(at, what)
+            Warning::new(at, k.what)
         })
         .collect()
 }
@@ -1574,13 +1590,14 @@ fn emit(scene: &Scene, opts: &Options, warnings: &mut Vec<Warning>) -> Result<(D
         |c: Color| background.is_some_and(|bg| c == bg || colour::delta_e(c, bg) < opts.merge_delta_e);
     let mut saved_area = 0.0;
     let mut saved_shapes: Vec<String> = Vec::new();
+    let mut saved_seen: std::collections::HashSet<String> = std::collections::HashSet::new();
     let mut pieces: Vec<(&scene::Piece, Color, f64)> = Vec::new();
     for p in scene.pieces() {
         let c = colour::to_color(p.color);
         let a = scene::area(&p.shapes);
         if !opts.paint_background && is_wall(c) {
             saved_area += a;
-            if !saved_shapes.contains(&p.source) {
+            if saved_seen.insert(p.source.clone()) {
                 saved_shapes.push(p.source.clone());
             }
             continue;
@@ -1593,7 +1610,7 @@ fn emit(scene: &Scene, opts: &Options, warnings: &mut Vec<Warning>) -> Result<(D
         let a = crate::geom::polyline_length(&l.points) * l.width;
         if !opts.paint_background && is_wall(c) {
             saved_area += a;
-            if !saved_shapes.contains(&l.source) {
+            if saved_seen.insert(l.source.clone()) {
                 saved_shapes.push(l.source.clone());
             }
             continue;
@@ -2305,6 +2322,28 @@ mod tests {
             "element 'e0', element 'e1', element 'e2' and 4 more (7 in all)"
         );
         assert_eq!(g[1].at, "element 'x'");
+        // The same place warned many times (elements without ids) is counted, not merged away.
+        let same: Vec<Warning> = (0..500)
+            .map(|_| {
+                Warning::new(
+                    "an element without an id",
+                    "a zero-length stroke (a dot) was skipped",
+                )
+            })
+            .collect();
+        let g = group_warnings(same);
+        assert_eq!(g.len(), 1);
+        assert_eq!(g[0].at, "an element without an id and 499 more (500 in all)");
+        // Many kinds, each counted in full.
+        let many: Vec<Warning> = (0..20_000)
+            .map(|i| Warning::new(format!("element 'e{i}'"), format!("kind {}", i % 1000)))
+            .collect();
+        let g = group_warnings(many);
+        assert_eq!(g.len(), 1000);
+        assert_eq!(
+            g[999].at,
+            "element 'e999', element 'e1999', element 'e2999' and 17 more (20 in all)"
+        );
     }
 
     #[test]
