@@ -11,6 +11,11 @@ use muralist::vision::overlay::{self, Options};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+/// The library's defaults, the one place they are written.
+fn d() -> muralist::vision::overlay::Options {
+    muralist::vision::overlay::Options::default()
+}
+
 #[derive(Parser, Debug)]
 #[command(
     version,
@@ -37,13 +42,13 @@ struct Args {
     #[arg(long, value_name = "A..B", value_parser = muralist::args::range)]
     paths: Option<std::ops::Range<usize>>,
     /// Arc length between ticks along each path, metres (0: none).
-    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = muralist::args::non_negative_metres)]
+    #[arg(long, value_name = "M", default_value_t = d().ticks, value_parser = muralist::args::non_negative_metres)]
     ticks: f64,
     /// Label font size, pixels.
-    #[arg(long, value_name = "PX", default_value_t = 14.0)]
+    #[arg(long, value_name = "PX", default_value_t = d().label_px, value_parser = muralist::args::non_negative)]
     label_size: f64,
     /// Line width, pixels.
-    #[arg(long, value_name = "PX", default_value_t = 2.0)]
+    #[arg(long, value_name = "PX", default_value_t = d().line_px, value_parser = muralist::args::non_negative)]
     line_width: f64,
     /// The PNG to write (atomically).
     #[arg(short = 'o', long, value_name = "FILE")]

@@ -111,22 +111,47 @@ fn polyline_svg(out: &mut String, px: &[Option<[f64; 2]>], style: &str) {
     }
 }
 
-/// The point at arc length `s` along a polyline and the unit tangent there.
-fn at_length(pts: &[Point], s: f64) -> Option<(Point, Point)> {
-    let mut acc = 0.0;
-    for w in pts.windows(2) {
-        let (a, b) = (w[0], w[1]);
-        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
-        if len > 0.0 && acc + len >= s {
-            let f = (s - acc) / len;
-            return Some((
-                [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f],
-                [(b[0] - a[0]) / len, (b[1] - a[1]) / len],
-            ));
-        }
-        acc += len;
+/// The point at arc length `s` along a polyline and the unit tangent there; `cum` holds the
+/// arc length at each point ([`cumulative`]), so a lookup is a binary search.
+fn at_length(pts: &[Point], cum: &[f64], s: f64) -> Option<(Point, Point)> {
+    // The first segment whose end reaches `s`, skipping zero-length ones.
+    let mut k = cum.partition_point(|&c| c < s).max(1);
+    while k < pts.len() && cum[k] - cum[k - 1] <= 0.0 {
+        k += 1;
     }
-    None
+    if k >= pts.len() {
+        return None;
+    }
+    let (a, b) = (pts[k - 1], pts[k]);
+    let len = cum[k] - cum[k - 1];
+    let f = (s - cum[k - 1]) / len;
+    Some((
+        [a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f],
+        [(b[0] - a[0]) / len, (b[1] - a[1]) / len],
+    ))
+}
+
+/// Arc length at each point of a polyline, m.
+fn cumulative(pts: &[Point]) -> Vec<f64> {
+    let mut acc = 0.0;
+    let mut out = Vec::with_capacity(pts.len());
+    for (i, p) in pts.iter().enumerate() {
+        if i > 0 {
+            acc += (p[0] - pts[i - 1][0]).hypot(p[1] - pts[i - 1][1]);
+        }
+        out.push(acc);
+    }
+    out
+}
+
+/// Most ticks an overlay draws over all its paths: a tick every few pixels over a whole mural.
+pub const MAX_TICKS: usize = 20_000;
+
+fn path_length(points: &[[f64; 2]]) -> f64 {
+    points
+        .windows(2)
+        .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
+        .sum()
 }
 
 /// The overlay as SVG, `width` x `height` pixels (the photo's size), transparent background.
@@ -140,6 +165,25 @@ pub fn svg(doc: &Document, paint: &[PaintSample], cam: &Camera, opts: &Options) 
             return Err(Error::Usage(format!("--{name} must be a number >= 0, not {v}")));
         }
     }
+    let range = opts.paths.clone().unwrap_or(0..doc.paths.len());
+    if opts.ticks > 0.0 {
+        // Bounded by design: the ticks of all drawn paths together, not per path.
+        let total: f64 = doc
+            .paths
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| range.contains(i))
+            .map(|(_, p)| path_length(&p.points))
+            .sum();
+        let n = total / opts.ticks;
+        if n > MAX_TICKS as f64 {
+            return Err(Error::Usage(format!(
+                "--ticks {} m gives {n:.0} ticks over the {total:.1} m of path drawn; at most {MAX_TICKS} (a tick every {:.3} m or more, or --ticks 0 for none)",
+                opts.ticks,
+                total / MAX_TICKS as f64
+            )));
+        }
+    }
     let (w, h) = (cam.k.width, cam.k.height);
     let in_view = |p: &[f64; 2]| p[0] >= 0.0 && p[1] >= 0.0 && p[0] < f64::from(w) && p[1] < f64::from(h);
     let mut s = format!(
@@ -148,7 +192,6 @@ pub fn svg(doc: &Document, paint: &[PaintSample], cam: &Camera, opts: &Options) 
     let mut drawn = Drawn::default();
     let lw = opts.line_px;
     let mut labels = String::new();
-    let range = opts.paths.clone().unwrap_or(0..doc.paths.len());
     let plan_style = format!(
         "fill=\"none\" stroke=\"#00e5ff\" stroke-width=\"{lw}\" stroke-linejoin=\"round\" stroke-opacity=\"0.9\""
     );
@@ -182,15 +225,11 @@ pub fn svg(doc: &Document, paint: &[PaintSample], cam: &Camera, opts: &Options) 
             );
         }
         if opts.ticks > 0.0 {
-            let len: f64 = p
-                .points
-                .windows(2)
-                .map(|w| (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]))
-                .sum();
-            let n = ((len / opts.ticks).floor() as usize).min(10_000);
+            let cum = cumulative(&p.points);
+            let n = (cum.last().copied().unwrap_or(0.0) / opts.ticks).floor() as usize;
             for k in 1..=n {
                 let at = k as f64 * opts.ticks;
-                let Some((q, t)) = at_length(&p.points, at) else {
+                let Some((q, t)) = at_length(&p.points, &cum, at) else {
                     continue;
                 };
                 let Some(c) = cam.project([q[0], q[1], 0.0]) else {
@@ -357,5 +396,47 @@ mod tests {
         let back = image::load_from_memory(&png).unwrap().into_rgb8();
         let px = back.get_pixel(c[0].round() as u32, c[1].round() as u32);
         assert!(px[2] > 150 && px[0] < 100, "cyan start dot: {px:?}");
+        // Ticks are bounded over the whole plan, not per path: a 2 m plan at 1e-4 m would be
+        // 20,000 ticks, one more than allowed, and is refused as bad input.
+        let fine = Options {
+            ticks: 2.0 / (MAX_TICKS as f64 + 1.0),
+            ..Options::default()
+        };
+        match super::svg(&doc, &paint, &cam, &fine) {
+            Err(Error::Usage(m)) => assert!(m.contains("--ticks") && m.contains("at most 20000"), "{m}"),
+            other => panic!("{:?}", other.map(|r| r.1)),
+        }
+        let ok = Options {
+            ticks: 2.0 / MAX_TICKS as f64,
+            paths: Some(0..1),
+            ..Options::default()
+        };
+        let (svg_ok, _) = super::svg(&doc, &paint, &cam, &ok).unwrap();
+        let n = svg_ok.matches("<line ").count();
+        assert!((MAX_TICKS / 2 - 1..=MAX_TICKS / 2).contains(&n), "{n} ticks");
+    }
+
+    #[test]
+    fn a_point_at_a_length_is_found_by_search_as_by_walking() {
+        let pts = vec![[0.0, 0.0], [1.0, 0.0], [1.0, 0.0], [1.0, 2.0], [4.0, 6.0]];
+        let cum = cumulative(&pts);
+        assert_eq!(cum, vec![0.0, 1.0, 1.0, 3.0, 8.0]);
+        for (s, want, tangent) in [
+            (0.0, [0.0, 0.0], [1.0, 0.0]),
+            (0.5, [0.5, 0.0], [1.0, 0.0]),
+            (1.0, [1.0, 0.0], [1.0, 0.0]),
+            (2.0, [1.0, 1.0], [0.0, 1.0]),
+            (5.5, [2.5, 4.0], [0.6, 0.8]),
+            (8.0, [4.0, 6.0], [0.6, 0.8]),
+        ] {
+            let (q, t) = at_length(&pts, &cum, s).unwrap();
+            for i in 0..2 {
+                assert!(
+                    (q[i] - want[i]).abs() < 1e-12 && (t[i] - tangent[i]).abs() < 1e-12,
+                    "{s}: {q:?} {t:?}"
+                );
+            }
+        }
+        assert!(at_length(&pts, &cum, 8.5).is_none());
     }
 }
