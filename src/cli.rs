@@ -145,8 +145,18 @@ impl Cli {
         A::from_arg_matches(&m).map_err(|e| self.clap_error(e))
     }
 
+    /// Every flag that takes a value takes a negative number too (`--flight-minutes -3`), so the
+    /// flag's own parser says what is wrong with it rather than clap calling `-3` an unknown flag.
     fn matches(&self, cmd: Command) -> Result<clap::ArgMatches> {
-        cmd.try_get_matches().map_err(|e| self.clap_error(e))
+        cmd.mut_args(|a| {
+            if a.get_action().takes_values() {
+                a.allow_negative_numbers(true)
+            } else {
+                a
+            }
+        })
+        .try_get_matches()
+        .map_err(|e| self.clap_error(e))
     }
 
     fn clap_error(&self, e: clap::Error) -> Error {

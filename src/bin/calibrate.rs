@@ -61,19 +61,13 @@ struct IntrinsicsArgs {
     /// The board's inner corners, COLSxROWS (OpenCV's pattern size: a board of 10x7 squares is 9x6).
     #[arg(long, value_name = "COLSxROWS", value_parser = Board::parse_size)]
     board: (usize, usize),
-    /// The side of a square, metres (only the reported board distances depend on it).
-    #[arg(long, value_name = "M", default_value_t = 0.025, value_parser = positive)]
+    /// The side of a square, metres (or with a unit: 25mm; only the reported board distances
+    /// depend on it).
+    #[arg(long, value_name = "M", default_value_t = 0.025, value_parser = muralist::args::positive_metres)]
     square: f64,
     /// Write the intrinsics JSON here (atomically) instead of stdout.
     #[arg(short = 'o', long, value_name = "FILE")]
     output: Option<PathBuf>,
-}
-
-fn positive(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(v) if v.is_finite() && v > 0.0 => Ok(v),
-        _ => Err(format!("`{s}` is not a length > 0 metres")),
-    }
 }
 
 fn run_intrinsics(cli: &mut cli::Cli, args: IntrinsicsArgs) -> muralist::Result<()> {

@@ -31,6 +31,11 @@ enum Law {
     Waypoint,
 }
 
+/// The library's defaults, the one place they are written (the flags show them).
+fn d() -> Options {
+    Options::default()
+}
+
 #[derive(clap::Parser, Debug)]
 #[command(
     name = "fly",
@@ -90,100 +95,101 @@ struct Args {
         value_parser = muralist::args::Numbers::<3>
     )]
     wall_origin: [f64; 3],
-    /// The NED heading of the wall's x axis, degrees clockwise from north.
-    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true)]
+    /// The NED heading of the wall's x axis, degrees clockwise from north (or with a unit:
+    /// 90deg, 1.57rad).
+    #[arg(long, value_name = "DEG", default_value_t = 0.0, allow_hyphen_values = true, value_parser = muralist::args::degrees)]
     wall_heading: f64,
     /// Spray nozzle offset from the centre of mass, body FORWARD,RIGHT,UP metres (the seed
     /// drone's boom: rig::Rig::SEED).
     #[arg(
         long,
         value_name = "F,R,U",
-        default_value = "0.6,0,0",
+        default_value = muralist::args::list(&d().nozzle),
         allow_hyphen_values = true,
         value_parser = muralist::args::Numbers::<3>
     )]
     nozzle: [f64; 3],
     /// Nozzle to wall while painting, metres: 0.05-0.10 (the caps' window; their footprints
     /// are for 0.075).
-    #[arg(long, value_name = "M", default_value_t = 0.075)]
+    #[arg(long, value_name = "M", default_value_t = d().spray_distance, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     spray_distance: f64,
     /// Centre of mass to wall between paths, metres.
-    #[arg(long, value_name = "M", default_value_t = 1.2)]
+    #[arg(long, value_name = "M", default_value_t = d().transit_distance, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     transit_distance: f64,
     /// Take-off height above the ground, metres.
-    #[arg(long, value_name = "M", default_value_t = 1.5)]
+    #[arg(long, value_name = "M", default_value_t = d().takeoff_height, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     takeoff_height: f64,
     /// Lowest height above the ground of any flown line, metres.
-    #[arg(long, value_name = "M", default_value_t = 0.3)]
+    #[arg(long, value_name = "M", default_value_t = d().min_height, value_parser = muralist::args::non_negative_metres, allow_negative_numbers = true)]
     min_height: f64,
     /// Speed between paths, m/s.
-    #[arg(long, value_name = "M/S", default_value_t = 1.0)]
+    #[arg(long, value_name = "M/S", default_value_t = d().travel_speed, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     travel_speed: f64,
     /// Servo output of the valve (its SERVOn_FUNCTION must be 0).
-    #[arg(long, value_name = "N", default_value_t = 9)]
+    #[arg(long, value_name = "N", default_value_t = d().spray_servo, allow_negative_numbers = true)]
     spray_servo: u8,
     /// PWM that presses the valve, µs.
-    #[arg(long, value_name = "US", default_value_t = 1900)]
+    #[arg(long, value_name = "US", default_value_t = d().pwm_pressed, allow_negative_numbers = true)]
     pwm_pressed: u16,
     /// PWM that releases the valve, µs.
-    #[arg(long, value_name = "US", default_value_t = 1100)]
+    #[arg(long, value_name = "US", default_value_t = d().pwm_released, allow_negative_numbers = true)]
     pwm_released: u16,
     /// Retries of a path whose spray could not start, or was interrupted, before it is skipped.
-    #[arg(long, value_name = "N", default_value_t = 2)]
+    #[arg(long, value_name = "N", default_value_t = d().retries, allow_negative_numbers = true)]
     retries: u32,
     /// Largest cross-track error at the valve trigger, metres (1.5x interrupts the paint).
-    #[arg(long, value_name = "M", default_value_t = 0.02)]
+    #[arg(long, value_name = "M", default_value_t = d().max_cross_track, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     max_cross_track: f64,
     /// Largest wall-distance error at the valve trigger, metres (1.5x interrupts the paint).
-    #[arg(long, value_name = "M", default_value_t = 0.04)]
+    #[arg(long, value_name = "M", default_value_t = d().max_distance_error, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     max_distance_error: f64,
     /// Largest speed error at the valve trigger, a fraction of the path's speed.
-    #[arg(long, value_name = "FRACTION", default_value_t = 0.15)]
+    #[arg(long, value_name = "FRACTION", default_value_t = d().max_speed_error, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     max_speed_error: f64,
     /// The strongest push of the wind near the wall, m/s² (its horizontal acceleration on the
     /// drone, estimated from the attitude and velocity; 1.5 m/s² is a lean of about 9 degrees):
     /// over it paint stops and the drone backs off to --transit-distance, and it approaches
     /// only after 30 s under it.
-    #[arg(long, value_name = "M/S2", default_value_t = Options::default().max_wind_push)]
+    #[arg(long, value_name = "M/S2", default_value_t = d().max_wind_push, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     max_wind_push: f64,
     /// How long to wait off the wall for the wind to calm before flying home, seconds.
-    #[arg(long, value_name = "S", default_value_t = Options::default().wind_wait)]
+    #[arg(long, value_name = "S", default_value_t = d().wind_wait, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
     wind_wait: f64,
     /// A position older than this is stale, seconds.
-    #[arg(long, value_name = "S", default_value_t = 0.3)]
+    #[arg(long, value_name = "S", default_value_t = d().stale_after, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
     stale_after: f64,
     /// Land when position or wall distance stays stale this long, seconds.
-    #[arg(long, value_name = "S", default_value_t = 8.0)]
+    #[arg(long, value_name = "S", default_value_t = d().stale_land_after, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
     stale_land_after: f64,
     /// No message from the vehicle for this long is a lost link, seconds.
-    #[arg(long, value_name = "S", default_value_t = 1.5)]
+    #[arg(long, value_name = "S", default_value_t = d().link_timeout, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
     link_timeout: f64,
     /// A link lost longer than this ends the flight (home and land) once it returns, seconds.
-    #[arg(long, value_name = "S", default_value_t = 10.0)]
+    #[arg(long, value_name = "S", default_value_t = d().link_land_after, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
     link_land_after: f64,
     /// How long to wait for the position estimate and for arming, seconds.
-    #[arg(long, value_name = "S", default_value_t = 120.0)]
+    #[arg(long, value_name = "S", default_value_t = d().ekf_timeout, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
     ekf_timeout: f64,
     /// Paint in the can at take-off, grams.
-    #[arg(long, value_name = "G", default_value_t = 300.0)]
+    #[arg(long, value_name = "G", default_value_t = d().paint_g, value_parser = muralist::args::non_negative, allow_negative_numbers = true)]
     paint_g: f64,
     /// Flow of the thin cap, g/s.
-    #[arg(long, value_name = "G/S", default_value_t = 1.0)]
+    #[arg(long, value_name = "G/S", default_value_t = d().flow, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     flow: f64,
     /// Flow of the wide cap, g/s.
-    #[arg(long, value_name = "G/S", default_value_t = 2.0)]
+    #[arg(long, value_name = "G/S", default_value_t = d().fill_flow, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     fill_flow: f64,
     /// Battery cells in series (default: from the first voltage).
     #[arg(long, value_name = "N")]
     cells: Option<u32>,
     /// Loaded cell voltage that must remain at the end of the way home, volts.
-    #[arg(long, value_name = "V", default_value_t = 3.5)]
+    #[arg(long, value_name = "V", default_value_t = d().battery.min_cell, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     min_cell_voltage: f64,
     /// Battery charge held back, percent.
-    #[arg(long, value_name = "PCT", default_value_t = 25.0)]
+    #[arg(long, value_name = "PCT", default_value_t = d().battery.reserve, value_parser = muralist::args::non_negative, allow_negative_numbers = true)]
     battery_reserve: f64,
     /// Current above which fly warns, amperes.
-    #[arg(long, value_name = "A", default_value_t = 80.0)]
+    #[arg(long, value_name = "A", default_value_t = d().battery.max_current, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     max_current: f64,
     /// Use roll and pitch from ATTITUDE for where the spray lands (the default: the nozzle sits
     /// 0.6 m ahead of the centre of mass on its boom, so a tilt of 1 degree moves the spray
@@ -265,7 +271,7 @@ fn options(a: &Args) -> Result<Options> {
         return Err(Error::Usage("--min-height must be >= 0".into()));
     }
     let opts = Options {
-        frame: WallFrame::new(a.wall_origin, a.wall_heading.to_radians()),
+        frame: WallFrame::new(a.wall_origin, a.wall_heading),
         nozzle: a.nozzle,
         spray_distance: a.spray_distance,
         transit_distance: a.transit_distance,

@@ -17,6 +17,11 @@ use std::process::ExitCode;
 use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
+/// The library's defaults, the one place they are written.
+fn d() -> TrackerConfig {
+    TrackerConfig::default()
+}
+
 #[derive(Parser, Debug)]
 #[command(
     version,
@@ -36,29 +41,29 @@ struct Args {
     #[arg(long, value_name = "DIR")]
     frames: PathBuf,
     /// The drone's distance from the wall, metres (until fly sends its measurement).
-    #[arg(long, value_name = "M", default_value = "0.4", value_parser = muralist::args::positive_metres)]
+    #[arg(long, value_name = "M", default_value_t = d().standoff, value_parser = muralist::args::positive_metres)]
     standoff: f64,
     /// Frame rate for frames without a capture time, Hz.
     #[arg(long, value_name = "HZ", default_value = "60", value_parser = muralist::args::positive)]
     fps: f64,
     /// Grey level (0-255) at or above which a pixel is an LED candidate.
-    #[arg(long, value_name = "N", default_value_t = 160)]
+    #[arg(long, value_name = "N", default_value_t = d().threshold)]
     threshold: u8,
     /// Distance between neighbouring LEDs, metres.
-    #[arg(long, value_name = "M", default_value = "0.15", value_parser = muralist::args::positive_metres)]
+    #[arg(long, value_name = "M", default_value_t = d().pattern.spacing, value_parser = muralist::args::positive_metres)]
     spacing: f64,
     /// The middle LED's offset from the drone's reference point, X,Y,D metres (wall frame, the
     /// drone facing the wall); a fix is the reference point.
-    #[arg(long, value_name = "X,Y,D", value_parser = muralist::args::Numbers::<3>, default_value = "0,0,0")]
+    #[arg(long, value_name = "X,Y,D", value_parser = muralist::args::Numbers::<3>, default_value = muralist::args::list(&d().led_offset))]
     led_offset: [f64; 3],
     /// Margin of the region of interest around the last fix, pixels.
-    #[arg(long, value_name = "PX", default_value = "40", value_parser = muralist::args::positive)]
+    #[arg(long, value_name = "PX", default_value_t = d().roi_margin, value_parser = muralist::args::positive)]
     roi_margin: f64,
     /// The LEDs flash on alternate frames: track on each frame minus the previous one.
     #[arg(long)]
     differencing: bool,
     /// Grey level of a difference frame at or above which a pixel is a candidate.
-    #[arg(long, value_name = "N", default_value_t = 40)]
+    #[arg(long, value_name = "N", default_value_t = d().diff_threshold)]
     diff_threshold: u8,
     /// Follow the folder as frames arrive; stop after this many seconds without a new one.
     #[arg(long, value_name = "S", value_parser = muralist::args::seconds)]

@@ -71,7 +71,7 @@ impl Runner<'_> {
                 }
                 Effect::Say(level, text) => {
                     let t = now - *self.t0.get_or_insert(now);
-                    eprintln!("{}", stderr_line(t, level, &text));
+                    crate::cli::stderr_line(&stderr_line(t, level, &text));
                     if level != Level::Info
                         && let Some(v) = &self.io.voice
                     {
@@ -80,20 +80,20 @@ impl Runner<'_> {
                 }
                 Effect::SaveState => {
                     if let Err(e) = exec.state.save(&self.io.state_path) {
-                        eprintln!("fly: WARNING: cannot write the state file: {e}");
+                        crate::cli::stderr_line(&format!("fly: WARNING: cannot write the state file: {e}"));
                     }
                 }
                 Effect::Log(topic, v) => {
                     if let Some(log) = self.io.log.as_mut()
                         && let Err(e) = log.write(topic, now, v)
                     {
-                        eprintln!("fly: WARNING: {e}; the flight log stops here");
+                        crate::cli::stderr_line(&format!("fly: WARNING: {e}; the flight log stops here"));
                         self.io.log = None;
                     }
                 }
                 Effect::Confirm(text) => {
-                    eprintln!("fly: {text}");
-                    eprintln!("fly: press y to fly, any other key to cancel");
+                    crate::cli::stderr_line(&format!("fly: {text}"));
+                    crate::cli::stderr_line("fly: press y to fly, any other key to cancel");
                     self.confirming = true;
                 }
             }
@@ -169,7 +169,7 @@ pub fn run(exec: &mut Executive, link: &Link, io: &mut RunIo) -> Result<Outcome>
         if let Some(o) = exec.outcome.clone() {
             r.effects(exec, link, now);
             if let Err(e) = exec.state.save(&r.io.state_path) {
-                eprintln!("fly: WARNING: cannot write the state file: {e}");
+                crate::cli::stderr_line(&format!("fly: WARNING: cannot write the state file: {e}"));
             }
             if let Some(mut log) = r.io.log.take() {
                 log.finish()?;

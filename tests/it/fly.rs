@@ -684,6 +684,31 @@ fn a_spray_that_cannot_start_properly_is_retried_then_skipped() {
     assert_eq!(st["paths"]["0"]["retries"], 3);
 }
 
+/// fly.md's safety table: "the autopilot refuses the valve command: home and land, exit 1:
+/// `SERVOn_FUNCTION` must be 0". The sim refuses DO_SET_SERVO on an output that has a function,
+/// as ArduPilot does (SERVO9_FUNCTION 1 passes fly's preflight check of the parameter).
+#[test]
+fn the_autopilot_refusing_the_valve_command_ends_the_flight_with_exit_1() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = plan(vec![path("a", vec![[1.0, 1.5], [2.5, 1.5]], 0.5, 0.15)]);
+    let plan = write_plan(dir.path(), &d);
+    let sim = Sim::start(dir.path(), &["--param", "SERVO9_FUNCTION=1"]);
+    let out = fly(dir.path(), &sim, &plan, &[], 300);
+    assert_eq!(out.code, Some(1), "{}", out.stderr);
+    assert!(
+        out.stderr
+            .contains("the autopilot refused the valve command on servo output 9")
+            && out.stderr.contains("set SERVO9_FUNCTION to 0"),
+        "{}",
+        out.stderr
+    );
+    let (paint, trace) = sim.finish();
+    assert!(paint.is_empty(), "painted: {}", paint.len());
+    let last = trace.last().unwrap();
+    assert!(!last["armed"].as_bool().unwrap(), "still armed: {last}");
+    assert!(last["y"].as_f64().unwrap() < 0.05, "not on the ground: {last}");
+}
+
 #[test]
 fn the_operators_key_in_the_terminal_closes_the_valve_and_lands_at_home() {
     let dir = tempfile::tempdir().unwrap();
@@ -794,8 +819,33 @@ fn bad_input_exits_2_and_flies_nothing() {
     let vehicle = "udpout:127.0.0.1:9";
     // (the plan file, stdin, --connect, more flags, the state file before, what the message says)
     #[allow(clippy::type_complexity)]
-    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 14] = [
+    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 17] = [
         (None, b"not json", vehicle, &[], None, "not valid JSON"),
+        // The shared value parsers: a negative reaches the flag's own check, units are read.
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--max-cross-track", "-1"],
+            None,
+            "must be a positive length, found -1",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--stale-after", "2x"],
+            None,
+            "'2x' is not a time",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--spray-distance", "20cm"],
+            None,
+            "--spray-distance 0.2 m is outside",
+        ),
         (Some(ns.as_str()), b"", vehicle, &[], None, "has no speed"),
         (Some(p.as_str()), b"", vehicle, &["--paths", "1..9"], None, "0..2"),
         (Some(p.as_str()), b"", vehicle, &["--ids", "zz"], None, "zz"),
