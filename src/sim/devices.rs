@@ -255,6 +255,24 @@ impl SensorArgs {
         if self.sensors == SensorMode::Ideal {
             return Ok(None);
         }
+        // Checked before the run, as the other outputs are: the folder is made if missing, in
+        // a folder that exists.
+        let dir = &self.sensors_dir;
+        if dir.exists() && !dir.is_dir() {
+            return Err(Error::Usage(format!(
+                "--sensors-dir {}: is a file, not a folder",
+                dir.display()
+            )));
+        }
+        if let Some(parent) = dir.parent().filter(|d| !d.as_os_str().is_empty())
+            && !parent.is_dir()
+        {
+            return Err(Error::Usage(format!(
+                "--sensors-dir {}: the folder {} does not exist",
+                dir.display(),
+                parent.display()
+            )));
+        }
         let mut o = Options::new(self.sensors_dir.clone());
         o.seed = seed;
         o.degrade.seed = seed;

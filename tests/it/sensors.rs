@@ -195,4 +195,26 @@ fn bad_sensor_settings_are_refused_before_anything_is_written() {
         common::refuses("sim", env!("CARGO_BIN_EXE_sim"), &args, b"", 2, want);
         assert!(!d.join("frames").exists(), "nothing written after a refusal");
     }
+    // The folder itself: a file in its place, or in a folder that does not exist, is refused
+    // by its flag's name before the run (it listened first, then failed on the file system).
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, b"x").unwrap();
+    let nowhere = tmp.path().join("no/such/sensors");
+    let file_s = file.to_str().unwrap();
+    let nowhere_s = nowhere.to_str().unwrap();
+    for (dir, want) in [
+        (file_s, format!("--sensors-dir {file_s}: is a file, not a folder")),
+        (nowhere_s, format!("--sensors-dir {nowhere_s}: the folder")),
+    ] {
+        let args = [
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--sensors",
+            "real",
+            "--sensors-dir",
+            dir,
+        ];
+        common::refuses("sim", env!("CARGO_BIN_EXE_sim"), &args, b"", 2, &want);
+    }
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
 }
