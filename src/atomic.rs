@@ -16,6 +16,9 @@ use std::sync::Mutex;
 
 /// Temporary files being written, removed by [`remove_temporaries`] on an interrupt.
 static TEMPORARIES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+/// Held while a [`Batch`] renames its files into place; [`remove_temporaries`] waits for it, so
+/// a signal in the middle of a commit lets it finish (all the files, not some).
+static COMMIT: Mutex<()> = Mutex::new(());
 
 fn register(p: &Path) {
     if let Ok(mut t) = TEMPORARIES.lock() {
@@ -29,8 +32,10 @@ fn unregister(p: &Path) {
     }
 }
 
-/// Deletes every temporary file still being written (for a signal handler, before exiting).
+/// Deletes every temporary file still being written (for a signal handler, before exiting),
+/// after any commit under way has renamed all its files.
 pub fn remove_temporaries() {
+    let _commit = COMMIT.lock();
     let paths = match TEMPORARIES.lock() {
         Ok(mut t) => std::mem::take(&mut *t),
         Err(_) => return,
@@ -103,8 +108,9 @@ impl Batch {
         Ok(())
     }
 
-    /// Renames every file into place.
+    /// Renames every file into place (an interrupt waits until all are).
     pub fn commit(mut self) -> Result<()> {
+        let _commit = COMMIT.lock();
         for mut p in self.pending.drain(..) {
             let tmp = p.tmp.take().expect("a pending file has its temporary");
             tmp.persist(&p.target)

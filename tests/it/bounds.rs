@@ -227,6 +227,36 @@ fn interrupt_leaves_no_temporary(signal: &str) {
     drop(dir);
 }
 
+/// A batch's commit and the interrupt handler's clean-up racing in one process: the clean-up
+/// waits for the renames, so the batch lands whole or (clean-up first) not at all, never in
+/// part. (This test binary writes no other files through `muralist::atomic`, whose clean-up is
+/// process-wide.)
+#[test]
+fn an_interrupt_during_a_commit_leaves_all_the_files_or_none() {
+    for round in 0..20 {
+        let dir = tempfile::tempdir().unwrap();
+        let mut b = muralist::atomic::Batch::new();
+        let targets: Vec<_> = (0..200).map(|i| dir.path().join(format!("f{i}.json"))).collect();
+        for t in &targets {
+            b.add(t, b"{}").unwrap();
+        }
+        let cleaner = std::thread::spawn(muralist::atomic::remove_temporaries);
+        let committed = b.commit().is_ok();
+        cleaner.join().unwrap();
+        let there = targets.iter().filter(|t| t.exists()).count();
+        assert!(
+            (committed && there == 200) || (!committed && there == 0),
+            "round {round}: committed {committed}, {there} of 200 files in place"
+        );
+        let stray = std::fs::read_dir(dir.path())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(".muralist-"))
+            .count();
+        assert_eq!(stray, 0, "round {round}: temporaries left");
+    }
+}
+
 #[cfg(unix)]
 #[test]
 fn sigint_and_sigterm_leave_no_temporary_file() {
