@@ -31,6 +31,19 @@ pub fn plus_zero(v: f64) -> f64 {
     if v == 0.0 { 0.0 } else { v }
 }
 
+/// Every number of a JSON value with -0 as 0 (see [`plus_zero`]), for a file written from a
+/// whole structure (a camera file's rotation of a camera looking straight on has -0 terms).
+pub fn json_plus_zero(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Number(n) if n.as_f64().is_some_and(|x| x == 0.0 && x.is_sign_negative()) => {
+            *v = serde_json::json!(0.0);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(json_plus_zero),
+        serde_json::Value::Object(o) => o.values_mut().for_each(json_plus_zero),
+        _ => {}
+    }
+}
+
 /// A duration given in minutes: `42 s` under a minute, `12.3 min` under an hour, `2 h 05 min`
 /// from an hour on.
 pub fn minutes(min: f64) -> String {
@@ -72,6 +85,16 @@ pub fn metres(m: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn json_numbers_lose_their_negative_zero() {
+        let mut v = serde_json::json!({"rvec": [-0.0, 1.5, -0.0], "t": {"x": -0.0, "n": -2}, "s": "-0"});
+        json_plus_zero(&mut v);
+        assert_eq!(
+            v.to_string(),
+            r#"{"rvec":[0.0,1.5,0.0],"t":{"x":0.0,"n":-2},"s":"-0"}"#
+        );
+    }
 
     #[test]
     fn no_negative_zero() {

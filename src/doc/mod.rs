@@ -97,8 +97,10 @@ impl Document {
     /// Rounds every wall coordinate (points, leads, rings, eraser boxes) to [`ROUND_TO`] (0.1 mm,
     /// far below what a spray can places), as the tools do before writing: the JSON stays short
     /// and readable. A lead still ends exactly at its path's end, a closed path still ends at its
-    /// first point; spray arc lengths are left as computed.
+    /// first point. Spray arc lengths are rounded the same way, latencies to the microsecond, a
+    /// flight's paint and time to the milligram and millisecond.
     pub fn round_coordinates(&mut self) {
+        let micro = |v: f64| crate::show::plus_zero((v * 1e6).round() / 1e6);
         let r = |v: f64| {
             // No -0: it would print as "-0.0".
             crate::show::plus_zero((v * PER_METRE).round() / PER_METRE)
@@ -128,6 +130,19 @@ impl Document {
                     b.rect = b.rect.map(r);
                 }
             }
+            // The valve's trigger points are arc lengths: the same 0.1 mm (monotone, so `on`
+            // stays before `off`), and its latencies to the microsecond.
+            if let Some(sp) = &mut p.spray {
+                sp.on = r(sp.on);
+                sp.off = r(sp.off);
+                sp.latency = micro(sp.latency);
+                sp.close_latency = sp.close_latency.map(micro);
+            }
+        }
+        // What a crew reads of a flight: paint to the milligram, time to the millisecond.
+        for f in &mut self.flights {
+            f.paint_g = crate::show::plus_zero((f.paint_g * 1e3).round() / 1e3);
+            f.time_s = crate::show::plus_zero((f.time_s * 1e3).round() / 1e3);
         }
         for reg in &mut self.regions {
             for ring in &mut reg.rings {
@@ -775,5 +790,41 @@ mod tests {
             vec![[0.1235, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
         );
         assert!(d.regions[1].rings[0][3][0].is_sign_positive(), "no -0");
+    }
+
+    #[test]
+    fn rounding_gives_spray_and_flights_numbers_a_crew_reads() {
+        let mut d = Document::default();
+        let mut p = Path::new(
+            "p",
+            Role::Stroke,
+            Color::BLACK,
+            Cap::Thin,
+            0.02,
+            vec![[0.0, 1.0], [2.0, 1.0]],
+        );
+        p.spray = Some(Spray {
+            on: 0.23999999999999982,
+            off: 1.7600000000000002,
+            latency: 0.15000000000000002,
+            close_latency: Some(0.12000000000000001),
+            extra: Extra::new(),
+        });
+        d.paths.push(p);
+        d.flights
+            .push(Flight::new([0, 1], Color::BLACK, 3.0000000000000004, 12.345678));
+        d.round_coordinates();
+        let s = d.paths[0].spray.as_ref().unwrap();
+        assert_eq!(
+            (s.on, s.off, s.latency, s.close_latency),
+            (0.24, 1.76, 0.15, Some(0.12))
+        );
+        assert_eq!((d.flights[0].paint_g, d.flights[0].time_s), (3.0, 12.346));
+        let text = write_string(&d);
+        assert!(
+            text.contains("\"on\": 0.24") || text.contains("\"on\":0.24"),
+            "{text}"
+        );
+        assert!(!text.contains("0000000"), "{text}");
     }
 }

@@ -382,9 +382,11 @@ impl CameraFile {
 
     /// Pretty JSON with a final newline.
     pub fn to_json(&self) -> String {
+        let mut v = serde_json::to_value(self).expect("the camera file serialises");
+        crate::show::json_plus_zero(&mut v);
         format!(
             "{}\n",
-            serde_json::to_string_pretty(self).expect("the camera file serialises")
+            serde_json::to_string_pretty(&v).expect("the camera file serialises")
         )
     }
 }
