@@ -2,13 +2,13 @@
 //! true-colour proof (--proof, a PNG) for the artist and the wall owner. See docs/tools/preview.md.
 
 use clap::Parser;
+use muralist::args;
 use muralist::atomic::{Batch, write_atomic};
 use muralist::cli::{self, InOut};
 use muralist::doc::Document;
 use muralist::error::Error;
 use muralist::plan::select::flight_range;
 use muralist::render::{preview, proof};
-use muralist::{Result, args};
 use std::io::IsTerminal;
 use std::ops::Range;
 use std::path::PathBuf;
@@ -71,39 +71,6 @@ struct Args {
     no_labels: bool,
 }
 
-/// The path indices `--flight` / `--paths` name, checked against the document.
-fn focus(doc: &Document, args: &Args) -> Result<Option<Range<usize>>> {
-    let n = doc.paths.len();
-    if let Some(r) = &args.paths {
-        let open = r.end == usize::MAX;
-        if r.start >= n || (!open && r.end > n) {
-            return Err(Error::Usage(format!(
-                "--paths: {}..{} is outside the document's {n} paths (0..{n})",
-                r.start,
-                if open { String::new() } else { r.end.to_string() }
-            )));
-        }
-        return Ok(Some(r.start..r.end.min(n)));
-    }
-    if let Some(r) = &args.flight {
-        let nf = doc.flights.len();
-        if nf == 0 {
-            return Err(Error::Usage(
-                "--flight: the document has no flights (run plan-spray, or use --paths)".into(),
-            ));
-        }
-        let open = r.end == usize::MAX;
-        if r.start >= nf || (!open && r.end > nf) {
-            return Err(Error::Usage(format!(
-                "--flight: the document has {nf} flights (1 to {nf})"
-            )));
-        }
-        let fl = &doc.flights[r.start..r.end.min(nf)];
-        return Ok(Some(fl[0].paths[0]..fl[fl.len() - 1].paths[1]));
-    }
-    Ok(None)
-}
-
 fn main() -> ExitCode {
     cli::main("preview", |cli| {
         let args: Args = cli.parse()?;
@@ -120,7 +87,7 @@ fn main() -> ExitCode {
             None => Vec::new(),
         };
         let under: Vec<&Document> = under.iter().collect();
-        let focus = focus(&doc, &args)?;
+        let focus = muralist::plan::select::focus(&doc, args.paths.as_ref(), args.flight.as_ref())?;
         let grid = if args.proof { args.grid } else { !args.no_grid };
         if args.proof {
             let to_terminal =

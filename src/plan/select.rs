@@ -410,6 +410,45 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
     Ok((doc, stats))
 }
 
+/// The path indices a drawing focuses on (`preview --paths` / `--flight`), checked against the
+/// document: `paths` as given (an open end runs to the last path), or the paths of the flights
+/// `flights` (0-based indices of `doc.flights`); `None` when neither is given.
+pub fn focus(
+    doc: &Document,
+    paths: Option<&Range<usize>>,
+    flights: Option<&Range<usize>>,
+) -> Result<Option<Range<usize>>> {
+    let n = doc.paths.len();
+    if let Some(r) = paths {
+        let open = r.end == usize::MAX;
+        if r.start >= n || (!open && r.end > n) {
+            return Err(Error::Usage(format!(
+                "--paths: {}..{} is outside the document's {n} paths (0..{n})",
+                r.start,
+                if open { String::new() } else { r.end.to_string() }
+            )));
+        }
+        return Ok(Some(r.start..r.end.min(n)));
+    }
+    if let Some(r) = flights {
+        let nf = doc.flights.len();
+        if nf == 0 {
+            return Err(Error::Usage(
+                "--flight: the document has no flights (run plan-spray, or use --paths)".into(),
+            ));
+        }
+        let open = r.end == usize::MAX;
+        if r.start >= nf || (!open && r.end > nf) {
+            return Err(Error::Usage(format!(
+                "--flight: the document has {nf} flights (1 to {nf})"
+            )));
+        }
+        let fl = &doc.flights[r.start..r.end.min(nf)];
+        return Ok(Some(fl[0].paths[0]..fl[fl.len() - 1].paths[1]));
+    }
+    Ok(None)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -623,5 +662,45 @@ mod tests {
             ..Options::default()
         });
         assert_eq!(kept, ["r0", "r1"]);
+    }
+
+    #[test]
+    fn a_focus_is_checked_against_the_document() {
+        let mut doc = Document::default();
+        for i in 0..6 {
+            doc.paths.push(crate::doc::Path::new(
+                format!("p{i}"),
+                crate::doc::Role::Stroke,
+                crate::doc::Color::BLACK,
+                crate::doc::Cap::Thin,
+                0.02,
+                vec![[0.0, f64::from(i)], [1.0, f64::from(i)]],
+            ));
+        }
+        assert_eq!(focus(&doc, None, None).unwrap(), None);
+        assert_eq!(focus(&doc, Some(&(2..usize::MAX)), None).unwrap(), Some(2..6));
+        let e = focus(&doc, Some(&(4..7)), None).unwrap_err().to_string();
+        assert!(
+            e.contains("--paths: 4..7 is outside the document's 6 paths"),
+            "{e}"
+        );
+        let e = focus(&doc, None, Some(&(0..1))).unwrap_err().to_string();
+        assert!(e.contains("no flights"), "{e}");
+        doc.flights.push(crate::doc::Flight::new(
+            [0, 2],
+            crate::doc::Color::BLACK,
+            1.0,
+            1.0,
+        ));
+        doc.flights.push(crate::doc::Flight::new(
+            [2, 6],
+            crate::doc::Color::BLACK,
+            1.0,
+            1.0,
+        ));
+        assert_eq!(focus(&doc, None, Some(&(1..2))).unwrap(), Some(2..6));
+        assert_eq!(focus(&doc, None, Some(&(0..usize::MAX))).unwrap(), Some(0..6));
+        let e = focus(&doc, None, Some(&(2..3))).unwrap_err().to_string();
+        assert!(e.contains("has 2 flights (1 to 2)"), "{e}");
     }
 }
