@@ -232,8 +232,10 @@ impl fmt::Display for Stats {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(
             f,
-            "{} region(s) filled with {} path(s), {:.3} m apart",
-            self.regions, self.paths, self.spacing
+            "{} region(s) filled with {} path(s), {} apart",
+            self.regions,
+            self.paths,
+            crate::show::metres(self.spacing)
         )
     }
 }
@@ -331,7 +333,7 @@ impl Options {
         // width across them.
         if self.angle.cos().abs() < 0.5 - 1e-9 {
             return Err(Error::Usage(format!(
-                "--angle {:.1}: the wide cap's fan is vertical, so it paints only {:.0}% of its width across                  lines at that angle; use an angle within ±60 degrees",
+                "--angle {:.1}: the wide cap's fan is vertical, so it paints only {:.0}% of its width across lines at that angle; use an angle within ±60 degrees",
                 self.angle.to_degrees(),
                 100.0 * self.band_width() / self.cap_width
             )));

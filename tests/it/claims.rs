@@ -200,3 +200,56 @@ fn svg2paths_refuses_real_size_with_fit_content_a_broken_svgz_and_strict_overflo
     assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
     assert!(stderr(&out).contains("long"), "{}", stderr(&out));
 }
+
+/// README and docs/testing.md: "progress (indicatif, stderr, hidden when not a terminal)", shown
+/// after half a second of work. infill on 3,000 round regions works for seconds in a debug
+/// build: on a terminal (a pseudo-terminal, tests/fly_pty.py) its bar appears; with stderr a
+/// pipe, no bar is drawn.
+#[cfg(unix)]
+#[test]
+fn the_progress_bar_shows_on_a_terminal_and_not_in_a_pipe() {
+    use std::process::Command;
+    let regions: Vec<Value> = (0..3000)
+        .map(|i| {
+            let (cx, cy) = (f64::from(i % 60) * 0.5 + 0.25, f64::from(i / 60) * 0.5 + 0.25);
+            let ring: Vec<Value> = (0..32)
+                .map(|k| {
+                    let a = std::f64::consts::TAU * f64::from(k) / 32.0;
+                    json!([cx + 0.2 * a.cos(), cy + 0.2 * a.sin()])
+                })
+                .collect();
+            json!({"id": format!("r{i}"), "color": "#000000", "fill_rule": "nonzero", "rings": [ring]})
+        })
+        .collect();
+    let input =
+        json!({"format": "muralist/paths", "version": 1, "units": "m", "regions": regions, "paths": []});
+    let (dir, file) = temp_file("regions.json", input.to_string().as_bytes());
+    let out_file = dir.path().join("filled.json");
+    let args = ["-o", out_file.to_str().unwrap(), file.to_str().unwrap()];
+    let script = crate::common::root().join("tests/fly_pty.py");
+    let python = std::env::var("MURALIST_TEST_PYTHON").unwrap_or_else(|_| "python3".into());
+    let tty = Command::new(&python)
+        .arg(&script)
+        .arg("--")
+        .arg(env!("CARGO_BIN_EXE_infill"))
+        .args(args)
+        .output();
+    let tty = match tty {
+        Ok(o) => o,
+        Err(e) => return crate::common::skip(&format!("{python} does not run: {e}")),
+    };
+    let text = String::from_utf8_lossy(&tty.stdout);
+    assert_eq!(tty.status.code(), Some(0), "{text}");
+    assert!(
+        text.contains("infill: filling regions [") && text.contains("/3000"),
+        "no progress bar on the terminal: {text}"
+    );
+    let piped = run(env!("CARGO_BIN_EXE_infill"), &args, b"");
+    let err = stderr(&piped);
+    assert_eq!(piped.status.code(), Some(0), "{err}");
+    assert!(
+        !err.contains("filling regions [") && !err.contains("/3000"),
+        "a bar in a pipe: {err}"
+    );
+    assert!(err.contains("3000 region(s) filled"), "{err}");
+}
