@@ -8,7 +8,9 @@
 //!
 //! `cargo bench --bench infill` (env `INFILL_LIMIT=N` to take every k-th icon so that N are used,
 //! `INFILL_WIDTHS=2,4` for the widths in metres, `INFILL_NO_DETAIL=1` without the thin-cap detail
-//! lines). Needs ../shared/corpus; skips without it.
+//! lines, `INFILL_OUTLINE=1` with the outline, `INFILL_OUTLINE_WIDTH`, `INFILL_BAND`,
+//! `INFILL_INSET`, `INFILL_THIN` in metres and `INFILL_OVERLAP` to try other values). Needs
+//! ../shared/corpus; skips without it.
 
 use muralist::doc::Document;
 use muralist::plan::{infill, svg};
@@ -47,6 +49,7 @@ fn measure(doc: &Document, f: &mut Figures) {
         thin: env("INFILL_THIN"),
         overlap: env("INFILL_OVERLAP").unwrap_or(infill::DEFAULT_OVERLAP),
         outline: std::env::var("INFILL_OUTLINE").is_ok(),
+        outline_width: env("INFILL_OUTLINE_WIDTH").unwrap_or(infill::DEFAULT_OUTLINE_WIDTH),
         no_detail: std::env::var("INFILL_NO_DETAIL").is_ok(),
         ..Default::default()
     };

@@ -171,9 +171,11 @@ pub struct Options {
     /// cap width, 0.08].
     #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub thin: Option<f64>,
-    /// Half-height of the band of sub-scanlines whose spans are intersected, metres; `None` is
-    /// `(band width - spacing) / 2` (see the module docs). Not a flag.
-    #[arg(skip)]
+    /// Half-height of the band over which a line's span is intersected, metres [default: (band
+    /// width - spacing) / 2, 0.025, balancing gaps and overspill along slanted edges]; half the
+    /// band width (0.05) lets no band out, and with --outline --outline-width 0.04 the corpus
+    /// meets both goals on 98% of icons at 4 m instead of 65% (docs/benchmarks.md).
+    #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub band: Option<f64>,
     /// Also stroke each region's boundary with the thin cap, just inside it.
     #[arg(long)]

@@ -195,6 +195,52 @@ fn slanted_and_self_intersecting_shapes_meet_the_goals() {
     }
 }
 
+/// The combination measured on the corpus (docs/benchmarks.md, 2026-12-23): every band kept
+/// inside the region (`--band 0.05`) and the boundary stroked just inside with the thin cap as
+/// it paints at the standoff (`--outline --outline-width 0.04`). The tilted square and the disc,
+/// fill and outline together, meet the goals with far less paint outside than the defaults.
+#[test]
+fn whole_bands_inside_and_an_outline_paint_slanted_edges_without_overspill() {
+    let tilted: Vec<Point> = rect(-1.0, -1.0, 1.0, 1.0)
+        .into_iter()
+        .map(|p| {
+            let (s, c) = 0.4f64.sin_cos();
+            [3.0 + p[0] * c - p[1] * s, 3.0 + p[0] * s + p[1] * c]
+        })
+        .collect();
+    let args = ["--band", "0.05", "--outline", "--outline-width", "0.04"];
+    for (name, ring) in [("tilted square", tilted), ("disc", circle(0.0, 0.0, 1.5, 200))] {
+        let r = region("r1", FillRule::Nonzero, vec![ring]);
+        let d = fill(&doc_of(vec![r.clone()]), &args);
+        let b = doc::bounds_of(r.rings.iter().flatten()).unwrap();
+        let frame = Frame::around(b, 200.0, 0.2);
+        let inside = region_mask(&frame, &r);
+        let all: Vec<&Path> = d.paths.iter().collect();
+        assert!(
+            all.iter()
+                .any(|p| p.role == Role::Stroke && p.cap == Cap::Thin && p.width == 0.04)
+        );
+        let painted = paths_mask(&frame, &all);
+        let area = inside.count() as f64;
+        let (cov, out) = (
+            inside.and_count(&painted) as f64 / area,
+            painted.and_not_count(&inside) as f64 / area,
+        );
+        let (_, out_default) = measure(&r, &fill(&doc_of(vec![r.clone()]), &[]).paths);
+        eprintln!(
+            "{name}: coverage {:.2}%, outside {:.2}% (defaults: {:.2}%)",
+            100.0 * cov,
+            100.0 * out,
+            100.0 * out_default
+        );
+        assert!(cov >= 0.98, "{name}: coverage {cov}");
+        assert!(
+            out <= 0.02 && out < out_default / 2.0,
+            "{name}: outside {out} (defaults {out_default})"
+        );
+    }
+}
+
 #[test]
 fn angle_hatches_in_that_direction_and_still_covers() {
     let r = region(
