@@ -166,8 +166,10 @@ fn the_summary_file_matches_the_plan() {
     assert_eq!(plan.flights.len(), 2);
     let painted: f64 = plan.paths.iter().map(|p| polyline_length(&p.points)).sum();
     assert!((s["painted_m"].as_f64().unwrap() - painted).abs() < 1e-9);
+    // Flight times are written to the millisecond; the summary sums them unrounded.
     let air: f64 = plan.flights.iter().map(|f| f.time_s).sum();
-    assert!((s["air_minutes"].as_f64().unwrap() - air / 60.0).abs() < 1e-9);
+    let slack = plan.flights.len() as f64 * 5e-4 / 60.0 + 1e-9;
+    assert!((s["air_minutes"].as_f64().unwrap() - air / 60.0).abs() <= slack);
     assert_eq!(s["colors"][1]["color"], "#d03020");
     assert_eq!(s["cans"], 2);
     // The stderr summary names the flights and colours.
@@ -286,15 +288,18 @@ fn check_flights(plan: &Document, params: &Params) {
         );
         let time = spray::flight_time(plan, f.paths, params);
         assert!(
-            (time - f.time_s).abs() < 1e-6,
-            "flight {k}: recorded time is the model's"
+            (time - f.time_s).abs() <= 5e-4 + 1e-9,
+            "flight {k}: recorded time is the model's (to the millisecond it is written to)"
         );
         assert!(
             time <= params.budget_s() + 1e-9,
             "flight {k}: {time} s over the battery"
         );
         let paint: f64 = paths.iter().map(|p| spray::paint_g(p, params)).sum();
-        assert!((paint - f.paint_g).abs() < 1e-6);
+        assert!(
+            (paint - f.paint_g).abs() <= 5e-4 + 1e-9,
+            "flight {k}: paint to the milligram"
+        );
         let fresh = f.fresh_can.unwrap();
         let left = match open.get(&f.color) {
             Some(&left) if !fresh => left,
