@@ -534,6 +534,40 @@ mod lockstep_tests {
     }
 
     #[test]
+    fn the_autopilot_refusing_the_valve_in_flight_ends_it_at_home() {
+        // fly.md's safety table: the output passed preflight (SERVO9_FUNCTION 0), then the
+        // autopilot refuses DO_SET_SERVO (its ack FAILED, as ArduPilot's ServoRelayEvents for an
+        // output in use): here the output is given a motor's function once airborne.
+        let doc = plan(vec![path("a", vec![[1.0, 1.5], [3.0, 1.5]], 0.5, 0.15)]);
+        let mut h = harness(doc, sim_config(), Options::default());
+        let mut taken = false;
+        let out = h.run(400.0, |h| {
+            if !taken && h.sim.body.pos[1] > 1.0 {
+                h.sim.ap.params.set("SERVO9_FUNCTION", 33.0_f32);
+                taken = true;
+            }
+        });
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        match &out {
+            Some(Outcome::Aborted(why)) => assert!(
+                why.contains("the autopilot refused the valve command on servo output 9")
+                    && why.contains("SERVO9_FUNCTION to 0"),
+                "{why}"
+            ),
+            _ => panic!("{out:?} {said:?}"),
+        }
+        assert!(taken);
+        assert!(h.sim.paint_log().is_empty(), "painted");
+        assert!(!h.sim.ap.armed && h.sim.body.pos[1] < 0.05, "landed and disarmed");
+        let home = h.sim.cfg.start;
+        assert!(
+            (h.sim.body.pos[0] - home[0]).abs() < 0.3,
+            "at home: {:?}",
+            h.sim.body.pos
+        );
+    }
+
+    #[test]
     fn an_interrupted_path_is_finished_from_where_paint_stopped_within_1_cm() {
         // Seeds 1-12 gave seams of -0.7..8.8 mm with a jitter-free valve (the position noise,
         // 5 mm a fix, and the valve trigger's timing); five of them are checked here.

@@ -684,15 +684,17 @@ fn a_spray_that_cannot_start_properly_is_retried_then_skipped() {
     assert_eq!(st["paths"]["0"]["retries"], 3);
 }
 
-/// fly.md's safety table: "the autopilot refuses the valve command: home and land, exit 1:
-/// `SERVOn_FUNCTION` must be 0". The sim refuses DO_SET_SERVO on an output that has a function,
-/// as ArduPilot does (SERVO9_FUNCTION 1 passes fly's preflight check of the parameter).
+/// fly.md's safety table: "the autopilot refuses the valve command: home and land, exit 1". With
+/// the valve's output given a function DO_SET_SERVO cannot drive (33, a motor), the autopilot
+/// refuses fly's first command, the release sent on connecting: fly ends there, exit 1, the reason
+/// named, nothing armed or painted. (Refused in flight, after a preflight that passed: the
+/// drone flies home and lands, `lib::fly::run::lockstep_tests::the_autopilot_refusing_the_valve_in_flight_ends_it_at_home`.)
 #[test]
-fn the_autopilot_refusing_the_valve_command_ends_the_flight_with_exit_1() {
+fn the_autopilot_refusing_the_valve_command_ends_fly_with_exit_1() {
     let dir = tempfile::tempdir().unwrap();
     let d = plan(vec![path("a", vec![[1.0, 1.5], [2.5, 1.5]], 0.5, 0.15)]);
     let plan = write_plan(dir.path(), &d);
-    let sim = Sim::start(dir.path(), &["--param", "SERVO9_FUNCTION=1"]);
+    let sim = Sim::start(dir.path(), &["--param", "SERVO9_FUNCTION=33"]);
     let out = fly(dir.path(), &sim, &plan, &[], 300);
     assert_eq!(out.code, Some(1), "{}", out.stderr);
     assert!(
@@ -702,11 +704,10 @@ fn the_autopilot_refusing_the_valve_command_ends_the_flight_with_exit_1() {
         "{}",
         out.stderr
     );
+    assert!(!out.stderr.contains("armed"), "{}", out.stderr);
     let (paint, trace) = sim.finish();
     assert!(paint.is_empty(), "painted: {}", paint.len());
-    let last = trace.last().unwrap();
-    assert!(!last["armed"].as_bool().unwrap(), "still armed: {last}");
-    assert!(last["y"].as_f64().unwrap() < 0.05, "not on the ground: {last}");
+    assert!(trace.iter().all(|t| !t["armed"].as_bool().unwrap()), "armed");
 }
 
 #[test]
