@@ -147,16 +147,11 @@ impl Cli {
 
     /// Every flag that takes a value takes a negative number too (`--flight-minutes -3`), so the
     /// flag's own parser says what is wrong with it rather than clap calling `-3` an unknown flag.
+    /// Subcommands' flags too (`calibrate intrinsics --square -3`).
     fn matches(&self, cmd: Command) -> Result<clap::ArgMatches> {
-        cmd.mut_args(|a| {
-            if a.get_action().takes_values() {
-                a.allow_negative_numbers(true)
-            } else {
-                a
-            }
-        })
-        .try_get_matches()
-        .map_err(|e| self.clap_error(e))
+        negative_numbers(cmd)
+            .try_get_matches()
+            .map_err(|e| self.clap_error(e))
     }
 
     fn clap_error(&self, e: clap::Error) -> Error {
@@ -360,6 +355,18 @@ impl Cli {
         }
         Ok(())
     }
+}
+
+/// `cmd` with every flag that takes a value, its subcommands' too, taking a negative number.
+fn negative_numbers(cmd: Command) -> Command {
+    cmd.mut_args(|a| {
+        if a.get_action().takes_values() {
+            a.allow_negative_numbers(true)
+        } else {
+            a
+        }
+    })
+    .mut_subcommands(negative_numbers)
 }
 
 /// The terminal [`Report`]: warnings grouped on stderr, a progress bar when stderr is a terminal.

@@ -609,6 +609,21 @@ fn usage_errors_name_the_tool_even_from_clap() {
     }
 }
 
+/// A subcommand's flag takes a negative number too, so its own parser says what is wrong.
+#[test]
+fn a_subcommands_flag_takes_a_negative_number_to_its_own_parser() {
+    let out = run(
+        env!("CARGO_BIN_EXE_calibrate"),
+        &["intrinsics", "--square", "-3", "x.png"],
+        b"",
+    );
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.starts_with("calibrate: error: "), "{err}");
+    assert!(err.contains("must be a positive length"), "{err}");
+    assert!(!err.contains("unexpected argument"), "{err}");
+}
+
 /// svg2paths reads SVG, not a document: its own rows of the table.
 #[test]
 fn svg2paths_refuses_bad_input_naming_the_file_and_writes_history() {
