@@ -1029,7 +1029,7 @@ impl Collector<'_> {
                         if count > MAX_DASHES {
                             self.warnings.push(
                                 Warning::new(
-                                    label(source),
+                                    element(source),
                                     format!(
                                         "stroke-dasharray would cut this path into {count:.0} dashes (at most \
                                          {MAX_DASHES}): painted as a solid line"
@@ -1091,7 +1091,7 @@ impl Collector<'_> {
                     Color::BLACK
                 };
                 self.warnings.push(Warning::new(
-                    label(source),
+                    element(source),
                     format!("pattern painted as its average colour {c}"),
                 ));
                 (c, 1.0)
@@ -1108,7 +1108,7 @@ impl Collector<'_> {
         };
         if !banded {
             self.warnings.push(Warning::new(
-                label(source),
+                element(source),
                 format!("{what} painted as its average colour {c} (with --palette: in bands of its cans)"),
             ));
         }
@@ -1927,6 +1927,38 @@ mod tests {
             w.iter()
                 .any(|w| w.at == "element 'box'" && w.what.contains("average colour"))
         );
+    }
+
+    #[test]
+    fn grouped_warnings_name_elements_without_ids() {
+        let lines: String = (0..300)
+            .map(|i| {
+                format!(
+                    r#"<line x1="0" y1="{i}" x2="100" y2="{i}" stroke="black" stroke-dasharray="0.001 0.001"/>"#
+                )
+            })
+            .collect();
+        let (_, w) = conv_thin(
+            &format!(r#"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 300">{lines}</svg>"#),
+            Sizing::Scale(1.0),
+        );
+        let dashes: Vec<&Warning> = w.iter().filter(|w| w.what.contains("stroke-dasharray")).collect();
+        assert_eq!(dashes.len(), 1, "{w:?}");
+        assert_eq!(dashes[0].at, "an element without an id and 299 more (300 in all)");
+        let rects: String = (0..5)
+            .map(|i| format!(r#"<rect x="{}" width="1" height="1" fill="url(#g)"/>"#, 2 * i))
+            .collect();
+        let (_, w) = conv(
+            &format!(
+                r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 10 10">
+                  <linearGradient id="g"><stop offset="0" stop-color="#000000"/><stop offset="1" stop-color="#ffffff"/></linearGradient>
+                  {rects}</svg>"##
+            ),
+            Sizing::Scale(1.0),
+        );
+        let gradients: Vec<&Warning> = w.iter().filter(|w| w.what.contains("linear gradient")).collect();
+        assert_eq!(gradients.len(), 1, "{w:?}");
+        assert_eq!(gradients[0].at, "an element without an id and 4 more (5 in all)");
     }
 
     #[test]
