@@ -12,6 +12,7 @@ use muralist::fly::state::State;
 use muralist::fly::{Controller, Executive, Options, Outcome};
 use muralist::mav::frame::WallFrame;
 use muralist::mav::{Address, Link};
+use muralist::plan::select::flight_number;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -60,7 +61,7 @@ struct Args {
     #[arg(long, value_name = "A..B", conflicts_with_all = ["flight", "ids"])]
     paths: Option<String>,
     /// The N-th flight of plan-spray's summary (1-based).
-    #[arg(long, value_name = "N", conflicts_with = "ids")]
+    #[arg(long, value_name = "N", conflicts_with = "ids", value_parser = flight_number)]
     flight: Option<usize>,
     /// Paths to paint by id, comma-separated.
     #[arg(long, value_name = "ID,..", value_delimiter = ',')]

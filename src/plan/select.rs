@@ -108,14 +108,41 @@ impl Default for Options {
 /// Parses a flight number or range counted from 1 (`3`, `2..4`, `2..=4`, `2..`, `..3`) into
 /// 0-based indices.
 pub fn flight_range(s: &str) -> std::result::Result<Range<usize>, String> {
-    let r = args::range(s)?;
-    if r.start == 0 && !s.trim_start().starts_with("..") {
+    let Some((a, b)) = s.trim().split_once("..") else {
+        let n = flight_number(s)?;
+        return Ok(n - 1..n);
+    };
+    let number = |v: &str| {
+        let v = v.trim();
+        v.parse::<usize>().ok().filter(|&n| n >= 1).ok_or_else(|| {
+            format!("'{v}' is not a flight number in '{s}' (flights are numbered from 1, as in plan-spray's summary)")
+        })
+    };
+    // Counted from 1, the end excluded.
+    let start = if a.trim().is_empty() { 1 } else { number(a)? };
+    let end = if let Some(b) = b.strip_prefix('=') {
+        number(b)?
+            .checked_add(1)
+            .ok_or_else(|| format!("'{s}' is out of range"))?
+    } else if b.trim().is_empty() {
+        usize::MAX
+    } else {
+        number(b)?
+    };
+    if start >= end {
         return Err(format!(
-            "'{s}': flights are numbered from 1, as in plan-spray's summary"
+            "'{s}' is an empty range of flights: the end must come after the start"
         ));
     }
-    let end = if r.end == usize::MAX { r.end } else { r.end - 1 };
-    Ok(r.start.saturating_sub(1)..end)
+    let end = if end == usize::MAX { end } else { end - 1 };
+    Ok(start - 1..end)
+}
+
+/// Parses one flight number, counted from 1 as in plan-spray's summary (`fly --flight`).
+pub fn flight_number(s: &str) -> std::result::Result<usize, String> {
+    s.trim().parse::<usize>().ok().filter(|&n| n >= 1).ok_or_else(|| {
+        format!("'{s}' is not a flight number (flights are numbered from 1, as in plan-spray's summary)")
+    })
 }
 
 /// Whether `id` matches `pattern`: exactly, or by prefix when the pattern ends in `*`.
@@ -609,6 +636,39 @@ mod tests {
         assert!(flight_range("0").unwrap_err().contains("numbered from 1"));
         assert_eq!(flight_range("..3"), Ok(0..2));
         assert_eq!(flight_range("2.."), Ok(1..usize::MAX));
+    }
+
+    #[test]
+    fn bad_flight_numbers_are_called_flights_not_paths() {
+        assert_eq!(flight_range("3"), Ok(2..3));
+        assert_eq!(flight_range("2..4"), Ok(1..3));
+        assert_eq!(flight_range("2..=4"), Ok(1..4));
+        for (bad, want) in [
+            ("abc", "'abc' is not a flight number (flights are numbered from 1"),
+            ("-3", "'-3' is not a flight number (flights are numbered from 1"),
+            ("0", "'0' is not a flight number (flights are numbered from 1"),
+            (
+                "x..3",
+                "'x' is not a flight number in 'x..3' (flights are numbered from 1",
+            ),
+            ("0..3", "'0' is not a flight number in '0..3'"),
+            ("2..=y", "'y' is not a flight number in '2..=y'"),
+            ("3..2", "'3..2' is an empty range of flights"),
+        ] {
+            let e = flight_range(bad).unwrap_err();
+            assert!(e.contains(want), "{bad}: {e}");
+            assert!(!e.contains("path"), "{bad}: {e}");
+        }
+        assert_eq!(flight_number("2"), Ok(2));
+        for bad in ["-3", "abc", "2..3", "0", ""] {
+            let e = flight_number(bad).unwrap_err();
+            assert_eq!(
+                e,
+                format!(
+                    "'{bad}' is not a flight number (flights are numbered from 1, as in plan-spray's summary)"
+                )
+            );
+        }
     }
 
     #[test]

@@ -820,7 +820,7 @@ fn bad_input_exits_2_and_flies_nothing() {
     let vehicle = "udpout:127.0.0.1:9";
     // (the plan file, stdin, --connect, more flags, the state file before, what the message says)
     #[allow(clippy::type_complexity)]
-    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 17] = [
+    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 21] = [
         (None, b"not json", vehicle, &[], None, "not valid JSON"),
         // The shared value parsers: a negative reaches the flag's own check, units are read.
         (
@@ -850,6 +850,39 @@ fn bad_input_exits_2_and_flies_nothing() {
         (Some(ns.as_str()), b"", vehicle, &[], None, "has no speed"),
         (Some(p.as_str()), b"", vehicle, &["--paths", "1..9"], None, "0..2"),
         (Some(p.as_str()), b"", vehicle, &["--ids", "zz"], None, "zz"),
+        // One flight, numbered from 1: the flag's own parser says so.
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--flight", "-3"],
+            None,
+            "'-3' is not a flight number (flights are numbered from 1",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--flight", "abc"],
+            None,
+            "'abc' is not a flight number (flights are numbered from 1",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--flight", "2..3"],
+            None,
+            "'2..3' is not a flight number (flights are numbered from 1",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--flight", "0"],
+            None,
+            "'0' is not a flight number (flights are numbered from 1",
+        ),
         // format.md: fly never flies a stale flight.
         (
             Some(stale.as_str()),
