@@ -129,10 +129,13 @@ pub fn degrees(s: &str) -> Result<f64, String> {
         .trim()
         .parse()
         .map_err(|_| format!("'{s}' is not an angle (degrees, or with a unit: 30deg, 0.5rad)"))?;
-    if v.is_finite() && v.abs() <= 1e6 {
-        Ok(v * to_rad)
-    } else {
+    if !v.is_finite() {
         Err(format!("'{s}' is not a finite angle"))
+    } else if v.abs() > 1e6 {
+        let unit = if to_rad == 1.0 { "radians" } else { "degrees" };
+        Err(format!("'{s}' is more than 1e6 {unit}"))
+    } else {
+        Ok(v * to_rad)
     }
 }
 
@@ -333,6 +336,17 @@ mod tests {
         assert!((degrees("45°").unwrap() - std::f64::consts::FRAC_PI_4).abs() < 1e-15);
         assert_eq!(degrees("0.5rad"), Ok(0.5));
         assert!(degrees("north").is_err());
+        assert_eq!(degrees("1e9"), Err("'1e9' is more than 1e6 degrees".to_string()));
+        assert_eq!(
+            degrees("-2e6deg"),
+            Err("'-2e6deg' is more than 1e6 degrees".to_string())
+        );
+        assert_eq!(
+            degrees("1e7rad"),
+            Err("'1e7rad' is more than 1e6 radians".to_string())
+        );
+        assert_eq!(degrees("inf"), Err("'inf' is not a finite angle".to_string()));
+        assert!(degrees("1e6").is_ok());
     }
 
     #[test]

@@ -26,7 +26,7 @@
 use crate::doc::flights::StaleFlights;
 use crate::doc::{Cap, Color, Document, Path, Role, bounds_of};
 use crate::plan::extend::DEFAULT_MIN_HEIGHT;
-use crate::show::{fixed, plus_zero};
+use crate::show::{fixed, plus_zero, rounded};
 use serde::Serialize;
 use std::fmt::Write as _;
 
@@ -326,19 +326,26 @@ pub fn inspect(doc: &Document, stale: Option<&StaleFlights>, opts: &Options) -> 
     };
 
     let has_flights = !doc.flights.is_empty();
-    // Sums of nothing (no leads, no speeds) are -0: written as 0.
+    // Sums of nothing (no leads, no speeds) are -0: written as 0. What the JSON holds is what
+    // a crew reads: metres to 0.1 mm, square metres to 1e-6, grams to the milligram, seconds
+    // to the millisecond (not 1.1459800000000002 m²).
+    let (m, m2, g, s) = (
+        |v: f64| rounded(v, 1e4),
+        |v: f64| rounded(v, 1e6),
+        |v: f64| rounded(v, 1e3),
+        |v: f64| rounded(v, 1e3),
+    );
     let totals = Totals {
-        painted_m: plus_zero(doc.paths.iter().map(Path::length).sum()),
-        painted_m2: plus_zero(doc.paths.iter().map(|p| p.length() * p.width).sum()),
-        lead_m: plus_zero(doc.paths.iter().map(lead_length).sum()),
-        painting_s: plus_zero(
-            doc.paths
-                .iter()
-                .filter_map(|p| p.speed.map(|v| p.length() / v))
-                .sum(),
-        ),
-        paint_g: has_flights.then(|| plus_zero(doc.flights.iter().map(|f| f.paint_g).sum())),
-        air_s: has_flights.then(|| plus_zero(doc.flights.iter().map(|f| f.time_s).sum())),
+        painted_m: m(doc.paths.iter().map(Path::length).sum()),
+        painted_m2: m2(doc.paths.iter().map(|p| p.length() * p.width).sum()),
+        lead_m: m(doc.paths.iter().map(lead_length).sum()),
+        painting_s: s(doc
+            .paths
+            .iter()
+            .filter_map(|p| p.speed.map(|v| p.length() / v))
+            .sum()),
+        paint_g: has_flights.then(|| g(doc.flights.iter().map(|f| f.paint_g).sum())),
+        air_s: has_flights.then(|| s(doc.flights.iter().map(|f| f.time_s).sum())),
     };
 
     let mut colors: Vec<ColorRow> = Vec::new();
@@ -375,6 +382,11 @@ pub fn inspect(doc: &Document, stale: Option<&StaleFlights>, opts: &Options) -> 
         let r = &mut colors[k];
         r.flights += 1;
         r.paint_g = r.paint_g.map(|g| g + f.paint_g);
+    }
+    for r in &mut colors {
+        r.painted_m = m(r.painted_m);
+        r.painted_m2 = m2(r.painted_m2);
+        r.paint_g = r.paint_g.map(g);
     }
 
     let origin = doc.wall.as_ref().map_or(0.0, |w| w.origin_height);
@@ -446,9 +458,9 @@ pub fn inspect(doc: &Document, stale: Option<&StaleFlights>, opts: &Options) -> 
                 can: f.can,
                 fresh_can: f.fresh_can,
                 limit: f.limit.map(|l| l.name().to_string()),
-                paint_g: f.paint_g,
-                time_s: f.time_s,
-                painted_m: plus_zero(ps.iter().map(Path::length).sum()),
+                paint_g: g(f.paint_g),
+                time_s: s(f.time_s),
+                painted_m: m(ps.iter().map(Path::length).sum()),
                 first: ps.first().map(|p| p.id.clone()).unwrap_or_default(),
                 last: ps.last().map(|p| p.id.clone()).unwrap_or_default(),
             }
@@ -754,6 +766,31 @@ mod tests {
         d.push_history("svg2paths", vec![]);
         d.push_history("plan-spray", vec![]);
         d
+    }
+
+    #[test]
+    fn the_json_figures_are_rounded_as_a_crew_reads_them() {
+        let mut d = plan();
+        // 1.1459800000000002 m² and 8.734000000000002 m unrounded.
+        d.paths.truncate(1);
+        d.paths[0].width = 0.13121;
+        d.paths[0].points = vec![[1.0, 1.0], [1.0 + 8.734000000000002, 1.0]];
+        d.flights = vec![Flight::new([0, 1], RED, 47.154865571661965, 3.0)];
+        let i = inspect(&d, None, &Options::default());
+        assert_eq!(i.totals.painted_m, 8.734);
+        assert_eq!(i.totals.painted_m2, 1.145988);
+        assert_eq!(i.totals.paint_g, Some(47.155));
+        assert_eq!(
+            (i.colors[0].painted_m, i.colors[0].painted_m2, i.colors[0].paint_g),
+            (8.734, 1.145988, Some(47.155))
+        );
+        let json = serde_json::to_string(&i).unwrap();
+        assert!(json.contains("\"painted_m2\":1.145988,"), "{json}");
+        let flight = serde_json::to_string(&i.flights).unwrap();
+        assert!(
+            flight.contains("\"paint_g\":47.155,") && flight.contains("\"painted_m\":8.734,"),
+            "{flight}"
+        );
     }
 
     #[test]

@@ -31,6 +31,12 @@ pub fn plus_zero(v: f64) -> f64 {
     if v == 0.0 { 0.0 } else { v }
 }
 
+/// `v` rounded to `1 / per_unit` (`rounded(8.734000000000002, 1e4)` is 8.734), without -0: a
+/// length, mass or area as a JSON file a crew reads holds it.
+pub fn rounded(v: f64, per_unit: f64) -> f64 {
+    plus_zero((v * per_unit).round() / per_unit)
+}
+
 /// Every number of a JSON value with -0 as 0 (see [`plus_zero`]), for a file written from a
 /// whole structure (a camera file's rotation of a camera looking straight on has -0 terms).
 pub fn json_plus_zero(v: &mut serde_json::Value) {

@@ -138,6 +138,14 @@ impl Document {
                 sp.latency = micro(sp.latency);
                 sp.close_latency = sp.close_latency.map(micro);
             }
+            // A speed to 0.1 mm/s (a slowed path's 0.32801673610868476 m/s is 0.328 m/s); one
+            // so slow it would round to 0 keeps its exact value (0 is not a speed).
+            if let Some(v) = &mut p.speed {
+                let s = crate::show::rounded(*v, 1e4);
+                if s > 0.0 {
+                    *v = s;
+                }
+            }
         }
         // What a crew reads of a flight: paint to the milligram, time to the millisecond.
         for f in &mut self.flights {
@@ -810,10 +818,16 @@ mod tests {
             close_latency: Some(0.12000000000000001),
             extra: Extra::new(),
         });
+        p.speed = Some(0.32801673610868476);
         d.paths.push(p);
+        // A speed that would round to 0 keeps its value.
+        let mut slow = d.paths[0].clone();
+        slow.speed = Some(3e-5);
+        d.paths.push(slow);
         d.flights
             .push(Flight::new([0, 1], Color::BLACK, 3.0000000000000004, 12.345678));
         d.round_coordinates();
+        assert_eq!((d.paths[0].speed, d.paths[1].speed), (Some(0.328), Some(3e-5)));
         let s = d.paths[0].spray.as_ref().unwrap();
         assert_eq!(
             (s.on, s.off, s.latency, s.close_latency),

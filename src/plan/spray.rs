@@ -193,7 +193,7 @@ impl Stage for PlanSpray {
         let Some(path) = &opts.json_summary else {
             return Ok(Vec::new());
         };
-        let mut json = serde_json::to_string_pretty(summary)
+        let mut json = serde_json::to_string_pretty(&summary.rounded())
             .map_err(|e| Error::Runtime(format!("cannot serialise the summary: {e}")))?;
         json.push('\n');
         Ok(vec![(path.clone(), json.into_bytes())])
@@ -537,6 +537,24 @@ pub struct Summary {
 }
 
 impl Summary {
+    /// The summary as `--json-summary` writes it: metres to 0.1 mm, grams to the milligram.
+    pub fn rounded(&self) -> Summary {
+        use crate::show::rounded;
+        let (m, g) = (|v: f64| rounded(v, 1e4), |v: f64| rounded(v, 1e3));
+        let mut s = self.clone();
+        s.painted_m = m(s.painted_m);
+        s.paint_g = g(s.paint_g);
+        for c in &mut s.colors {
+            c.painted_m = m(c.painted_m);
+            c.paint_g = g(c.paint_g);
+        }
+        for f in &mut s.flights {
+            f.painted_m = m(f.painted_m);
+            f.paint_g = g(f.paint_g);
+        }
+        s
+    }
+
     /// The summary as lines of text for stderr.
     pub fn lines(&self) -> Vec<String> {
         use crate::show::{fixed, minutes};

@@ -165,11 +165,25 @@ fn the_summary_file_matches_the_plan() {
     assert_eq!(s["flight_count"].as_u64().unwrap() as usize, plan.flights.len());
     assert_eq!(plan.flights.len(), 2);
     let painted: f64 = plan.paths.iter().map(|p| polyline_length(&p.points)).sum();
-    assert!((s["painted_m"].as_f64().unwrap() - painted).abs() < 1e-9);
-    // Flight times are written to the millisecond; the summary sums them unrounded.
+    assert!((s["painted_m"].as_f64().unwrap() - painted).abs() < 5.1e-5);
+    // Metres to 0.1 mm, grams to the milligram, in the totals, the colours and the flights.
+    let text = std::fs::read_to_string(&sum).unwrap();
+    let mut seen = 0;
+    for line in text.lines() {
+        for (key, decimals) in [("\"painted_m\": ", 4), ("\"paint_g\": ", 3)] {
+            if let Some(v) = line.trim().strip_prefix(key) {
+                let v = v.trim_end_matches(',');
+                let d = v.split_once('.').map_or(0, |(_, f)| f.len());
+                assert!(d <= decimals, "{line}");
+                seen += 1;
+            }
+        }
+    }
+    assert_eq!(seen, 2 * (1 + 2 + 2), "{text}");
     let air: f64 = plan.flights.iter().map(|f| f.time_s).sum();
-    let slack = plan.flights.len() as f64 * 5e-4 / 60.0 + 1e-9;
-    assert!((s["air_minutes"].as_f64().unwrap() - air / 60.0).abs() <= slack);
+    // The plan's flight times are to the millisecond.
+    let ms = plan.flights.len() as f64 * 0.0005 / 60.0;
+    assert!((s["air_minutes"].as_f64().unwrap() - air / 60.0).abs() < ms + 1e-9);
     assert_eq!(s["colors"][1]["color"], "#d03020");
     assert_eq!(s["cans"], 2);
     // The stderr summary names the flights and colours.
@@ -287,9 +301,11 @@ fn check_flights(plan: &Document, params: &Params) {
             "flight {k} has one cap"
         );
         let time = spray::flight_time(plan, f.paths, params);
+        // A flight's time is written to the millisecond, its paint to the milligram.
         assert!(
-            (time - f.time_s).abs() <= 5e-4 + 1e-9,
-            "flight {k}: recorded time is the model's (to the millisecond it is written to)"
+            (time - f.time_s).abs() < 5e-4 + 1e-9,
+            "flight {k}: recorded time {} is the model's {time}",
+            f.time_s
         );
         assert!(
             time <= params.budget_s() + 1e-9,
@@ -297,8 +313,9 @@ fn check_flights(plan: &Document, params: &Params) {
         );
         let paint: f64 = paths.iter().map(|p| spray::paint_g(p, params)).sum();
         assert!(
-            (paint - f.paint_g).abs() <= 5e-4 + 1e-9,
-            "flight {k}: paint to the milligram"
+            (paint - f.paint_g).abs() < 5e-4 + 1e-9,
+            "flight {k}: {paint} g, {} recorded",
+            f.paint_g
         );
         let fresh = f.fresh_can.unwrap();
         let left = match open.get(&f.color) {
