@@ -166,3 +166,59 @@ fn sims_flags_show_the_librarys_defaults() {
     assert_eq!(devices::default_camera().pose.position(), pose.position());
     assert_eq!(o.camera.pose.position(), pose.position());
 }
+
+/// workflow.md's summary is what plan-spray prints for the left half of the example mural, with
+/// examples/section.mk's settings.
+#[test]
+fn the_workflows_summary_is_what_plan_spray_prints() {
+    let args = crate::common::harbour_args(&["--origin-height", "0", "--layer", "left"]);
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let stage = |exe: &str, args: &[&str], stdin: &[u8]| {
+        let out = run(exe, args, stdin);
+        assert!(out.status.success(), "{exe} {args:?}: {}", stderr(&out));
+        out
+    };
+    let mut doc = stage(env!("CARGO_BIN_EXE_svg2paths"), &argv, b"").stdout;
+    for (exe, args) in [
+        (env!("CARGO_BIN_EXE_split-corners"), &[][..]),
+        (
+            env!("CARGO_BIN_EXE_infill"),
+            &["--cap-width", "0.1", "--overlap", "0.2"][..],
+        ),
+        (env!("CARGO_BIN_EXE_sort-paths"), &["--from", "bottom"][..]),
+        (env!("CARGO_BIN_EXE_extend-paths"), &["--min-height", "0.5"][..]),
+    ] {
+        doc = stage(exe, args, &doc).stdout;
+    }
+    let spray = [
+        "--flight-minutes",
+        "10",
+        "--reserve-minutes",
+        "1.5",
+        "--can-grams",
+        "300",
+        "--latency",
+        "0.15",
+    ];
+    let printed = stderr(&stage(env!("CARGO_BIN_EXE_plan-spray"), &spray, &doc));
+    let text = std::fs::read_to_string(root().join("docs/workflow.md")).unwrap();
+    let block = text
+        .split_once("Read the summary first; it is also on the terminal:\n\n```text\n")
+        .and_then(|(_, rest)| rest.split_once("```"))
+        .map(|(block, _)| block)
+        .expect("workflow.md shows plan-spray's summary");
+    assert_eq!(block.trim_end(), printed.trim_end());
+}
+
+/// format.md says what inspect does with stale flights, as docs/tools/inspect.md does.
+#[test]
+fn format_md_says_inspect_drops_stale_flights_with_a_count() {
+    let text = std::fs::read_to_string(root().join("docs/format.md")).unwrap();
+    assert!(!text.contains("marked\n  stale") && !text.contains("marked stale"));
+    assert!(
+        text.contains(
+            "`inspect` shows the document\n  without them, with how many there were and the first problem"
+        ),
+        "format.md"
+    );
+}
