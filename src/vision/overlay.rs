@@ -144,8 +144,9 @@ fn cumulative(pts: &[Point]) -> Vec<f64> {
     out
 }
 
-/// Most ticks an overlay draws over all its paths: a tick every few pixels over a whole mural.
-pub const MAX_TICKS: usize = 20_000;
+/// Most ticks an overlay draws over all the paths in its photo: the default 0.5 m over the 12 km
+/// of fill lines of a 30 m x 20 m wall is 24,000.
+pub const MAX_TICKS: usize = 100_000;
 
 fn path_length(points: &[[f64; 2]]) -> f64 {
     points
@@ -166,26 +167,40 @@ pub fn svg(doc: &Document, paint: &[PaintSample], cam: &Camera, opts: &Options) 
         }
     }
     let range = opts.paths.clone().unwrap_or(0..doc.paths.len());
+    let (w, h) = (cam.k.width, cam.k.height);
+    let in_view = |p: &[f64; 2]| p[0] >= 0.0 && p[1] >= 0.0 && p[0] < f64::from(w) && p[1] < f64::from(h);
+    // Each path of the range projected, `None` when none of it is in the photo.
+    let projected: Vec<Option<Vec<Option<[f64; 2]>>>> = doc
+        .paths
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            if !range.contains(&i) {
+                return None;
+            }
+            let px = project_line(cam, &p.points, opts.step.max(1e-3));
+            px.iter().flatten().any(in_view).then_some(px)
+        })
+        .collect();
     if opts.ticks > 0.0 {
-        // Bounded by design: the ticks of all drawn paths together, not per path.
+        // Bounded by design: the ticks of all the paths drawn together (those in the photo),
+        // not per path.
         let total: f64 = doc
             .paths
             .iter()
-            .enumerate()
-            .filter(|(i, _)| range.contains(i))
-            .map(|(_, p)| path_length(&p.points))
+            .zip(&projected)
+            .filter(|(_, px)| px.is_some())
+            .map(|(p, _)| path_length(&p.points))
             .sum();
         let n = total / opts.ticks;
         if n > MAX_TICKS as f64 {
             return Err(Error::Usage(format!(
-                "--ticks {} m gives {n:.0} ticks over the {total:.1} m of path drawn; at most {MAX_TICKS} (a tick every {:.3} m or more, or --ticks 0 for none)",
+                "--ticks {} m gives {n:.0} ticks over the {total:.1} m of path in the photo; at most {MAX_TICKS} (a tick every {:.3} m or more, or --ticks 0 for none)",
                 opts.ticks,
                 total / MAX_TICKS as f64
             )));
         }
     }
-    let (w, h) = (cam.k.width, cam.k.height);
-    let in_view = |p: &[f64; 2]| p[0] >= 0.0 && p[1] >= 0.0 && p[0] < f64::from(w) && p[1] < f64::from(h);
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\">\n"
     );
@@ -196,15 +211,14 @@ pub fn svg(doc: &Document, paint: &[PaintSample], cam: &Camera, opts: &Options) 
         "fill=\"none\" stroke=\"#00e5ff\" stroke-width=\"{lw}\" stroke-linejoin=\"round\" stroke-opacity=\"0.9\""
     );
     s.push_str("<g id=\"plan\">\n");
-    for (i, p) in doc.paths.iter().enumerate() {
+    for (i, (p, px)) in doc.paths.iter().zip(projected).enumerate() {
         if !range.contains(&i) {
             continue;
         }
-        let px = project_line(cam, &p.points, opts.step.max(1e-3));
-        if !px.iter().flatten().any(in_view) {
+        let Some(px) = px else {
             drawn.outside += 1;
             continue;
-        }
+        };
         drawn.paths += 1;
         polyline_svg(&mut s, &px, &plan_style);
         if let Some(Some(first)) = px.first() {
@@ -396,14 +410,18 @@ mod tests {
         let back = image::load_from_memory(&png).unwrap().into_rgb8();
         let px = back.get_pixel(c[0].round() as u32, c[1].round() as u32);
         assert!(px[2] > 150 && px[0] < 100, "cyan start dot: {px:?}");
-        // Ticks are bounded over the whole plan, not per path: a 2 m plan at 1e-4 m would be
-        // 20,000 ticks, one more than allowed, and is refused as bad input.
+        // Ticks are bounded over the paths in the photo, not per path: the 1 m in view at
+        // 1/100,001 m would be one tick more than allowed, and is refused as bad input (the
+        // path outside the photo does not count).
         let fine = Options {
-            ticks: 2.0 / (MAX_TICKS as f64 + 1.0),
+            ticks: 1.0 / (MAX_TICKS as f64 + 1.0),
             ..Options::default()
         };
         match super::svg(&doc, &paint, &cam, &fine) {
-            Err(Error::Usage(m)) => assert!(m.contains("--ticks") && m.contains("at most 20000"), "{m}"),
+            Err(Error::Usage(m)) => assert!(
+                m.contains("--ticks") && m.contains("of path in the photo") && m.contains("at most 100000"),
+                "{m}"
+            ),
             other => panic!("{:?}", other.map(|r| r.1)),
         }
         let ok = Options {
