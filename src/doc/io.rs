@@ -57,12 +57,79 @@ fn parse(text: &str) -> Result<Document> {
         ),
     })?;
     check_header(&header)?;
+    // Unknown fields are kept in maps, where a second copy of a key would silently replace the
+    // first: every object of the document is checked for a key that appears twice.
+    let mut de = serde_json::Deserializer::from_str(text);
+    if let Err(e) = serde_path_to_error::deserialize::<_, NoDuplicates>(&mut de) {
+        let at = e.path().to_string();
+        return Err(Error::invalid(
+            if at == "." { String::new() } else { at },
+            e.into_inner().to_string(),
+        ));
+    }
     let mut de = serde_json::Deserializer::from_str(text);
     let doc: Document = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let at = e.path().to_string();
         Error::invalid(if at == "." { String::new() } else { at }, e.into_inner())
     })?;
     Ok(doc)
+}
+
+/// Any JSON value in which no object has the same key twice (the value itself is not kept).
+struct NoDuplicates;
+
+impl<'de> serde::Deserialize<'de> for NoDuplicates {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> std::result::Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = NoDuplicates;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a JSON value")
+            }
+            fn visit_bool<E>(self, _: bool) -> std::result::Result<NoDuplicates, E> {
+                Ok(NoDuplicates)
+            }
+            fn visit_i64<E>(self, _: i64) -> std::result::Result<NoDuplicates, E> {
+                Ok(NoDuplicates)
+            }
+            fn visit_u64<E>(self, _: u64) -> std::result::Result<NoDuplicates, E> {
+                Ok(NoDuplicates)
+            }
+            fn visit_f64<E>(self, _: f64) -> std::result::Result<NoDuplicates, E> {
+                Ok(NoDuplicates)
+            }
+            fn visit_str<E>(self, _: &str) -> std::result::Result<NoDuplicates, E> {
+                Ok(NoDuplicates)
+            }
+            fn visit_unit<E>(self) -> std::result::Result<NoDuplicates, E> {
+                Ok(NoDuplicates)
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> std::result::Result<NoDuplicates, A::Error> {
+                while a.next_element::<NoDuplicates>()?.is_some() {}
+                Ok(NoDuplicates)
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(
+                self,
+                mut a: A,
+            ) -> std::result::Result<NoDuplicates, A::Error> {
+                let mut seen = std::collections::HashSet::new();
+                while let Some(k) = a.next_key::<String>()? {
+                    if seen.contains(&k) {
+                        return Err(serde::de::Error::custom(format!(
+                            "duplicate key `{k}`: a key appears twice in one object (the second would replace the first)"
+                        )));
+                    }
+                    seen.insert(k);
+                    a.next_value::<NoDuplicates>()?;
+                }
+                Ok(NoDuplicates)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// Reads and validates a document from a reader.
@@ -189,7 +256,25 @@ mod tests {
         let e = err(r#"{"format":"muralist/paths","version":1,"units":"m","version":1}"#);
         assert!(e.starts_with("line 1 column 60: duplicate key `version`"), "{e}");
         let e = err(r#"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"a","id":"b"}]}"#);
-        assert!(e.starts_with("paths[0]: duplicate field `id`"), "{e}");
+        assert!(e.starts_with("paths[0]: duplicate key `id`"), "{e}");
+        // Unknown keys too, at any depth: kept in maps, the second copy would replace the first.
+        let e =
+            err(r#"{"format":"muralist/paths","version":1,"units":"m","crew":"a","crew":"b","paths":[]}"#);
+        assert!(
+            e.starts_with("line 1 column") || e.starts_with("duplicate key `crew`"),
+            "{e}"
+        );
+        assert!(e.contains("duplicate key `crew`"), "{e}");
+        let bad = MINIMAL.replacen(
+            "\"points\"",
+            "\"brush\":\"soft\",\"brush\":\"hard\",\"points\"",
+            1,
+        );
+        let e = err(&bad);
+        assert!(
+            e.starts_with("paths[0]") && e.contains("duplicate key `brush`"),
+            "{e}"
+        );
     }
 
     #[test]
