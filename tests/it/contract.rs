@@ -339,7 +339,7 @@ fn unknown_fields_survive_at_every_level() {
             .as_array()
             .unwrap()
             .iter()
-            .filter(|p| p["role"] == "stroke" && !p["id"].as_str().unwrap().contains(".o"))
+            .filter(|p| p["role"] == "stroke")
             .collect();
         assert_eq!(strokes.len(), 2, "{name} keeps both strokes");
         assert!(

@@ -52,8 +52,7 @@ fn measure(r: &Region, paths: &[Path]) -> (f64, f64) {
     let b = doc::bounds_of(r.rings.iter().flatten()).expect("a region has points");
     let frame = Frame::around(b, 200.0, 0.2);
     let inside = region_mask(&frame, r);
-    // The fill and the outline: every path infill made (the documents here hold only regions).
-    let refs: Vec<&Path> = paths.iter().collect();
+    let refs: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Fill).collect();
     let painted = paths_mask(&frame, &refs);
     let area = inside.count() as f64;
     (
@@ -140,15 +139,14 @@ fn a_concave_comb_is_covered_and_each_tooth_is_one_run() {
     let teeth: Vec<i64> = out
         .paths
         .iter()
-        .filter(|p| p.cap == Cap::Wide && p.start()[1] > 0.7)
+        .filter(|p| p.start()[1] > 0.7)
         .map(tooth_of)
         .collect();
     let changes = teeth.windows(2).filter(|w| w[0] != w[1]).count();
     assert_eq!(changes, 3, "{teeth:?}");
     // Boustrophedon: within a run, each line starts at the end where the previous one stopped.
-    let wide: Vec<&Path> = out.paths.iter().filter(|p| p.cap == Cap::Wide).collect();
-    for w in wide.windows(2) {
-        if w[0].start()[1] > 0.7 && tooth_of(w[0]) == tooth_of(w[1]) {
+    for w in out.paths.windows(2) {
+        if w[0].start()[1] > 0.7 && tooth_of(&w[0]) == tooth_of(&w[1]) {
             assert!(
                 (w[0].end()[0] - w[1].start()[0]).abs() < 1e-9,
                 "{} then {}",
@@ -157,20 +155,13 @@ fn a_concave_comb_is_covered_and_each_tooth_is_one_run() {
             );
         }
     }
-    for (n, p) in wide.iter().enumerate() {
+    for (n, p) in out.paths.iter().enumerate() {
         assert_eq!(p.id, format!("r5.{n}"));
         assert_eq!(
             (p.role, p.cap, p.width, p.color),
             (Role::Fill, Cap::Wide, 0.1, r.color)
         );
     }
-    // Then the outline: one closed thin-cap stroke round the comb, after the fill.
-    let outline: Vec<&Path> = out.paths.iter().filter(|p| p.role == Role::Stroke).collect();
-    assert_eq!(outline.len(), 1);
-    assert_eq!(
-        (outline[0].id.as_str(), outline[0].cap, outline[0].width),
-        ("r5.o0", Cap::Thin, 0.04)
-    );
 }
 
 #[test]
@@ -217,7 +208,7 @@ fn whole_bands_inside_and_an_outline_paint_slanted_edges_without_overspill() {
             [3.0 + p[0] * c - p[1] * s, 3.0 + p[0] * s + p[1] * c]
         })
         .collect();
-    let args = ["--band", "0.0499", "--outline", "--outline-width", "0.04"];
+    let args = ["--band", "0.05", "--outline", "--outline-width", "0.04"];
     for (name, ring) in [("tilted square", tilted), ("disc", circle(0.0, 0.0, 1.5, 200))] {
         let r = region("r1", FillRule::Nonzero, vec![ring]);
         let d = fill(&doc_of(vec![r.clone()]), &args);
@@ -235,9 +226,7 @@ fn whole_bands_inside_and_an_outline_paint_slanted_edges_without_overspill() {
             inside.and_count(&painted) as f64 / area,
             painted.and_not_count(&inside) as f64 / area,
         );
-        // Against the balanced band without an outline (the defaults until 2026-12-23).
-        let old = ["--band", "0.025", "--no-outline"];
-        let (_, out_default) = measure(&r, &fill(&doc_of(vec![r.clone()]), &old).paths);
+        let (_, out_default) = measure(&r, &fill(&doc_of(vec![r.clone()]), &[]).paths);
         eprintln!(
             "{name}: coverage {:.2}%, outside {:.2}% (defaults: {:.2}%)",
             100.0 * cov,
@@ -261,7 +250,7 @@ fn angle_hatches_in_that_direction_and_still_covers() {
     );
     let out = fill(&doc_of(vec![r.clone()]), &["--angle", "30"]);
     assert_goals("angle 30", &r, &out.paths);
-    for p in out.paths.iter().filter(|p| p.cap == Cap::Wide) {
+    for p in &out.paths {
         let a = (p.end()[1] - p.start()[1])
             .atan2(p.end()[0] - p.start()[0])
             .to_degrees();
@@ -461,9 +450,9 @@ fn min_gap_joins_spans_across_hairline_gaps_only() {
         vec![rect(0.0, 0.0, 1.0, 1.0), rect(1.003, 0.0, 2.003, 1.0)],
     );
     let spans_per_line = |d: &Document| {
-        let wide: Vec<&Path> = d.paths.iter().filter(|p| p.cap == Cap::Wide).collect();
-        let lines = wide.len();
-        let across = wide
+        let lines = d.paths.len();
+        let across = d
+            .paths
             .iter()
             .filter(|p| p.start()[0].min(p.end()[0]) < 0.9 && p.start()[0].max(p.end()[0]) > 1.1)
             .count();
