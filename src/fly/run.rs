@@ -336,6 +336,14 @@ pub mod testing {
         }
     }
 
+    /// When paint starts in a lock-step flight of `doc` (deterministic, so a fault can be placed
+    /// into the pass of a second run), simulated seconds.
+    pub fn paint_start(doc: &Document, cfg: &Config) -> f64 {
+        let mut dry = harness(doc.clone(), cfg.clone(), Options::default());
+        dry.run(400.0, |_| {});
+        dry.sim.paint_log().first().expect("the dry run paints").t
+    }
+
     /// A lock-step harness flying every path of `doc`, connecting as the autopilot powers up
     /// (fly waits out its 45 s boot).
     pub fn harness(doc: Document, cfg: Config, opts: Options) -> LockStep {
@@ -587,9 +595,7 @@ mod lockstep_tests {
             ..sim_config()
         };
         // A dry run (lock-step is deterministic) says when paint starts; the fault comes 2 s in.
-        let mut dry = harness(doc.clone(), cfg.clone(), Options::default());
-        dry.run(400.0, |_| {});
-        let t0 = dry.sim.paint_log().first().expect("the dry run paints").t;
+        let t0 = paint_start(&doc, &cfg);
         let cfg = Config {
             faults: vec![Fault {
                 kind: FaultKind::PositionLoss,
@@ -653,9 +659,7 @@ mod wind_tests {
     fn gust_case(opts: Options, said_first: Option<&str>, close_within: f64) {
         let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
         let doc = plan(vec![p]);
-        let mut dry = harness(doc.clone(), sim_config(), Options::default());
-        dry.run(400.0, |_| {});
-        let t0 = dry.sim.paint_log().first().expect("the dry run paints").t;
+        let t0 = paint_start(&doc, &sim_config());
         // The sim's gust fault: 6 m/s more towards the wall (a push of ~1.8 m/s²) for 6 s, 2 s
         // into the paint.
         let cfg = Config {

@@ -8,6 +8,17 @@ use std::process::{Command, Output, Stdio};
 
 /// Runs binary `exe` with `args`, feeding `stdin`.
 pub fn run(exe: &str, args: &[&str], stdin: &[u8]) -> Output {
+    run_with(exe, args, stdin, false)
+}
+
+/// As [`run`], with stderr a pipe whose reader is gone (`tool 2>&1 >out.json | head` once `head`
+/// has exited): the read end is closed before the input is written, so before the tool can
+/// print anything.
+pub fn run_stderr_closed(exe: &str, args: &[&str], stdin: &[u8]) -> Output {
+    run_with(exe, args, stdin, true)
+}
+
+fn run_with(exe: &str, args: &[&str], stdin: &[u8], close_stderr: bool) -> Output {
     let mut child = Command::new(exe)
         .args(args)
         .stdin(Stdio::piped())
@@ -15,6 +26,9 @@ pub fn run(exe: &str, args: &[&str], stdin: &[u8]) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
+    if close_stderr {
+        drop(child.stderr.take());
+    }
     let mut input = child.stdin.take().expect("stdin is piped");
     let data = stdin.to_vec();
     let writer = std::thread::spawn(move || {

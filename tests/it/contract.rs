@@ -233,30 +233,6 @@ fn unknown_fields_survive_every_tool() {
     }
 }
 
-/// Runs `exe` on `stdin` with its stderr a pipe whose reader is gone (`tool 2>&1 >out.json | head`
-/// once `head` has exited): the read end is closed before the input is written, so before the
-/// tool can print anything.
-fn run_stderr_closed(exe: &str, args: &[&str], stdin: &[u8]) -> std::process::Output {
-    use std::io::Write;
-    use std::process::{Command, Stdio};
-    let mut child = Command::new(exe)
-        .args(args)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap_or_else(|e| panic!("cannot start {exe}: {e}"));
-    drop(child.stderr.take());
-    let mut input = child.stdin.take().expect("stdin is piped");
-    let data = stdin.to_vec();
-    let writer = std::thread::spawn(move || {
-        let _ = input.write_all(&data);
-    });
-    let out = child.wait_with_output().expect("the child runs to the end");
-    writer.join().expect("the stdin writer does not panic");
-    out
-}
-
 #[test]
 fn a_closed_stderr_changes_neither_the_output_nor_the_exit_code() {
     // sim and fly talk to a vehicle; every other tool, its document on stdin.
@@ -267,7 +243,7 @@ fn a_closed_stderr_changes_neither_the_output_nor_the_exit_code() {
         let args: Vec<&str> = tool.args.iter().map(String::as_str).collect();
         let doc = annotated().to_string();
         let open = run(tool.exe, &args, doc.as_bytes());
-        let closed = run_stderr_closed(tool.exe, &args, doc.as_bytes());
+        let closed = common::run_stderr_closed(tool.exe, &args, doc.as_bytes());
         assert_eq!(open.status.code(), Some(0), "{}: {}", tool.name, stderr(&open));
         assert_eq!(closed.status.code(), Some(0), "{} with stderr closed", tool.name);
         assert!(!closed.stdout.is_empty(), "{} writes its output", tool.name);
@@ -282,10 +258,10 @@ fn a_closed_stderr_changes_neither_the_output_nor_the_exit_code() {
         }
     }
     // A refusal too keeps its exit code (2), not a panic's 101.
-    let closed = run_stderr_closed(env!("CARGO_BIN_EXE_sort-paths"), &[], b"{");
+    let closed = common::run_stderr_closed(env!("CARGO_BIN_EXE_sort-paths"), &[], b"{");
     assert_eq!(closed.status.code(), Some(2));
     // A planning stage's summary and warnings are printed before the document is written.
-    let plan = run_stderr_closed(
+    let plan = common::run_stderr_closed(
         env!("CARGO_BIN_EXE_plan-spray"),
         &[],
         annotated().to_string().as_bytes(),

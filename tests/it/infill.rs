@@ -47,13 +47,19 @@ fn fill(d: &Document, args: &[&str]) -> Document {
     common::run_doc(EXE, args, doc::write_string(d).as_bytes())
 }
 
-/// (coverage of the region, paint outside it as a share of its area), at 200 px/m.
+/// (coverage of the region, paint outside it as a share of its area) of its fill lines, at
+/// 200 px/m.
 fn measure(r: &Region, paths: &[Path]) -> (f64, f64) {
+    let fills: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Fill).collect();
+    measure_refs(r, &fills)
+}
+
+/// As [`measure`], of `refs` whatever their role (fill and outline).
+fn measure_refs(r: &Region, refs: &[&Path]) -> (f64, f64) {
     let b = doc::bounds_of(r.rings.iter().flatten()).expect("a region has points");
     let frame = Frame::around(b, 200.0, 0.2);
     let inside = region_mask(&frame, r);
-    let refs: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Fill).collect();
-    let painted = paths_mask(&frame, &refs);
+    let painted = paths_mask(&frame, refs);
     let area = inside.count() as f64;
     (
         inside.and_count(&painted) as f64 / area,
@@ -164,15 +170,20 @@ fn a_concave_comb_is_covered_and_each_tooth_is_one_run() {
     }
 }
 
-#[test]
-fn slanted_and_self_intersecting_shapes_meet_the_goals() {
-    let tilted: Vec<Point> = rect(-1.0, -1.0, 1.0, 1.0)
+/// A 2 m square turned by 0.4 rad about (3, 3).
+fn tilted_square() -> Vec<Point> {
+    rect(-1.0, -1.0, 1.0, 1.0)
         .into_iter()
         .map(|p| {
             let (s, c) = 0.4f64.sin_cos();
             [3.0 + p[0] * c - p[1] * s, 3.0 + p[0] * s + p[1] * c]
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn slanted_and_self_intersecting_shapes_meet_the_goals() {
+    let tilted = tilted_square();
     let r = region("r1", FillRule::Nonzero, vec![tilted.clone()]);
     assert_goals("tilted square", &r, &fill(&doc_of(vec![r.clone()]), &[]).paths);
     let r = region("r1", FillRule::Nonzero, vec![circle(0.0, 0.0, 1.5, 200)]);
@@ -201,31 +212,17 @@ fn slanted_and_self_intersecting_shapes_meet_the_goals() {
 /// fill and outline together, meet the goals with far less paint outside than the defaults.
 #[test]
 fn whole_bands_inside_and_an_outline_paint_slanted_edges_without_overspill() {
-    let tilted: Vec<Point> = rect(-1.0, -1.0, 1.0, 1.0)
-        .into_iter()
-        .map(|p| {
-            let (s, c) = 0.4f64.sin_cos();
-            [3.0 + p[0] * c - p[1] * s, 3.0 + p[0] * s + p[1] * c]
-        })
-        .collect();
+    let tilted = tilted_square();
     let args = ["--band", "0.05", "--outline", "--outline-width", "0.04"];
     for (name, ring) in [("tilted square", tilted), ("disc", circle(0.0, 0.0, 1.5, 200))] {
         let r = region("r1", FillRule::Nonzero, vec![ring]);
         let d = fill(&doc_of(vec![r.clone()]), &args);
-        let b = doc::bounds_of(r.rings.iter().flatten()).unwrap();
-        let frame = Frame::around(b, 200.0, 0.2);
-        let inside = region_mask(&frame, &r);
         let all: Vec<&Path> = d.paths.iter().collect();
         assert!(
             all.iter()
                 .any(|p| p.role == Role::Stroke && p.cap == Cap::Thin && p.width == 0.04)
         );
-        let painted = paths_mask(&frame, &all);
-        let area = inside.count() as f64;
-        let (cov, out) = (
-            inside.and_count(&painted) as f64 / area,
-            painted.and_not_count(&inside) as f64 / area,
-        );
+        let (cov, out) = measure_refs(&r, &all);
         let (_, out_default) = measure(&r, &fill(&doc_of(vec![r.clone()]), &[]).paths);
         eprintln!(
             "{name}: coverage {:.2}%, outside {:.2}% (defaults: {:.2}%)",
