@@ -154,11 +154,11 @@ impl Default for Options {
             frame: WallFrame::default(),
             nozzle: crate::rig::Rig::SEED.nozzle,
             spray_distance: crate::footprint::STANDOFF,
-            transit_distance: 1.2,
+            transit_distance: super::timing::TRANSIT_DISTANCE,
             takeoff_height: 1.5,
             min_height: 0.3,
-            travel_speed: 1.0,
-            approach_speed: 0.3,
+            travel_speed: super::timing::TRAVEL_SPEED,
+            approach_speed: super::timing::APPROACH_SPEED,
             spray_servo: 9,
             pwm_pressed: 1900,
             pwm_released: 1100,
@@ -192,6 +192,18 @@ impl Options {
     /// Centre of mass to wall while painting, m.
     pub fn standoff(&self) -> f64 {
         self.nozzle[0] + self.spray_distance
+    }
+
+    /// What these options make of a flight's time ([`super::timing`]).
+    pub fn profile(&self) -> super::timing::Profile {
+        super::timing::Profile {
+            standoff: self.standoff(),
+            transit_distance: self.transit_distance,
+            travel_speed: self.travel_speed,
+            approach_speed: self.approach_speed,
+            accel: self.gains.accel,
+            tau: self.gains.tau,
+        }
     }
 }
 
@@ -1217,9 +1229,9 @@ impl Executive {
             self.route.push_back(Leg::Brake { since: None });
             self.route.push_back(Leg::Move {
                 to: [pos[0], pos[1], transit],
-                speed: 0.5,
+                speed: super::timing::BACK_OFF_SPEED,
                 start: None,
-                tol: 0.15,
+                tol: super::timing::BACK_OFF_TOL,
             });
             return Err(self.route.pop_front());
         }
@@ -1772,6 +1784,7 @@ impl Executive {
         let mut secs = 0.0;
         let mut grams = 0.0;
         let mut n = 0;
+        let mut at = None;
         for &i in &self.picked {
             let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
             if gaps.is_empty() || self.state.paths.get(&i).is_some_and(|p| p.skipped.is_some()) {
@@ -1782,7 +1795,9 @@ impl Executive {
             let v = p.speed.unwrap_or(0.5);
             let len: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
             metres += len;
-            secs += len / v + 8.0;
+            let (t, end) = self.paint_seconds(i, &gaps, at);
+            secs += t;
+            at = Some(end);
             grams += len / v
                 * if p.cap == Cap::Wide {
                     self.opts.fill_flow
@@ -1814,18 +1829,39 @@ impl Executive {
     }
 
     /// Seconds and grams to paint what is left of path `i` from `from`, and to fly home after.
+    /// Flight time to paint `gaps` of path `i` the way fly flies them ([`super::timing`]): from
+    /// a hover off the wall at `from` (wall frame x, y; `None`: already at the first run-up)
+    /// onto the wall, each pass, off the wall again, s. Gives where it ends, too.
+    fn paint_seconds(&self, i: usize, gaps: &[[f64; 2]], from: Option<[f64; 2]>) -> (f64, [f64; 2]) {
+        let prof = self.opts.profile();
+        let whole = super::timing::Pass::of(&self.doc.paths[i]);
+        let line = &self.lines[&i];
+        let mut at = from;
+        let mut t = 0.0;
+        for g in gaps {
+            let s = line.at(line.paint_start + g[0]);
+            let hop = at.map_or(0.0, |a| ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2)).sqrt());
+            let pass = super::timing::Pass {
+                painted: g[1] - g[0],
+                ..whole
+            };
+            t += prof.onto_wall(hop) + prof.pass(&pass) + prof.off_wall();
+            at = Some(line.at(line.len()));
+        }
+        (t, at.unwrap_or_else(|| line.at(line.len())))
+    }
+
     fn cost(&self, i: usize, from: Wall3) -> (f64, f64) {
         let p = &self.doc.paths[i];
         let v = p.speed.unwrap_or(0.5);
-        let line = &self.lines[&i];
         let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
         let painted: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
-        let start = line.at(line.paint_start);
         let home = self.home.unwrap_or(from);
-        let dist = |a: [f64; 2], b: [f64; 3]| ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
-        let travel = (dist(start, from) + dist(line.at(line.len()), home)) / self.opts.travel_speed;
+        let (work, end) = self.paint_seconds(i, &gaps, Some([from[0], from[1]]));
+        let back = ((end[0] - home[0]).powi(2) + (end[1] - home[1]).powi(2)).sqrt();
+        let travel = super::timing::move_time(back, self.opts.travel_speed, super::timing::TRAVEL_LAG);
         let landing = (from[1] - self.ground_y).max(0.0) / 0.5 + 5.0;
-        let secs = painted / v + 6.0 * gaps.len() as f64 + travel + landing + 10.0;
+        let secs = work + travel + landing + 10.0;
         let flow = if p.cap == Cap::Wide {
             self.opts.fill_flow
         } else {
@@ -2174,8 +2210,8 @@ impl Executive {
                 let (from, t0) = start.unwrap_or((pos, now));
                 let d = sub(to, from);
                 let len = norm(d);
-                // A trapezoidal carrot at `speed`, 0.5 m/s².
-                let a = 0.5;
+                // A trapezoidal carrot at `speed`.
+                let a = super::timing::MOVE_ACCEL;
                 let t = now - t0;
                 let t_acc = speed / a;
                 let s = if len < speed * t_acc {
@@ -2259,8 +2295,7 @@ impl Executive {
     }
 
     fn run_up(&self, v: f64) -> f64 {
-        let g = &self.opts.gains;
-        v * v / (2.0 * g.accel) + v * 3.0 * g.tau + 0.05
+        self.opts.profile().run_up(v)
     }
 
     /// Builds the route to paint the first gap of the path at the front of the queue.
@@ -2380,10 +2415,10 @@ impl Executive {
             ),
         );
         let speed = self.opts.travel_speed;
-        if pos[2] < transit - 0.05 {
+        if pos[2] < transit - super::timing::BACK_OFF_TOL - 0.01 {
             self.route.push_back(Leg::Move {
                 to: [pos[0], pos[1], transit],
-                speed: 0.5,
+                speed: super::timing::BACK_OFF_SPEED,
                 start: None,
                 tol: 0.1,
             });
@@ -2574,9 +2609,9 @@ impl Executive {
         if let Some(f) = self.src.position() {
             let back = Leg::Move {
                 to: [f.pos[0], f.pos[1], transit],
-                speed: 0.5,
+                speed: super::timing::BACK_OFF_SPEED,
                 start: None,
-                tol: 0.15,
+                tol: super::timing::BACK_OFF_TOL,
             };
             self.route.insert(1, back);
         }
@@ -2655,12 +2690,12 @@ impl Executive {
         if self.valve_open {
             self.route.push_back(Leg::Brake { since: None });
         }
-        if fix.pos[2] < out - 0.05 {
+        if fix.pos[2] < out - super::timing::BACK_OFF_TOL - 0.01 {
             self.route.push_back(Leg::Move {
                 to: [fix.pos[0], fix.pos[1], out],
-                speed: 0.5,
+                speed: super::timing::BACK_OFF_SPEED,
                 start: None,
-                tol: 0.15,
+                tol: super::timing::BACK_OFF_TOL,
             });
         }
         self.route.push_back(Leg::Move {

@@ -10,7 +10,8 @@
 //! - [`source`]: the position and wall-distance sources ([`source::PoseSource`], the seam for
 //!   camera + LiDAR localisation) and where the spray lands; [`fused`]: the camera + LiDAR one.
 //! - [`control`]: the control law while painting and the waypoint-chasing baseline.
-//! - [`safety`]: battery and paint projected forward, early warnings.
+//! - [`safety`]: battery and paint projected forward, early warnings; [`timing`]: how long
+//!   fly takes over a pass and between paths (plan-spray's budget uses it too).
 //! - [`mission`]: the executive, a state machine from the first heartbeat to the last disarm,
 //!   with no I/O: it turns messages and vehicle time into [`mission::Effect`]s.
 //! - [`run`]: the loop over a MAVLink link, and a lock-step driver against the simulator library.
@@ -29,5 +30,6 @@ pub mod select;
 pub mod source;
 pub mod state;
 pub mod telemetry;
+pub mod timing;
 
 pub use mission::{Controller, Effect, Executive, Level, Options, Outcome};

@@ -515,6 +515,133 @@ mod tests {
         eprintln!("{}", rep.table());
         assert!(rep.coverage > 0.95);
     }
+    /// Times of a lock-step flight of `doc`: when each path was announced (its route begun,
+    /// the drone off the wall), when fly said every path was painted, and when it was airborne.
+    fn announced(doc: &crate::doc::Document) -> (Vec<f64>, f64, f64) {
+        let mut h = harness(doc.clone(), sim_config(), Options::default());
+        let out = h.run(1500.0, |_| {});
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?}");
+        let marks: Vec<f64> = h
+            .said
+            .iter()
+            .filter(|(_, _, s)| s.starts_with("path ") && s.contains(": painting "))
+            .map(|(t, _, _)| *t)
+            .collect();
+        let end = h
+            .said
+            .iter()
+            .find(|(_, _, s)| s.starts_with("every path painted"))
+            .map(|(t, _, _)| *t)
+            .expect("fly says when it is done");
+        let airborne = h
+            .said
+            .iter()
+            .find(|(_, _, s)| s.starts_with("airborne"))
+            .map(|(t, _, _)| *t)
+            .expect("fly says when it is airborne");
+        assert_eq!(marks.len(), doc.paths.len(), "one pass each, no retry");
+        (marks, end, airborne)
+    }
+
+    /// A plan as infill and plan-spray lay one out: short and long fill lines at 0.4 m/s a fill
+    /// spacing apart, strokes at 0.6 m/s, hops from 5 cm to 3 m.
+    fn timing_plan() -> crate::doc::Document {
+        let mut paths = Vec::new();
+        for k in 0..6 {
+            let y = 1.2 + 0.05 * f64::from(k);
+            let (a, b) = if k % 2 == 0 {
+                (1.0, 1.6 + 0.3 * f64::from(k))
+            } else {
+                (2.9, 1.2)
+            };
+            paths.push(path(&format!("f{k}"), vec![[a, y], [b, y]], 0.4, 0.15));
+        }
+        paths.push(path("s0", vec![[1.0, 2.6], [4.0, 2.6]], 0.6, 0.15));
+        paths.push(path("s1", vec![[4.5, 1.0], [4.5, 3.0]], 0.6, 0.15));
+        paths.push(path("s2", vec![[1.5, 3.2], [1.8, 3.2]], 0.6, 0.15));
+        plan(paths)
+    }
+
+    #[test]
+    fn fly_takes_the_time_its_timing_model_gives() {
+        use crate::fly::timing::{Pass, Profile};
+        let doc = timing_plan();
+        let (marks, end, _) = announced(&doc);
+        let prof = Options::default().profile();
+        let mut model = Vec::new();
+        for (i, p) in doc.paths.iter().enumerate() {
+            let pass = prof.pass(&Pass::of(p)) + prof.off_wall();
+            let hop = if i == 0 {
+                None
+            } else {
+                let (a, b) = (Profile::pass_end(&doc.paths[i - 1]), prof.pass_start(p));
+                Some(prof.onto_wall(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()))
+            };
+            model.push((hop, pass));
+        }
+        // From path i's announcement to path i+1's: the hop to i's run-up, its pass, the way off.
+        let mut measured_total = 0.0;
+        let mut model_total = 0.0;
+        for i in 1..doc.paths.len() {
+            let next = marks.get(i + 1).copied().unwrap_or(end);
+            let measured = next - marks[i];
+            let (hop, pass) = model[i];
+            let m = hop.unwrap_or(0.0) + pass;
+            eprintln!(
+                "{:>3} measured {measured:6.2} s, model {m:6.2} s (hop {:.2}, pass {pass:.2})",
+                doc.paths[i].id,
+                hop.unwrap_or(0.0)
+            );
+            assert!(
+                (m / measured - 1.0).abs() < 0.15,
+                "path {}: model {m:.2} s vs fly {measured:.2} s",
+                doc.paths[i].id
+            );
+            measured_total += measured;
+            model_total += m;
+        }
+        eprintln!("total measured {measured_total:.1} s, model {model_total:.1} s");
+        assert!(
+            (model_total / measured_total - 1.0).abs() < 0.1,
+            "model {model_total:.1} s vs fly {measured_total:.1} s"
+        );
+    }
+
+    #[test]
+    fn plan_spray_budgets_the_time_fly_takes() {
+        use crate::plan::spray;
+        // The same lines with plan-spray's own speeds, valve timing and flight cut.
+        let mut doc = timing_plan();
+        for p in &mut doc.paths {
+            p.speed = None;
+            p.spray = None;
+            if p.id.starts_with('f') {
+                p.cap = crate::doc::Cap::Wide;
+                p.width = 0.1;
+            }
+        }
+        let opts = spray::Options::default();
+        let (planned, _, _) = spray::plan(doc, &opts).expect("plan-spray plans it");
+        // fly paints one colour and one cap a flight: the fills' flight, then the strokes'.
+        assert_eq!(planned.flights.len(), 2, "{:?}", planned.flights);
+        let f = &planned.flights[0];
+        let mut fills = planned.clone();
+        fills.paths.truncate(f.paths[1]);
+        fills.flights.truncate(1);
+        let (_, end, airborne) = announced(&fills);
+        // From the hover after take-off to the last path's way off the wall: the plan's flight
+        // less its take-off, landing and the way home.
+        let last = &fills.paths[fills.paths.len() - 1];
+        let h = spray::home(&fills, &opts);
+        let planned_s = f.time_s - opts.takeoff_s - opts.landing_s - spray::return_time(last, h, &opts)
+            + opts.profile().off_wall();
+        let flown_s = end - airborne;
+        eprintln!("planned {planned_s:.1} s, flown {flown_s:.1} s");
+        assert!(
+            (planned_s / flown_s - 1.0).abs() < 0.15,
+            "plan-spray {planned_s:.1} s vs fly {flown_s:.1} s"
+        );
+    }
 }
 
 #[cfg(test)]

@@ -8,9 +8,11 @@
 //! # The motion model
 //! Every flown line is flown from rest to rest: the drone accelerates at `accel` from the start
 //! of the lead-in up to the painting speed `v`, holds `v` exactly while the valve is open, and
-//! brakes at `accel` on the lead-out ([`Motion`]). Transits between paths, the climb from the
-//! home point to the first path and the descent after the last are rest-to-rest trapezoidal
-//! profiles at `travel_speed` ([`trapezoid_time`]). Takeoff and landing add fixed overheads.
+//! brakes at `accel` on the lead-out ([`Motion`]); that sets the leads and the valve timing.
+//! The flight *time* is fly's own ([`crate::fly::timing`]): every path costs its pass as fly's
+//! tracker flies it, and the way off the wall, along it at the transit distance and back onto
+//! it (back-off, move, approach, settle), with the position controller's measured lags.
+//! Takeoff and landing add fixed overheads.
 //!
 //! # Valve timing
 //! The valve opens `latency` seconds after its command and closes `close_latency` seconds after
@@ -77,6 +79,7 @@
 use crate::args;
 use crate::doc::{Cap, Color, Document, Extra, Flight, Limit, Path, Point, Spray};
 use crate::error::{Error, Result, Warning};
+use crate::fly::timing::{self, Profile};
 use crate::geom::{dist, polyline_length};
 use crate::plan::Stage;
 use crate::plan::extend::DEFAULT_MIN_HEIGHT;
@@ -135,9 +138,16 @@ pub struct Options {
     #[arg(long, default_value_t = DEFAULT_MIN_HEIGHT, value_name = "M", value_parser = args::metres,
           allow_negative_numbers = true)]
     pub min_height: f64,
-    /// Cruise speed between paths, m/s.
-    #[arg(long, default_value = "1.5", value_name = "M/S", value_parser = args::positive)]
+    /// Speed between paths, m/s (fly's --travel-speed: give both the same).
+    #[arg(long, default_value_t = timing::TRAVEL_SPEED, value_name = "M/S", value_parser = args::positive)]
     pub travel_speed: f64,
+    /// Centre-of-mass distance from the wall between paths, metres (fly's --transit-distance:
+    /// every path costs the back-off to it and the approach from it).
+    #[arg(long, default_value_t = timing::TRANSIT_DISTANCE, value_name = "M", value_parser = args::positive_metres)]
+    pub transit_distance: f64,
+    /// Speed of the last approach to the wall before each path, m/s (fly's --approach-speed).
+    #[arg(long, default_value_t = timing::APPROACH_SPEED, value_name = "M/S", value_parser = args::positive)]
+    pub approach_speed: f64,
     /// Fixed time to arm and take off to a hover, seconds.
     #[arg(long = "takeoff-s", default_value = "20", value_name = "S", value_parser = args::seconds)]
     pub takeoff_s: f64,
@@ -222,6 +232,8 @@ impl Options {
             (self.min_speed, "--min-speed"),
             (self.accel, "--accel"),
             (self.travel_speed, "--travel-speed"),
+            (self.transit_distance, "--transit-distance"),
+            (self.approach_speed, "--approach-speed"),
             (self.flight_minutes, "--flight-minutes"),
             (self.can_grams, "--can-grams"),
         ];
@@ -270,6 +282,16 @@ impl Options {
             )));
         }
         Ok(())
+    }
+
+    /// fly's timing with these options ([`crate::fly::timing`]).
+    pub fn profile(&self) -> Profile {
+        Profile {
+            transit_distance: self.transit_distance,
+            travel_speed: self.travel_speed,
+            approach_speed: self.approach_speed,
+            ..Profile::default()
+        }
     }
 
     /// Flight time available per battery, seconds: usable minus reserve.
@@ -408,9 +430,36 @@ pub fn path_motion(path: &Path, p: &Params) -> Motion {
     }
 }
 
-/// Time to fly a planned path from the start of its lead-in to the end of its lead-out, s.
+/// Time fly takes over a planned path's pass, from rest at its run-up to rest at the end of its
+/// lead-out, s ([`crate::fly::timing`]).
 pub fn path_time(path: &Path, p: &Params) -> f64 {
-    path_motion(path, p).duration()
+    p.profile().pass(&timing::Pass::of(path))
+}
+
+/// Time from the take-off hover over the home point `h` onto the wall at `path`'s run-up, s:
+/// the move at the transit distance, the approach, the settle.
+pub fn arrive_time(h: Point, path: &Path, p: &Params) -> f64 {
+    let prof = p.profile();
+    prof.onto_wall(dist(h, prof.pass_start(path)))
+}
+
+/// Time from the end of path `a`'s pass to the start of `b`'s: brake, back off, move along the
+/// wall, approach, settle, s.
+pub fn hop_time(a: &Path, b: &Path, p: &Params) -> f64 {
+    let prof = p.profile();
+    prof.between(dist(Profile::pass_end(a), prof.pass_start(b)))
+}
+
+/// Time from the end of `path`'s pass back over the home point `h`: brake, back off, the move,
+/// s (the landing is `--landing-s`).
+pub fn return_time(path: &Path, h: Point, p: &Params) -> f64 {
+    let prof = p.profile();
+    prof.off_wall()
+        + timing::move_time(
+            dist(Profile::pass_end(path), h),
+            p.travel_speed,
+            timing::TRAVEL_LAG,
+        )
 }
 
 /// Paint a planned path uses, grams: flow times the time the valve is open.
@@ -446,17 +495,17 @@ pub fn transit_time(a: Point, b: Point, p: &Params) -> f64 {
 }
 
 /// Time of a flight over paths `range` (half-open) of a planned document, seconds: take-off,
-/// climb from home, the paths and the transits between them, the way back, landing.
+/// the way from home onto the wall, the paths and the hops between them as fly flies them, the
+/// way back, landing.
 pub fn flight_time(doc: &Document, range: [usize; 2], p: &Params) -> f64 {
     let h = home(doc, p);
     let paths = &doc.paths[range[0]..range[1]];
-    let mut t = p.takeoff_s + p.landing_s;
-    let mut pos = h;
-    for path in paths {
-        t += transit_time(pos, flown_start(path), p) + path_time(path, p);
-        pos = flown_end(path);
-    }
-    t + transit_time(pos, h, p)
+    let (Some(first), Some(last)) = (paths.first(), paths.last()) else {
+        return p.takeoff_s + p.landing_s;
+    };
+    let hops: f64 = paths.windows(2).map(|w| hop_time(&w[0], &w[1], p)).sum();
+    let passes: f64 = paths.iter().map(|x| path_time(x, p)).sum();
+    p.takeoff_s + arrive_time(h, first, p) + passes + hops + return_time(last, h, p) + p.landing_s
 }
 
 /// One flight in the [`Summary`].
@@ -881,11 +930,7 @@ fn split_long(
 ) -> Result<Vec<(String, usize)>> {
     let h = home(doc, p);
     let fits_share = |x: &Path, share: f64| {
-        let alone = p.takeoff_s
-            + transit_time(h, flown_start(x), p)
-            + path_time(x, p)
-            + transit_time(flown_end(x), h, p)
-            + p.landing_s;
+        let alone = p.takeoff_s + arrive_time(h, x, p) + path_time(x, p) + return_time(x, h, p) + p.landing_s;
         alone <= p.budget_s() * share && paint_g(x, p) <= p.can_grams * share
     };
     // Only paths that cannot be flown at all are split; their parts aim at 90% of a battery and
@@ -909,10 +954,7 @@ fn split_long(
             if n > 100_000 || len / n as f64 <= 1e-3 {
                 // Say what the options make of the whole path, so the one at fault shows.
                 use crate::show::{fixed, metres, seconds};
-                let (there, back) = (
-                    transit_time(h, flown_start(&path), p),
-                    transit_time(flown_end(&path), h, p),
-                );
+                let (there, back) = (arrive_time(h, &path, p), return_time(&path, h, p));
                 return Err(Error::invalid(
                     format!("paths[{i}]"),
                     format!(
@@ -920,7 +962,8 @@ fn split_long(
                          (--flight-minutes minus --reserve-minutes) and a can of {} g \
                          (--can-grams): even 1 mm of it does not. Alone, its {} at {} m/s \
                          take {} with its leads and {} g of paint, plus {} to and from home \
-                         (--travel-speed, --accel) and {} for take-off and landing",
+                         (--travel-speed, --transit-distance, --approach-speed) and {} for \
+                         take-off and landing",
                         path.id,
                         seconds(p.budget_s()),
                         fixed(p.can_grams, 0),
@@ -1102,7 +1145,7 @@ fn check_reach(doc: &Document, p: &Params) -> Result<()> {
     if let Some((i, reach)) = doc
         .paths
         .iter()
-        .map(|x| p.takeoff_s + transit_time(h, flown_start(x), p) + transit_time(flown_end(x), h, p) + p.landing_s)
+        .map(|x| p.takeoff_s + arrive_time(h, x, p) + return_time(x, h, p) + p.landing_s)
         .enumerate()
         .min_by(|a, b| a.1.total_cmp(&b.1))
         && reach > budget
@@ -1144,7 +1187,7 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
     let n = doc.paths.len();
     let times: Vec<f64> = doc.paths.iter().map(|x| path_time(x, p)).collect();
     let paints: Vec<f64> = doc.paths.iter().map(|x| paint_g(x, p)).collect();
-    let back = |pos: Point| transit_time(pos, h, p) + p.landing_s;
+    let back = |x: &Path| return_time(x, h, p) + p.landing_s;
     let mut flights = Vec::new();
     let mut info = Vec::new();
     let mut cans: BTreeMap<Color, usize> = BTreeMap::new();
@@ -1154,7 +1197,7 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
     while i < n {
         let first = &doc.paths[i];
         let color = first.color;
-        let alone = p.takeoff_s + transit_time(h, flown_start(first), p) + times[i] + back(flown_end(first));
+        let alone = p.takeoff_s + arrive_time(h, first, p) + times[i] + back(first);
         if alone > budget {
             return Err(Error::invalid(
                 format!("paths[{i}]"),
@@ -1182,9 +1225,9 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             *cans.entry(color).or_default() += 1;
         }
         let mut left = open.get(&color).copied().unwrap_or(p.can_grams) - paints[i];
-        let mut t = p.takeoff_s + transit_time(h, flown_start(first), p) + times[i];
+        let mut t = p.takeoff_s + arrive_time(h, first, p) + times[i];
         let mut paint = paints[i];
-        let mut pos = flown_end(first);
+        let mut prev = first;
         let mut j = i + 1;
         let limit = loop {
             if j == n {
@@ -1197,8 +1240,8 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             if next.cap != first.cap {
                 break Limit::Cap;
             }
-            let t_next = t + transit_time(pos, flown_start(next), p) + times[j];
-            if t_next + back(flown_end(next)) > budget {
+            let t_next = t + hop_time(prev, next, p) + times[j];
+            if t_next + back(next) > budget {
                 break Limit::Battery;
             }
             if paints[j] > left {
@@ -1207,11 +1250,11 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             t = t_next;
             paint += paints[j];
             left -= paints[j];
-            pos = flown_end(next);
+            prev = next;
             j += 1;
         };
         open.insert(color, left);
-        flights.push(Flight::new([i, j], color, paint, t + back(pos)));
+        flights.push(Flight::new([i, j], color, paint, t + back(prev)));
         info.push(FlightInfo {
             can: cans[&color],
             fresh,

@@ -18,7 +18,8 @@ fn a_far_home_is_named_as_the_take_off_point_not_as_a_path_to_split() {
         err.contains("from the nearest path (p)") && !err.contains("split it"),
         "{err}"
     );
-    assert!(err.contains("18 h 32 min"), "hours and minutes: {err}");
+    // There and back, 2 x 49,999.3 m at the default --travel-speed of 1 m/s: 27.8 h.
+    assert!(err.contains("27 h 48 min"), "hours and minutes: {err}");
     let out = run(env!("CARGO_BIN_EXE_plan-spray"), &["--home", "1e9"], ONE);
     assert!(
         stderr(&out).contains("1e9 is more than 100 km: check the unit"),
@@ -38,7 +39,12 @@ fn a_path_no_flight_can_hold_names_the_speed_and_times_that_make_it_so() {
         "{err}"
     );
     assert!(err.contains("battery flight of 8.5 min"), "{err}");
-    assert!(err.contains("its 1.000 m at 0.000000001 m/s take 2778"), "{err}");
+    // fly's pass: the 1 m, its 5 cm run-up margin, 2 cm to the brake point and the 8 cm left of
+    // the shortest lead-out, all at 1e-9 m/s: 1.15e9 s.
+    assert!(
+        err.contains("its 1.000 m at 0.000000001 m/s take 319444 h"),
+        "{err}"
+    );
     assert_eq!(err.lines().count(), 1, "{err}");
 }
 
