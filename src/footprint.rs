@@ -235,8 +235,9 @@ pub fn sweep_between(a: Point, fa: &Footprint, b: Point, fb: &Footprint) -> Opti
     Some(convex_hull(&mut pts))
 }
 
-/// The convex hull of `pts`, counter-clockwise (Andrew's monotone chain).
-fn convex_hull(pts: &mut [Point]) -> Vec<Point> {
+/// The convex hull of `pts`, counter-clockwise (Andrew's monotone chain); collinear points are
+/// left out, so a segment's hull is its two ends.
+pub(crate) fn convex_hull(pts: &mut [Point]) -> Vec<Point> {
     pts.sort_by(|a, b| a[0].total_cmp(&b[0]).then(a[1].total_cmp(&b[1])));
     let cross = |o: Point, a: Point, b: Point| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
     let mut hull: Vec<Point> = Vec::with_capacity(pts.len() + 1);

@@ -2,13 +2,16 @@
 //!
 //! Two objectives:
 //!
-//! - [`Objective::Height`] (the default, the seed system's order): start at the endpoint nearest the
-//!   anchor (the centre of the drawing's bottom edge, or `--start`), then repeatedly take the
-//!   candidate endpoint of least
+//! - [`Objective::Height`] (the default, the seed system's order): from the anchor (the centre of
+//!   the drawing's bottom edge, or `--start`) as the previous point, repeatedly take the candidate
+//!   endpoint of least
 //!
 //!   ```text
 //!   rank = distance(previous point, endpoint) + W * (h(start) + h(end))
 //!   ```
+//!
+//!   The first pick too is the least rank, height terms included: painting starts low near the
+//!   anchor, not at whatever endpoint lies nearest to it.
 //!
 //!   where `h` is a point's height above the drawing's bottom (more generally: its distance from
 //!   the side or corner named by [`Side`], measured towards the opposite one) and `W` the height
@@ -44,7 +47,10 @@
 //!
 //! Paths of one colour stay together (one can holds one colour): the colour groups are painted in
 //! the order of [`Options::color_order`], then in order of first appearance; each group is sorted
-//! starting from where the previous one ended. Regions must have been infilled first (an error
+//! starting from where the previous one ended. Where paths of different colours and layers
+//! overlap (what their caps paint, deeper than [`TOUCH`]), the lower layer is painted first: the
+//! groups are cut into runs that keep that order (`layer_constraints`, `layered_runs`), and a
+//! colour may come back. Regions must have been infilled first (an error
 //! otherwise, unless [`Options::allow_regions`]); flights are dropped with a warning, because they
 //! name path indices that sorting changes. Reversing a path swaps its lead-in and lead-out and
 //! drops its `spray` (which depends on the direction); rotating a loop drops its leads and spray.
@@ -52,6 +58,7 @@
 use crate::args;
 use crate::doc::{Color, Document, Path, Point, bounds_of};
 use crate::error::{Error, Result, Warning};
+use crate::footprint::Footprint;
 use crate::geom::dist;
 use crate::plan::Stage;
 use crate::report::Report;
@@ -451,36 +458,86 @@ fn colour_groups(paths: &[Path], order: &[Color], warnings: &mut Vec<Warning>) -
     out
 }
 
-/// Overlap closer than this (metres) does not count: bands that merely touch need no order.
+/// Overlap of at most this depth (metres) does not count: bands that merely touch need no order.
+/// The depth is the least distance one band must move to stop overlapping, so two bands whose
+/// edges meet (neighbouring pieces' fill lines ending on their shared edge, coordinates rounded to
+/// 0.1 mm) stay well under it.
 const TOUCH: f64 = 1e-3;
 
-/// Distance between segments `a-b` and `c-d`.
-fn segment_distance(a: Point, b: Point, c: Point, d: Point) -> f64 {
-    let cross = |o: Point, p: Point, q: Point| (p[0] - o[0]) * (q[1] - o[1]) - (p[1] - o[1]) * (q[0] - o[0]);
-    let (d1, d2, d3, d4) = (cross(a, b, c), cross(a, b, d), cross(c, d, a), cross(c, d, b));
-    if ((d1 > 0.0) != (d2 > 0.0)) && ((d3 > 0.0) != (d4 > 0.0)) && d1 != 0.0 && d2 != 0.0 {
-        return 0.0;
+/// What one segment of a path paints, as the cap paints it ([`Footprint::of_path`]): a convex
+/// `core` grown by `radius`. The thin cap's disc makes the segment grown by half its width (a
+/// band with round ends); the wide cap's vertical fan makes the hull of its bar at the two ends
+/// (straight ends, half the fan's thickness past the end points), radius 0.
+struct Painted {
+    core: Vec<Point>,
+    radius: f64,
+}
+
+impl Painted {
+    fn of(fp: &Footprint, a: Point, b: Point) -> Painted {
+        match crate::footprint::sweep_between(a, fp, b, fp) {
+            Some(core) => Painted { core, radius: 0.0 },
+            None => Painted {
+                core: vec![a, b],
+                radius: fp.reach(),
+            },
+        }
     }
-    let to_seg = |p: Point, s: Point, e: Point| {
-        let v = [e[0] - s[0], e[1] - s[1]];
-        let l2 = v[0] * v[0] + v[1] * v[1];
-        let t = if l2 > 0.0 {
-            (((p[0] - s[0]) * v[0] + (p[1] - s[1]) * v[1]) / l2).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        dist(p, [s[0] + v[0] * t, s[1] + v[1] * t])
+
+    /// How deep the two painted areas overlap: the least distance one must move for them to
+    /// stop overlapping (the penetration depth), 0 or less when they are apart. Exact for these
+    /// shapes: it is the sum of the radii less the signed distance from the origin to the
+    /// difference of the two cores (a convex polygon, negative inside).
+    fn depth(&self, other: &Painted) -> f64 {
+        let mut diff: Vec<Point> = self
+            .core
+            .iter()
+            .flat_map(|p| other.core.iter().map(move |q| [p[0] - q[0], p[1] - q[1]]))
+            .collect();
+        let hull = crate::footprint::convex_hull(&mut diff);
+        self.radius + other.radius - signed_distance(&hull, [0.0, 0.0])
+    }
+}
+
+/// Distance from `p` to segment `s-e`.
+fn point_segment_distance(p: Point, s: Point, e: Point) -> f64 {
+    let v = [e[0] - s[0], e[1] - s[1]];
+    let l2 = v[0] * v[0] + v[1] * v[1];
+    let t = if l2 > 0.0 {
+        (((p[0] - s[0]) * v[0] + (p[1] - s[1]) * v[1]) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
     };
-    to_seg(a, c, d)
-        .min(to_seg(b, c, d))
-        .min(to_seg(c, a, b))
-        .min(to_seg(d, a, b))
+    dist(p, [s[0] + v[0] * t, s[1] + v[1] * t])
+}
+
+/// Signed distance from `p` to the boundary of the convex polygon `hull` (counter-clockwise; one
+/// or two points are a point or a segment): negative inside.
+fn signed_distance(hull: &[Point], p: Point) -> f64 {
+    let n = hull.len();
+    match n {
+        0 => f64::INFINITY,
+        1 => dist(hull[0], p),
+        _ => {
+            let mut d = f64::INFINITY;
+            let mut inside = n >= 3;
+            for k in 0..n {
+                let (s, e) = (hull[k], hull[(k + 1) % n]);
+                d = d.min(point_segment_distance(p, s, e));
+                if (e[0] - s[0]) * (p[1] - s[1]) - (e[1] - s[1]) * (p[0] - s[0]) < 0.0 {
+                    inside = false;
+                }
+            }
+            if inside { -d } else { d }
+        }
+    }
 }
 
 /// The layer order between paths: for each path, the paths that must come after it. Two paths
-/// are ordered when both have a `layer`, their colours and layers differ, and their painted bands
-/// (each `width / 2` around its points) overlap by more than [`TOUCH`]: the lower layer first.
-/// An R-tree of the segments keeps this near-linear.
+/// are ordered when both have a `layer`, their colours and layers differ, and what their caps
+/// paint overlaps deeper than [`TOUCH`] (see [`Painted`]: the thin cap's round-ended band, the
+/// wide cap's straight-ended one): the lower layer first. An R-tree of the segments keeps this
+/// near-linear.
 fn layer_constraints(paths: &[Path]) -> Vec<Vec<u32>> {
     use rstar::primitives::Rectangle;
     let layers: Vec<Option<u32>> = paths.iter().map(|p| p.layer).collect();
@@ -498,12 +555,13 @@ fn layer_constraints(paths: &[Path]) -> Vec<Vec<u32>> {
     if distinct < 2 {
         return succ;
     }
+    let footprints: Vec<Footprint> = paths.iter().map(Footprint::of_path).collect();
     let mut items = Vec::new();
     for (i, p) in paths.iter().enumerate() {
         if layers[i].is_none() {
             continue;
         }
-        let r = p.width / 2.0;
+        let r = footprints[i].reach();
         for (k, w) in p.points.windows(2).enumerate() {
             let lo = [w[0][0].min(w[1][0]) - r, w[0][1].min(w[1][1]) - r];
             let hi = [w[0][0].max(w[1][0]) + r, w[0][1].max(w[1][1]) + r];
@@ -515,6 +573,10 @@ fn layer_constraints(paths: &[Path]) -> Vec<Vec<u32>> {
     }
     let tree = RTree::bulk_load(items);
     let mut seen = std::collections::HashSet::new();
+    let painted = |i: u32, k: u32| {
+        let p = &paths[i as usize].points;
+        Painted::of(&footprints[i as usize], p[k as usize], p[k as usize + 1])
+    };
     for item in tree.iter() {
         let (i, k) = item.data;
         let (pi, li) = (
@@ -522,6 +584,7 @@ fn layer_constraints(paths: &[Path]) -> Vec<Vec<u32>> {
             layers[i as usize].expect("indexed paths have a layer"),
         );
         let env = rstar::RTreeObject::envelope(item.geom());
+        let mut mine = None;
         for other in tree.locate_in_envelope_intersecting(&env) {
             let (j, m) = other.data;
             if j <= i || seen.contains(&(i, j)) {
@@ -534,9 +597,8 @@ fn layer_constraints(paths: &[Path]) -> Vec<Vec<u32>> {
             if pi.color == pj.color || li == lj {
                 continue;
             }
-            let (a, b) = (pi.points[k as usize], pi.points[k as usize + 1]);
-            let (c, d) = (pj.points[m as usize], pj.points[m as usize + 1]);
-            if segment_distance(a, b, c, d) < (pi.width + pj.width) / 2.0 - TOUCH {
+            let a = mine.get_or_insert_with(|| painted(i, k));
+            if a.depth(&painted(j, m)) > TOUCH {
                 seen.insert((i, j));
                 if li < lj {
                     succ[i as usize].push(j);
@@ -1688,5 +1750,179 @@ mod tests {
             "{} vs {greedy_cost}",
             cost(&chosen)
         );
+    }
+
+    /// A path of `colour` at paint-order `layer`.
+    fn layered(id: &str, colour: Color, layer: u32, cap: Cap, width: f64, pts: &[Point]) -> Path {
+        let mut p = Path::new(id, Role::Fill, colour, cap, width, pts.to_vec());
+        p.layer = Some(layer);
+        p
+    }
+
+    fn position(d: &Document, id: &str) -> usize {
+        d.paths.iter().position(|p| p.id == id).expect("path kept")
+    }
+
+    const BLUE: Color = Color([0, 0, 200]);
+    const RED: Color = Color([200, 0, 0]);
+
+    #[test]
+    fn overlapping_colours_keep_their_paint_order_whatever_the_travel_says() {
+        // A red stroke (layer 1) across a blue band (layer 0). Everything else prefers red first:
+        // it is listed first, it is nearest the anchor and lowest, and --color-order puts red
+        // first. The blue band is under it in the SVG, so it is painted first.
+        let paths = || {
+            vec![
+                layered("red", RED, 1, Cap::Thin, 0.04, &[[0.5, 0.0], [0.5, 1.0]]),
+                layered("blue", BLUE, 0, Cap::Wide, 0.1, &[[0.0, 0.5], [1.0, 0.5]]),
+            ]
+        };
+        for objective in [Objective::Height, Objective::Travel] {
+            let opts = Options {
+                objective,
+                color_order: vec![RED, BLUE],
+                ..Options::default()
+            };
+            let (d, w, s) = run(paths(), &opts);
+            assert_eq!(ids(&d), ["blue", "red"], "{objective:?}");
+            assert_eq!(s.constraints, 1);
+            assert_eq!(s.colour_runs, 2);
+            assert!(!w.iter().any(|w| w.at == "layers"), "{w:?}");
+        }
+        // The same paths without layers (not from svg2paths) follow the colour order.
+        let free: Vec<Path> = paths()
+            .into_iter()
+            .map(|mut p| {
+                p.layer = None;
+                p
+            })
+            .collect();
+        let opts = Options {
+            color_order: vec![RED, BLUE],
+            ..Options::default()
+        };
+        let (d, _, s) = run(free, &opts);
+        assert_eq!(ids(&d), ["red", "blue"]);
+        assert_eq!(s.constraints, 0);
+    }
+
+    #[test]
+    fn a_colour_comes_back_when_the_layers_interleave() {
+        // A blue field, a red disc on it and a small blue square on the red: blue, red, blue.
+        let paths = vec![
+            layered("field", BLUE, 0, Cap::Wide, 0.1, &[[0.0, 0.5], [2.0, 0.5]]),
+            layered("disc", RED, 1, Cap::Wide, 0.1, &[[0.5, 0.5], [1.5, 0.5]]),
+            layered("square", BLUE, 2, Cap::Thin, 0.04, &[[0.9, 0.5], [1.1, 0.5]]),
+        ];
+        let (d, w, s) = run(paths, &Options::default());
+        assert_eq!(ids(&d), ["field", "disc", "square"]);
+        assert_eq!(s.colour_runs, 3);
+        // field-disc and disc-square; field and square are one colour.
+        assert_eq!(s.constraints, 2);
+        let layers: Vec<&Warning> = w.iter().filter(|w| w.at == "layers").collect();
+        assert_eq!(layers.len(), 1, "{w:?}");
+        assert!(
+            layers[0].what.starts_with("2 colour(s) are painted in 3 runs"),
+            "{}",
+            layers[0].what
+        );
+        assert!(
+            layers[0].what.contains("(2 overlapping pair(s))"),
+            "{}",
+            layers[0].what
+        );
+    }
+
+    #[test]
+    fn a_colour_that_can_be_finished_in_one_run_goes_first() {
+        // Red is preferred, but one red path lies over a blue one: red cannot be finished in one
+        // run before blue, blue can, so blue goes first and red follows whole (2 runs, not 3).
+        let paths = vec![
+            layered("r-free", RED, 2, Cap::Thin, 0.04, &[[3.0, 0.0], [4.0, 0.0]]),
+            layered("r-over", RED, 1, Cap::Thin, 0.04, &[[0.5, 0.0], [0.5, 1.0]]),
+            layered("b-under", BLUE, 0, Cap::Thin, 0.04, &[[0.0, 0.5], [1.0, 0.5]]),
+        ];
+        let opts = Options {
+            color_order: vec![RED, BLUE],
+            ..Options::default()
+        };
+        let (d, w, s) = run(paths, &opts);
+        assert_eq!(d.paths[0].id, "b-under");
+        assert_eq!(s.colour_runs, 2);
+        assert!(position(&d, "b-under") < position(&d, "r-over"));
+        assert!(!w.iter().any(|w| w.at == "layers"), "{w:?}");
+    }
+
+    #[test]
+    fn colours_that_do_not_overlap_are_grouped_in_any_layer_order() {
+        // Alternating layers of two colours, side by side with gaps: no order is needed, so the
+        // colours are grouped (red first, as asked, although its layers are the higher ones).
+        let paths: Vec<Path> = (0..4)
+            .map(|k| {
+                let x = k as f64 * 0.5;
+                let c = if k % 2 == 0 { BLUE } else { RED };
+                layered(
+                    &format!("p{k}"),
+                    c,
+                    k,
+                    Cap::Wide,
+                    0.1,
+                    &[[x, 0.0], [x + 0.3, 0.0]],
+                )
+            })
+            .collect();
+        let opts = Options {
+            color_order: vec![RED, BLUE],
+            ..Options::default()
+        };
+        let (d, w, s) = run(paths, &opts);
+        let colours: Vec<Color> = d.paths.iter().map(|p| p.color).collect();
+        assert_eq!(colours, [RED, RED, BLUE, BLUE]);
+        assert_eq!(s.constraints, 0);
+        assert_eq!(s.colour_runs, 2);
+        assert!(!w.iter().any(|w| w.at == "layers"), "{w:?}");
+    }
+
+    #[test]
+    fn fill_lines_that_only_meet_at_a_shared_edge_need_no_order() {
+        // Two neighbouring pieces sharing the vertical edge x = 1, infilled with wide (0.10 m)
+        // lines inset by half the fan's thickness (3 mm): the bands' straight ends meet on the
+        // edge, 6 mm between the line ends. They touch, so red (the upper layer, preferred) may
+        // go first.
+        let pieces = |b_start: f64| {
+            let mut v = Vec::new();
+            for (k, y) in [0.05, 0.10, 0.15].into_iter().enumerate() {
+                v.push(layered(
+                    &format!("a{k}"),
+                    BLUE,
+                    0,
+                    Cap::Wide,
+                    0.1,
+                    &[[0.003, y], [0.997, y]],
+                ));
+                v.push(layered(
+                    &format!("b{k}"),
+                    RED,
+                    1,
+                    Cap::Wide,
+                    0.1,
+                    &[[b_start, y], [1.997, y]],
+                ));
+            }
+            v
+        };
+        let opts = Options {
+            color_order: vec![RED, BLUE],
+            ..Options::default()
+        };
+        let (d, _, s) = run(pieces(1.003), &opts);
+        assert_eq!(s.constraints, 0);
+        assert_eq!(d.paths[0].color, RED);
+        // Reaching 5 mm into the blue piece's band, the red lines overlap it: blue first. Each
+        // red line overlaps the blue one at its height and those 5 cm above and below it.
+        let (d, _, s) = run(pieces(0.998), &opts);
+        assert_eq!(s.constraints, 3 + 4);
+        assert_eq!(d.paths[0].color, BLUE);
+        assert!(d.paths[..3].iter().all(|p| p.color == BLUE));
     }
 }
