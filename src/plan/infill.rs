@@ -363,6 +363,15 @@ impl Options {
     }
 }
 
+/// A region as warnings name it: its id and, when it has one, the SVG element it came from
+/// (`r12 (element 'sky')`).
+fn named(region: &Region) -> String {
+    match region.source.as_deref() {
+        Some(src) if !src.is_empty() => format!("{} (element '{src}')", region.id),
+        _ => region.id.clone(),
+    }
+}
+
 /// Fills every region of `doc`, removing them; warnings go to `report`, whose progress advances
 /// by one per region.
 pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result<(Document, Stats)> {
@@ -430,7 +439,7 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
         let (detail, coverage) = detail_lines(region, &paths, opts);
         paths.extend(detail);
         if coverage < opts.min_coverage {
-            low.push((region.id.clone(), coverage));
+            low.push((named(region), coverage));
         }
         for p in &paths {
             if !ids.insert(p.id.clone()) {
@@ -445,7 +454,7 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
         }
         if paths.is_empty() {
             report.warn(Warning::new(
-                &region.id,
+                named(region),
                 "region is too small or thin for the cap: no fill lines",
             ));
         }
@@ -461,7 +470,7 @@ pub fn run(mut doc: Document, opts: &Options, report: &mut dyn Report) -> Result
         let first: Vec<String> = low
             .iter()
             .take(5)
-            .map(|(id, c)| format!("{id} {:.1}%", c * 100.0))
+            .map(|(name, c)| format!("{name} {:.1}%", c * 100.0))
             .collect();
         report.warn(Warning::new(
             "",
@@ -1864,6 +1873,90 @@ mod tests {
             "{}",
             low[0].what
         );
+    }
+
+    #[test]
+    fn the_coverage_warning_names_the_svg_elements_grouped_worst_first() {
+        // Seven regions, each a 20 cm square and a hairline strip (narrower than the thin
+        // cap, left unpainted) that grows from region to region, so the coverage falls; all from
+        // SVG elements but the last. A 1 m square is painted whole. One warning line: the count,
+        // the five worst first with their elements, then "...".
+        let mut regions: Vec<Region> = (0..7)
+            .map(|k| {
+                let x = k as f64 * 0.5;
+                let strip = 0.1 * (k + 2) as f64;
+                let mut r = Region::new(
+                    format!("r{k}"),
+                    Color::BLACK,
+                    FillRule::Nonzero,
+                    vec![
+                        square(x, 0.0, x + 0.2, 0.2),
+                        square(x + 0.3, 0.0, x + 0.312, strip),
+                    ],
+                );
+                if k != 6 {
+                    r.source = Some(format!("hair{k}"));
+                }
+                r
+            })
+            .collect();
+        let mut ok = Region::new(
+            "big",
+            Color::BLACK,
+            FillRule::Nonzero,
+            vec![square(1.0, 0.0, 2.0, 1.0)],
+        );
+        ok.source = Some("field".into());
+        regions.push(ok);
+        let doc = Document {
+            regions,
+            ..Document::default()
+        };
+        let mut c = Collect::new();
+        run(doc, &Options::default(), &mut c).unwrap();
+        let low: Vec<&Warning> = c
+            .warnings
+            .iter()
+            .filter(|w| w.what.contains("painted under 95%"))
+            .collect();
+        assert_eq!(low.len(), 1, "{:?}", c.warnings);
+        let what = &low[0].what;
+        assert!(what.starts_with("7 region(s) painted under 95%"), "{what}");
+        let listed: Vec<&str> = what
+            .split(": ")
+            .nth(1)
+            .expect("a list after the colon")
+            .split(", ")
+            .collect();
+        assert_eq!(listed.len(), 6, "five regions and ...: {what}");
+        assert_eq!(listed[5], "...");
+        let names: Vec<&str> = listed[..5]
+            .iter()
+            .map(|e| e.rsplit_once(' ').expect("name then coverage").0)
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "r6",
+                "r5 (element 'hair5')",
+                "r4 (element 'hair4')",
+                "r3 (element 'hair3')",
+                "r2 (element 'hair2')"
+            ]
+        );
+        let coverages: Vec<f64> = listed[..5]
+            .iter()
+            .map(|e| {
+                e.rsplit_once(' ')
+                    .unwrap()
+                    .1
+                    .trim_end_matches('%')
+                    .parse()
+                    .unwrap()
+            })
+            .collect();
+        assert!(coverages.windows(2).all(|w| w[0] <= w[1]), "worst first: {what}");
+        assert!(!what.contains("field") && !what.contains("big"), "{what}");
     }
 
     #[test]
