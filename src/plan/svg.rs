@@ -2,17 +2,29 @@
 //!
 //! The SVG is parsed and simplified by usvg, which resolves transforms, groups, `use`/`symbol`,
 //! nested `svg`, CSS, `display`, markers and text (converted to glyph outlines with the fonts in
-//! the font database). What is left is a tree of paths with a fill and/or a stroke:
+//! the font database). What is left is a tree of paths with a fill and/or a stroke, painted in
+//! paint order onto a [`Scene`] of the wall, which keeps only what stays visible:
 //!
-//! - a stroke becomes one `stroke` path per subpath, along the centreline, with `width` = the
-//!   stroke width on the wall and `cap: thin`; a closed subpath is a `closed` path whose last
-//!   point repeats its first; dashes (`stroke-dasharray`) become one path per dash;
-//! - a fill becomes one region, its subpaths the rings, with the SVG's fill rule;
-//! - a gradient or pattern paint becomes its average colour, with a warning;
+//! - a fill becomes regions: the visible parts of the shape (what later shapes cover is cut away
+//!   by exact polygon booleans), `fill_rule: evenodd`;
+//! - a stroke more than 25% wider than the thin cap becomes its outline (the SVG's caps, joins and
+//!   dashes), filled like a fill; a narrower one a `stroke` path per subpath (or dash) along its
+//!   centreline, `cap: thin`, painted at the thin cap's width (with a warning when more than 25%
+//!   narrower); it loses what later fills cover;
+//! - translucent paint is the colour it makes over what lies beneath (over bare wall: over the
+//!   wall's colour); visible parts in the wall's colour are left unpainted (with a warning) unless
+//!   [`Options::paint_background`];
+//! - a gradient fill is painted in bands of the palette's cans with [`Options::palette`], else as
+//!   its average colour with a warning; a gradient stroke always as its average colour, and a
+//!   pattern as the average of its solid colours, each with a warning;
+//! - clip paths are applied by polygon intersection (the union of their shapes, within their own
+//!   clip paths); masks by their luminance (`mask-type: alpha`: opacity) threshold of one half,
+//!   within the mask's rectangle and its own mask. The rectangular clips usvg makes for nested
+//!   `svg`, `symbol` and marker viewports around content they do not cut are skipped;
 //! - hidden content (`visibility`, zero opacity anywhere up the tree) is skipped; raster images
-//!   are skipped with a warning; masks, and clip paths that would hide part of their content, are
-//!   ignored with a warning (the content is painted unclipped); the rectangular clips usvg makes
-//!   for nested `svg`, `symbol` and marker viewports around content they do not cut pass silently;
+//!   are skipped with a warning;
+//! - colours are mapped to the palette's nearest cans (CIEDE2000), or merged below
+//!   [`Options::merge_delta_e`] without a palette;
 //! - `--id`/`--layer` selections are drawn in paint order, each element once;
 //! - a geometry attribute holding a non-finite number (`NaN`, `Infinity`, `1e400`) is an error
 //!   naming its line, where usvg alone would silently drop the shape.
@@ -795,6 +807,17 @@ struct MaskSpec {
     inner: Option<Box<MaskSpec>>,
 }
 
+/// How a gradient paint is painted.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Gradient {
+    /// In bands of the palette's cans (a fill with `--palette`).
+    Bands,
+    /// As its average colour, with a warning: a fill without a palette.
+    FillAverage,
+    /// As its average colour, with a warning: a stroke, with or without a palette.
+    StrokeAverage,
+}
+
 /// What the SVG paints, in paint order.
 enum Op {
     Shape(Item),
@@ -1003,7 +1026,12 @@ impl Collector<'_> {
         let user = to_bez(p.data());
         let fill = p.fill().and_then(|f| {
             let o = f64::from(f.opacity().get());
-            let (c, a) = self.colour(f.paint(), source, self.banded);
+            let how = if self.banded {
+                Gradient::Bands
+            } else {
+                Gradient::FillAverage
+            };
+            let (c, a) = self.colour(f.paint(), source, how);
             (o * a > 1e-3).then(|| (c, fill_rule(f.rule()), o * a))
         });
         let gradient = p
@@ -1013,7 +1041,7 @@ impl Collector<'_> {
         let mut stroke = None;
         if let Some(s) = p.stroke() {
             let o = f64::from(s.opacity().get());
-            let (color, a) = self.colour(s.paint(), source, false);
+            let (color, a) = self.colour(s.paint(), source, Gradient::StrokeAverage);
             if o * a > 1e-3 {
                 let width = f64::from(s.width().get()) * t.determinant().abs().sqrt();
                 let mut centreline = user.clone();
@@ -1069,13 +1097,13 @@ impl Collector<'_> {
         }));
     }
 
-    /// A paint's colour and its own opacity (a gradient's stops may be translucent).
-    /// `banded`: a gradient is painted in bands of the palette (no average warning).
-    fn colour(&mut self, paint: &usvg::Paint, source: &str, banded: bool) -> (Color, f64) {
+    /// A paint's colour and its own opacity (a gradient's stops may be translucent); `how` a
+    /// gradient is painted (in bands: no average warning).
+    fn colour(&mut self, paint: &usvg::Paint, source: &str, how: Gradient) -> (Color, f64) {
         match paint {
             usvg::Paint::Color(c) => (Color([c.red, c.green, c.blue]), 1.0),
-            usvg::Paint::LinearGradient(g) => self.average(g.stops(), source, "linear gradient", banded),
-            usvg::Paint::RadialGradient(g) => self.average(g.stops(), source, "radial gradient", banded),
+            usvg::Paint::LinearGradient(g) => self.average(g.stops(), source, "linear gradient", how),
+            usvg::Paint::RadialGradient(g) => self.average(g.stops(), source, "radial gradient", how),
             usvg::Paint::Pattern(p) => {
                 let mut sum = [0.0; 3];
                 let mut n = 0.0;
@@ -1099,18 +1127,25 @@ impl Collector<'_> {
         }
     }
 
-    fn average(&mut self, stops: &[usvg::Stop], source: &str, what: &str, banded: bool) -> (Color, f64) {
+    fn average(&mut self, stops: &[usvg::Stop], source: &str, what: &str, how: Gradient) -> (Color, f64) {
         let c = average_stops(stops);
         let alpha = if stops.is_empty() {
             1.0
         } else {
             stops.iter().map(|s| f64::from(s.opacity().get())).sum::<f64>() / stops.len() as f64
         };
-        if !banded {
-            self.warnings.push(Warning::new(
-                element(source),
-                format!("{what} painted as its average colour {c} (with --palette: in bands of its cans)"),
-            ));
+        let note = match how {
+            Gradient::Bands => None,
+            Gradient::FillAverage => Some(format!(
+                "{what} painted as its average colour {c} (with --palette: in bands of its cans)"
+            )),
+            Gradient::StrokeAverage => Some(format!(
+                "{what} stroke painted as its average colour {c} (gradient strokes are always averaged, with \
+                 or without --palette)"
+            )),
+        };
+        if let Some(note) = note {
+            self.warnings.push(Warning::new(element(source), note));
         }
         (c, alpha)
     }
@@ -1573,6 +1608,40 @@ pub fn group_warnings(ws: Vec<Warning>) -> Vec<Warning> {
         .collect()
 }
 
+/// Colours the palette warning names, the farthest from their cans first.
+const FAR_COLOURS_NAMED: usize = 3;
+/// Elements it names per colour.
+const ELEMENTS_NAMED: usize = 3;
+
+/// The SVG elements (ids, "" for one without) whose visible pieces or lines have colour `c`, each
+/// once, in paint order.
+fn colour_sources(
+    pieces: &[(&scene::Piece, Color, f64)],
+    lines: &[(&scene::Line, Color, f64)],
+    c: Color,
+) -> Vec<String> {
+    let mut seen = std::collections::HashSet::new();
+    let mut out = Vec::new();
+    let all = pieces
+        .iter()
+        .filter(|(_, x, _)| *x == c)
+        .map(|(p, _, _)| (p.layer, &p.source))
+        .chain(
+            lines
+                .iter()
+                .filter(|(_, x, _)| *x == c)
+                .map(|(l, _, _)| (l.layer, &l.source)),
+        );
+    let mut all: Vec<(u32, &String)> = all.collect();
+    all.sort_by_key(|(layer, _)| *layer);
+    for (_, s) in all {
+        if seen.insert(s.as_str()) {
+            out.push(s.clone());
+        }
+    }
+    out
+}
+
 /// Distance from a box to the inside of the wall `[0, w] x [0, h]`, metres (0 when inside).
 fn outside(b: [f64; 4], w: f64, h: f64) -> f64 {
     [-b[0], b[2] - w, -b[1], b[3] - h].into_iter().fold(0.0, f64::max)
@@ -1648,12 +1717,43 @@ fn emit(scene: &Scene, opts: &Options, warnings: &mut Vec<Warning>) -> Result<(D
         None => colour::merge(&weights, opts.merge_delta_e),
     };
     if opts.palette.is_some() {
-        for m in mappings.iter().filter(|m| m.delta_e > opts.max_delta_e) {
+        let mut far: Vec<&Mapping> = mappings.iter().filter(|m| m.delta_e > opts.max_delta_e).collect();
+        if !far.is_empty() {
+            far.sort_by(|a, b| b.delta_e.total_cmp(&a.delta_e));
+            let listed: Vec<String> = far
+                .iter()
+                .take(FAR_COLOURS_NAMED)
+                .map(|m| {
+                    let sources = colour_sources(&pieces, &lines, m.from);
+                    let mut named = sources
+                        .iter()
+                        .take(ELEMENTS_NAMED)
+                        .map(|s| element(s))
+                        .collect::<Vec<String>>()
+                        .join(", ");
+                    if sources.len() > ELEMENTS_NAMED {
+                        named.push_str(&format!(
+                            " and {} more ({} elements)",
+                            sources.len() - ELEMENTS_NAMED,
+                            sources.len()
+                        ));
+                    }
+                    format!("{} -> '{}' (ΔE {:.1}) in {named}", m.from, m.can, m.delta_e)
+                })
+                .collect();
+            let rest = far.len().saturating_sub(FAR_COLOURS_NAMED);
             warnings.push(Warning::new(
-                format!("colour {} -> '{}' (ΔE {:.1})", m.from, m.can, m.delta_e),
+                "",
                 format!(
-                    "no can of the palette within ΔE {:.1} (--max-delta-e): painted with the nearest",
-                    opts.max_delta_e
+                    "{} colour(s) with no can of the palette within ΔE {:.1} (--max-delta-e), painted with the nearest: {}{}",
+                    far.len(),
+                    opts.max_delta_e,
+                    listed.join("; "),
+                    if rest > 0 {
+                        format!("; and {rest} more colour(s)")
+                    } else {
+                        String::new()
+                    }
                 ),
             ));
         }
@@ -2226,12 +2326,79 @@ mod tests {
         let colours: Vec<String> = c.doc.regions.iter().map(|r| r.color.to_string()).collect();
         assert_eq!(colours, ["#101010", "#101010", "#c8281e"]);
         assert!(c.colours.iter().all(|m| !m.can.is_empty()));
+        // One grouped line names each far colour's can, ΔE and elements, the farthest first.
+        assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
+        assert_eq!(
+            c.warnings[0].what,
+            "2 colour(s) with no can of the palette within ΔE 2.0 (--max-delta-e), painted with the \
+             nearest: #000000 -> 'Shock Black' (ΔE 2.7) in element 'a'; #d03020 -> 'Shock Red' \
+             (ΔE 2.4) in element 'c'"
+        );
+    }
+
+    #[test]
+    fn the_palette_warning_names_the_elements_of_each_far_colour_grouped() {
+        // Green in five elements (one without an id), four more colours far from every can, and
+        // a near-black that has one: one line, the count, the three farthest colours with their
+        // first three elements and how many there are, then how many colours are left.
+        let mut svg = String::from(r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">"##);
+        for k in 0..5 {
+            let id = if k == 3 {
+                String::new()
+            } else {
+                format!(" id=\"g{k}\"")
+            };
+            svg.push_str(&format!(
+                r##"<rect{id} x="{}" width="5" height="5" fill="#00ff00"/>"##,
+                k * 10
+            ));
+        }
+        for (k, c) in ["#ff00ff", "#ffff00", "#00ffff", "#ff8000", "#010101"]
+            .iter()
+            .enumerate()
+        {
+            svg.push_str(&format!(
+                r##"<rect id="o{k}" x="{}" y="20" width="5" height="5" fill="{c}"/>"##,
+                k * 10
+            ));
+        }
+        svg.push_str("</svg>");
+        let palette = Palette::parse(
+            "#000000 black\n#ffffff white\n#f000f0 magenta\n#f08000 orange\n#f0f000 yellow\n#00f0f0 cyan\n",
+        )
+        .unwrap();
+        let c = with(
+            &svg,
+            Options {
+                sizing: Sizing::Scale(0.01),
+                palette: Some(palette),
+                max_delta_e: 1.0,
+                ..Options::default()
+            },
+        );
+        let far: Vec<&Warning> = c
+            .warnings
+            .iter()
+            .filter(|w| w.what.contains("no can of the palette"))
+            .collect();
+        assert_eq!(far.len(), 1, "{:?}", c.warnings);
+        let what = &far[0].what;
         assert!(
-            c.warnings
-                .iter()
-                .any(|w| w.what.contains("no can of the palette within ΔE 2.0")),
-            "{:?}",
-            c.warnings
+            what.starts_with("5 colour(s) with no can of the palette within ΔE 1.0"),
+            "{what}"
+        );
+        let listed: Vec<&str> = what.split_once("nearest: ").unwrap().1.split("; ").collect();
+        assert_eq!(listed.len(), 4, "{what}");
+        assert_eq!(
+            listed[0],
+            "#00ff00 -> 'yellow' (ΔE 22.8) in element 'g0', element 'g1', element 'g2' and 2 more (5 elements)"
+        );
+        assert_eq!(listed[1], "#ff00ff -> 'magenta' (ΔE 3.2) in element 'o0'");
+        assert!(listed[2].ends_with("in element 'o1'"), "{what}");
+        assert_eq!(listed[3], "and 2 more colour(s)");
+        assert!(
+            !what.contains("#010101"),
+            "a colour near its can is not named: {what}"
         );
     }
 
@@ -2270,6 +2437,55 @@ mod tests {
             c.warnings
         );
         assert!(!c.warnings.iter().any(|w| w.what.contains("average")));
+    }
+
+    #[test]
+    fn gradient_strokes_are_averaged_with_or_without_a_palette_and_say_so() {
+        // A thin gradient stroke (1 cm at 0.01 m/unit) and a gradient fill: with --palette the
+        // fill is banded (no warning), the stroke averaged, and its warning does not promise bands.
+        let svg = r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 300 200">
+            <linearGradient id="g"><stop offset="0" stop-color="#000000"/><stop offset="1" stop-color="#ffffff"/></linearGradient>
+            <rect id="fade" width="300" height="100" fill="url(#g)"/>
+            <path id="wire" d="M0 120 L300 190" fill="none" stroke="url(#g)" stroke-width="1"/></svg>"##;
+        for palette in [
+            None,
+            Some(Palette::parse("#000000 black\n#777777 grey\n#ffffff white\n").unwrap()),
+        ] {
+            let banded = palette.is_some();
+            let c = with(
+                svg,
+                Options {
+                    sizing: Sizing::Scale(0.01),
+                    palette,
+                    ..Options::default()
+                },
+            );
+            let wire: Vec<&Warning> = c
+                .warnings
+                .iter()
+                .filter(|w| w.at == "element 'wire'" && w.what.contains("gradient"))
+                .collect();
+            assert_eq!(wire.len(), 1, "{:?}", c.warnings);
+            assert!(
+                wire[0]
+                    .what
+                    .starts_with("linear gradient stroke painted as its average colour #")
+                    && wire[0].what.contains("gradient strokes are always averaged"),
+                "{}",
+                wire[0].what
+            );
+            assert!(!wire[0].what.contains("in bands"), "{}", wire[0].what);
+            let fade: Vec<&Warning> = c.warnings.iter().filter(|w| w.at == "element 'fade'").collect();
+            if banded {
+                assert!(fade.iter().all(|w| !w.what.contains("average")), "{fade:?}");
+            } else {
+                assert!(
+                    fade.iter()
+                        .any(|w| w.what.contains("(with --palette: in bands of its cans)")),
+                    "{fade:?}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -60,7 +60,9 @@ pub struct Options {
     /// Height of the wall frame's origin above the ground, metres.
     #[arg(long, value_name = "M", default_value = "0", value_parser = args::metres, allow_negative_numbers = true)]
     pub origin_height: f64,
-    /// Wall background colour (#rrggbb), used by the eraser.
+    /// The wall's colour (#rrggbb): shapes in it with nothing painted beneath are left unpainted
+    /// (--paint-background paints them), translucent paint over bare wall blends with it, and
+    /// erase paints its patches in it.
     #[arg(long, value_name = "#RRGGBB")]
     pub background: Option<Color>,
     /// Directory of fonts for text (searched before the system fonts); repeat for more.
