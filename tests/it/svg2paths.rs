@@ -346,3 +346,134 @@ fn fit_content_origin_and_wall_place_the_drawing() {
         "100 of 200 units on an 8 m wall: {b:?}"
     );
 }
+
+/// `--palette FILE` through the binary: every colour painted with its nearest can, the table
+/// colour -> can -> ΔE on stderr, one grouped warning for a colour no can is near; a bad palette
+/// line is bad input naming the file and the line.
+#[test]
+fn palette_maps_every_colour_to_its_nearest_can_with_the_table_on_stderr() {
+    use muralist::plan::colour::delta_e;
+    let dir = tempfile::tempdir().expect("a temporary directory");
+    let svg = dir.path().join("art.svg");
+    std::fs::write(
+        &svg,
+        r##"<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+  <rect id="roof" width="40" height="40" fill="#e01010"/>
+  <rect id="sea" x="50" width="40" height="40" fill="#1030c0"/>
+  <rect id="grass" y="50" width="40" height="40" fill="#20a020"/>
+  <rect id="hedge" x="50" y="50" width="20" height="20" fill="#20a020"/>
+  <rect id="sun" x="80" y="80" width="10" height="10" fill="#ff9000"/>
+</svg>"##,
+    )
+    .unwrap();
+    let cans = [
+        (Color([0xe8, 0x18, 0x18]), "Shock Red"),
+        (Color([0x18, 0x38, 0xc8]), "Shock Blue"),
+        (Color([0x20, 0xa8, 0x28]), "Shock Green"),
+        (Color([0x00, 0x00, 0x00]), "Shock Black"),
+    ];
+    let mut text = String::from("# the crew's cans\n\n");
+    for (c, name) in &cans {
+        text.push_str(&format!("{c} {name}\n"));
+    }
+    let palette = dir.path().join("cans.txt");
+    std::fs::write(&palette, &text).unwrap();
+    let (svg_s, palette_s) = (svg.display().to_string(), palette.display().to_string());
+    let args = ["--scale", "0.01", "--palette", &palette_s, &svg_s];
+
+    let out = run(BIN, &args, b"");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    let d = muralist::doc::read_str(std::str::from_utf8(&out.stdout).unwrap()).unwrap();
+    // The nearest can by CIEDE2000 over the whole palette, as the test sees it.
+    let nearest = |c: Color| {
+        cans.iter()
+            .map(|&(can, name)| (can, name, delta_e(c, can)))
+            .min_by(|a, b| a.2.total_cmp(&b.2))
+            .unwrap()
+    };
+    let art = [
+        ("roof", Color([0xe0, 0x10, 0x10])),
+        ("sea", Color([0x10, 0x30, 0xc0])),
+        ("grass", Color([0x20, 0xa0, 0x20])),
+        ("hedge", Color([0x20, 0xa0, 0x20])),
+        ("sun", Color([0xff, 0x90, 0x00])),
+    ];
+    for (id, c) in art {
+        let r = d
+            .regions
+            .iter()
+            .find(|r| r.source.as_deref() == Some(id))
+            .unwrap_or_else(|| panic!("no region from {id}"));
+        assert_eq!(
+            r.color,
+            nearest(c).0,
+            "{id}: {c} should be painted with its nearest can"
+        );
+    }
+    // The plain cases are what a reader expects.
+    assert_eq!(nearest(art[0].1).1, "Shock Red");
+    assert_eq!(nearest(art[1].1).1, "Shock Blue");
+    assert_eq!(nearest(art[2].1).1, "Shock Green");
+    // Every painted colour is a can's.
+    let can_colours: Vec<Color> = cans.iter().map(|c| c.0).collect();
+    assert!(d.regions.iter().all(|r| can_colours.contains(&r.color)));
+
+    // The table on stderr: a header, then one line per colour of the art.
+    let cans_used: std::collections::BTreeSet<Color> = art.iter().map(|(_, c)| nearest(*c).0).collect();
+    assert!(
+        err.lines().any(|l| l
+            == format!(
+                "svg2paths: colours: 4 in the art, {} painted (nearest can, CIEDE2000)",
+                cans_used.len()
+            )),
+        "{err}"
+    );
+    for (_, c) in art {
+        let (can, name, de) = nearest(c);
+        let row = format!("svg2paths:   {c} -> {can} '{name}'  ΔE {de:.1}  ");
+        assert_eq!(
+            err.lines().filter(|l| l.starts_with(&row)).count(),
+            1,
+            "one row {row:?} in: {err}"
+        );
+    }
+    // The sun's orange has no can within the default ΔE 5: one warning names it and its element.
+    let (_, sun_can, sun_de) = nearest(art[4].1);
+    assert!(sun_de > 5.0, "the test needs a far colour: {sun_de}");
+    let warnings: Vec<&str> = err
+        .lines()
+        .filter(|l| l.contains("no can of the palette"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{err}");
+    assert_eq!(
+        warnings[0],
+        format!(
+            "svg2paths: warning: {svg_s}: 1 colour(s) with no can of the palette within ΔE 5.0 \
+             (--max-delta-e), painted with the nearest: #ff9000 -> '{sun_can}' (ΔE {sun_de:.1}) in \
+             element 'sun'"
+        )
+    );
+
+    // A bad line: exit 2, the palette file and the line named, nothing on stdout.
+    std::fs::write(&palette, format!("{text}#12345 Short Blue\n")).unwrap();
+    let out = run(BIN, &args, b"");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with(&format!(
+            "svg2paths: error: {palette_s}: line 7: '#12345' is not a colour"
+        )),
+        "{err}"
+    );
+    assert!(out.stdout.is_empty());
+    // A can without a name, likewise.
+    std::fs::write(&palette, format!("{text}#123456\n")).unwrap();
+    let out = run(BIN, &args, b"");
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&format!("{palette_s}: line 7: the can #123456 has no name")),
+        "{err}"
+    );
+}
