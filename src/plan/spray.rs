@@ -48,13 +48,14 @@
 //! last run, so the can goes on without a swap. At most one cap swap per run of a colour that uses
 //! both caps, and no change to the picture (only paint of the same colour is reordered; no other
 //! colour is painted in between). Then flights are cut
-//! greedily in drawing order: a flight holds one colour and one cap, never splits a path, and
-//! ends when the next path would
+//! greedily in drawing order: a flight holds one colour and one cap, never splits a path between
+//! flights, and ends when the next path would
 //! exceed the battery budget (`flight_minutes - reserve_minutes`, including the flight back to
 //! the home point and the landing) or the paint left in the can. A flight starts with the can of
 //! its colour opened last if that still holds enough for its first path (after a battery change,
 //! or when a colour comes back), with a fresh can otherwise. A path that alone exceeds either
-//! budget is an error naming it.
+//! budget is first split into parts that fit (`split_long`); only one of which not even 1 mm
+//! fits is an error naming it.
 //!
 //! Edge cases: an empty document gets no flights and a zero summary; a path without leads gets
 //! them under either policy (with no lead, slowing cannot help); existing `speed`, `spray` and
@@ -1513,6 +1514,21 @@ mod tests {
             assert!(paint_g(part, &p) <= p.can_grams * SPLIT_SHARE + 1e-9);
             let s = part.spray.as_ref().expect("each part gets its valve timing");
             assert!(s.on < s.off);
+            // Flown at constant speed, each part's paint starts at its first point and stops at
+            // its last, so the parts' paint abuts at the cuts.
+            let m = path_motion(part, &p);
+            let lead_in = lead_len(&part.lead_in);
+            let starts = m.s_at(m.t_at(s.on) + s.latency);
+            let stops = m.s_at(m.t_at(s.off) + s.close_latency());
+            assert!(
+                (starts - lead_in).abs() < 1e-6,
+                "part {k}: paint starts at {starts} m, not {lead_in} m"
+            );
+            assert!(
+                (stops - lead_in - part.length()).abs() < 1e-6,
+                "part {k}: paint stops at {stops} m, not {} m",
+                lead_in + part.length()
+            );
         }
         assert!(crate::geom::dist(at, [400.0, 1.0]) < 1e-9);
         let total: f64 = out.paths.iter().map(Path::length).sum();
