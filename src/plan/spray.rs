@@ -591,9 +591,15 @@ impl Summary {
     pub fn rounded(&self) -> Summary {
         use crate::show::rounded;
         let (m, g) = (|v: f64| rounded(v, 1e4), |v: f64| rounded(v, 1e3));
+        // Minutes to a thousandth (0.06 s).
+        let min = |v: f64| rounded(v, 1e3);
         let mut s = self.clone();
         s.painted_m = m(s.painted_m);
         s.paint_g = g(s.paint_g);
+        s.air_minutes = min(s.air_minutes);
+        s.painting_minutes = min(s.painting_minutes);
+        s.day_minutes = min(s.day_minutes);
+        s.budget_minutes = min(s.budget_minutes);
         for c in &mut s.colors {
             c.painted_m = m(c.painted_m);
             c.paint_g = g(c.paint_g);
@@ -601,6 +607,7 @@ impl Summary {
         for f in &mut s.flights {
             f.painted_m = m(f.painted_m);
             f.paint_g = g(f.paint_g);
+            f.minutes = min(f.minutes);
         }
         s
     }
@@ -1547,6 +1554,30 @@ mod tests {
         let e = plan(d, &far).unwrap_err();
         assert_eq!(e.exit_code(), 2);
         assert!(e.to_string().contains("huge"), "{e}");
+    }
+
+    #[test]
+    fn the_json_summary_gives_minutes_to_a_thousandth() {
+        let mut d = Document::default();
+        d.paths
+            .push(line("a", Color::BLACK, Cap::Thin, 0.0, 1.0, 1.234567, 0.3));
+        let (_, summary, _) = plan(d, &Params::default()).unwrap();
+        let r = summary.rounded();
+        let thousandths = |v: f64| (v * 1e3 - (v * 1e3).round()).abs() < 1e-6;
+        assert!(
+            !thousandths(summary.air_minutes),
+            "the raw figure has more digits"
+        );
+        for v in [
+            r.air_minutes,
+            r.painting_minutes,
+            r.day_minutes,
+            r.budget_minutes,
+            r.flights[0].minutes,
+        ] {
+            assert!(thousandths(v), "{v}");
+        }
+        assert!((r.air_minutes - summary.air_minutes).abs() <= 5e-4 + 1e-12);
     }
 
     #[test]
