@@ -111,9 +111,11 @@ fly: $(OUT)/$(PLAN)
 # Flying flight FLIGHT of the plan in the simulator, SPEEDUP times faster than real time (the
 # autopilot booted, the can of the flight's colour): the painted wall (wall.png), the paint log,
 # fly's state file and MCAP flight log, and score's table (score.json, the table on stderr), in
-# $(OUT)/flown-FLIGHT/.
+# $(OUT)/flown-FLIGHT/. 5 times: at 10, fly's 50 Hz loop in real time starved on a busy 2-core
+# machine (fixes 166 ms old, a pass broken off, the guard on the wall), which a real flight,
+# at 1, never asks of it.
 FLIGHT ?= 1
-SPEEDUP ?= 10
+SPEEDUP ?= 5
 SIM_PORT ?= 14571
 FLOWN = $(OUT)/flown-$(FLIGHT)
 sim-fly: $(OUT)/$(PLAN) $(BIN)/fly $(BIN)/sim $(BIN)/score
