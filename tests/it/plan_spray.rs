@@ -181,8 +181,8 @@ fn the_summary_file_matches_the_plan() {
     }
     assert_eq!(seen, 2 * (1 + 2 + 2), "{text}");
     let air: f64 = plan.flights.iter().map(|f| f.time_s).sum();
-    // The plan's flight times are to the millisecond.
-    let ms = plan.flights.len() as f64 * 0.0005 / 60.0;
+    // The plan's flight times are to the millisecond, the summary's minutes to a thousandth.
+    let ms = plan.flights.len() as f64 * 0.0005 / 60.0 + 0.0005;
     assert!((s["air_minutes"].as_f64().unwrap() - air / 60.0).abs() < ms + 1e-9);
     assert_eq!(s["colors"][1]["color"], "#d03020");
     assert_eq!(s["cans"], 2);
