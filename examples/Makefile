@@ -12,7 +12,7 @@ export BIN
 
 demo: sections $(OUT)/harbour/proof.png fly-demo
 
-# The demo flight: the left section's first flight flown by fly in the simulator at 10x; the
+# The demo flight: the left section's first flight flown by fly in the simulator at 5x; the
 # painted wall, paint log, state, flight log and score land in out/harbour/left/flown-1/.
 fly-demo: harbour/left
 	$(MAKE) -C harbour/left OUT=$(OUT)/harbour/left sim-fly FLIGHT=1

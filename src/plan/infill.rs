@@ -40,12 +40,14 @@
 //!
 //! # Slanted edges
 //! A line paints a band, but its span is found at one height: where the boundary is slanted, the
-//! band's end pokes out on one side of the line and falls short on the other (a staircase along
-//! the edge). To balance the two, a line's span is the intersection of the spans at its own
-//! height and at `band` above and below it. For flat band ends the gaps and the overspill of the
-//! staircase come out equal (about `spacing x cos(slope) / 8` each per metre of edge) with
-//! `band = (band width - spacing) / 2`: the part of a band that a neighbour also paints is then
-//! not allowed out; that is the default.
+//! band's end would poke out on one side of the line and fall short on the other (a staircase
+//! along the edge). A line's span is therefore the intersection of the spans at its own height
+//! and at `band` above and below it, by default half the band width (less 0.1 mm, so that a flat
+//! top or bottom half a band from the line is still inside): no part of its band is let out of
+//! the region, and the staircase it leaves inside is painted by the outline (below) and the
+//! detail lines. (Until 2026-12-23 `band` was `(band width - spacing) / 2`, balancing gaps and
+//! overspill: 65% of every 10th simple-icon at 4 m met both goals, >= 98% covered and <= 2%
+//! outside; now 98%, docs/benchmarks.md.)
 //!
 //! A span left shorter than `min_length` after the inset is painted with a centred line of
 //! `min_length` when it is at least `thin` wide (0.8 cap widths by default: some paint lands
@@ -69,8 +71,9 @@
 //! column is flown bottom to top, alternating direction line by line; the next column is the one
 //! whose first line starts nearest to where the last one ended (an `rstar` nearest-neighbour
 //! query). Lines of region `r3` get ids `r3.0`, `r3.1`, ... in that order, role `fill`, cap
-//! `wide`, width the cap width. With `outline`, each region also gets thin-cap closed strokes
-//! `r3.o0`, `r3.o1`, ... along its boundary, offset inward by half the outline width (the
+//! `wide`, width the cap width. Unless `--no-outline`, each region also gets thin-cap closed
+//! strokes `r3.o0`, `r3.o1`, ... along its boundary, the thin cap's width at the standoff (4 cm)
+//! and offset inward by half of it, so that they paint up to the boundary and not past it (the
 //! boundary is first normalised by its fill rule with `i_overlay`), painted after the fill.
 //!
 //! All fill and outline paths are placed before the document's existing paths (fills go under
@@ -85,12 +88,13 @@
 //! doc.regions.push(Region::new("r0", Color::BLACK, FillRule::Nonzero,
 //!     vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]));
 //! let (out, stats) = run(doc, &Options::default(), &mut Collect::new()).unwrap();
-//! assert_eq!(stats.paths, 19);
+//! assert_eq!(stats.paths, 20);
 //! assert!(out.regions.is_empty());
 //! // 1 m tall, 0.1 m fan, 0.05 m spacing: 19 lines from y = 0.05 to 0.95, their straight ends
-//! // half the fan's thickness (3 mm) inside.
-//! assert_eq!(out.paths.len(), 19);
+//! // half the fan's thickness (3 mm) inside; then the outline, 2 cm inside the edge.
+//! assert_eq!(out.paths.len(), 20);
 //! assert_eq!(out.paths[0].id, "r0.0");
+//! assert_eq!(out.paths[19].id, "r0.o0");
 //! let [a, b] = [out.paths[0].points[0], out.paths[0].points[1]];
 //! assert!((a[0] - 0.003).abs() < 1e-4 && (b[0] - 0.997).abs() < 1e-4 && a[1] == 0.05);
 //! ```
@@ -116,12 +120,15 @@ pub const DEFAULT_OVERLAP: f64 = 0.5;
 /// width (measured on the corpus, see docs/benchmarks.md: it trades some paint outside narrow
 /// parts for their coverage).
 pub const DEFAULT_THIN: f64 = 0.8;
+/// How far inside half the band width the default span intersection stays, metres.
+const BAND_MARGIN: f64 = 1e-4;
 /// Default gap under which crossings are merged, metres.
 pub const DEFAULT_MIN_GAP: f64 = 0.005;
 /// Default shortest fill line kept, metres.
 pub const DEFAULT_MIN_LENGTH: f64 = 0.02;
-/// Default outline stroke width, metres (a thin cap).
-pub const DEFAULT_OUTLINE_WIDTH: f64 = 0.02;
+/// Default outline stroke width, metres: what the thin cap paints at the plans' standoff (7.5
+/// cm: `footprint::Caps::SEED.width(Cap::Thin, 0.075)`, 4 cm), as the detail lines.
+pub const DEFAULT_OUTLINE_WIDTH: f64 = 0.04;
 /// Default width of the thin cap that paints what the wide cap's lines leave uncovered, metres
 /// (the same thin cap as `svg2paths --thin-cap`).
 pub const DEFAULT_DETAIL_WIDTH: f64 = 0.04;
@@ -171,15 +178,19 @@ pub struct Options {
     /// cap width, 0.08].
     #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub thin: Option<f64>,
-    /// Half-height of the band over which a line's span is intersected, metres [default: (band
-    /// width - spacing) / 2, 0.025, balancing gaps and overspill along slanted edges]; half the
-    /// band width (0.05) lets no band out, and with --outline --outline-width 0.04 the corpus
-    /// meets both goals on 98% of icons at 4 m instead of 65% (docs/benchmarks.md).
+    /// Half-height of the band over which a line's span is intersected along slanted edges,
+    /// metres: by default no band is let out of the region (with the outline, the corpus meets
+    /// both goals on 98% of icons at 4 m; docs/benchmarks.md) [default: half the band width less
+    /// 0.1 mm, 0.0499].
     #[arg(long, value_name = "M", value_parser = args::non_negative_metres)]
     pub band: Option<f64>,
-    /// Also stroke each region's boundary with the thin cap, just inside it.
-    #[arg(long)]
+    /// Do not stroke each region's boundary with the thin cap (the default strokes it just
+    /// inside, painting the staircase the fill's bands leave along slanted edges).
+    #[arg(long = "no-outline", action = clap::ArgAction::SetFalse)]
     pub outline: bool,
+    /// The outline is the default; kept for scripts (see --no-outline).
+    #[arg(long = "outline", hide = true, conflicts_with = "outline")]
+    pub outline_flag: bool,
     /// Width of the outline stroke, metres.
     #[arg(long, value_name = "M", default_value_t = DEFAULT_OUTLINE_WIDTH, value_parser = args::positive_metres)]
     pub outline_width: f64,
@@ -279,8 +290,9 @@ impl Options {
     /// Half-height of the band over which a line's span is intersected, metres: `(band width -
     /// spacing) / 2` (at least 0) unless set.
     pub fn band(&self) -> f64 {
-        self.band
-            .unwrap_or(((self.band_width() - self.spacing()) / 2.0).max(0.0))
+        // A hair less than half: the first and last lines sit half a band inside the region's
+        // box, so a flat top or bottom is then still inside at the band's edge.
+        self.band.unwrap_or(self.band_width() / 2.0 - BAND_MARGIN)
     }
 
     /// Checks that the options make sense; errors are usage errors.
@@ -1533,8 +1545,17 @@ mod tests {
             [0.0, 2.0],
         ]];
         let r = region(FillRule::Nonzero, comb);
-        let (paths, w) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
+        let (all, w) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
         assert!(w.is_empty());
+        // The fill lines, then the outline (one closed stroke round the comb).
+        let paths: Vec<&Path> = all.iter().filter(|p| p.role == Role::Fill).collect();
+        let outline: Vec<&Path> = all.iter().filter(|p| p.role == Role::Stroke).collect();
+        assert_eq!(outline.len(), 1);
+        assert_eq!((outline[0].id.as_str(), outline[0].cap), ("r3.o0", Cap::Thin));
+        assert!(
+            all[..paths.len()].iter().all(|p| p.role == Role::Fill),
+            "outline after the fill"
+        );
         // Consecutive lines of one tooth stay within the tooth: never jump across a gap.
         let mut jumps = 0;
         for pair in paths.windows(2) {
@@ -1672,7 +1693,9 @@ mod tests {
         let line = vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]];
         let r = region(FillRule::Nonzero, vec![line.clone(), square(0.0, 0.0, 1.0, 1.0)]);
         let (paths, w) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
-        assert_eq!(paths.len(), 19);
+        // 19 fill lines and the square's outline.
+        assert_eq!(paths.iter().filter(|p| p.role == Role::Fill).count(), 19);
+        assert_eq!(paths.iter().filter(|p| p.role == Role::Stroke).count(), 1);
         assert_eq!(w.len(), 1);
         assert!(w[0].what.starts_with("ring 0 has no area"), "{}", w[0].what);
         let r = region(FillRule::Nonzero, vec![line]);

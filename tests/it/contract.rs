@@ -315,7 +315,7 @@ fn unknown_fields_survive_at_every_level() {
             .as_array()
             .unwrap()
             .iter()
-            .filter(|p| p["role"] == "stroke")
+            .filter(|p| p["role"] == "stroke" && !p["id"].as_str().unwrap().contains(".o"))
             .collect();
         assert_eq!(strokes.len(), 2, "{name} keeps both strokes");
         assert!(

@@ -121,11 +121,14 @@ fn the_documented_fill_density_is_what_the_tools_plan() {
     assert!(planned.status.success(), "{}", stderr(&planned));
     let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&sum).unwrap()).unwrap();
     let density = s["paint_g"].as_f64().unwrap() / 4.0;
-    assert!((density - 97.0).abs() < 1.0, "{density} g/m2");
+    assert!((density - 100.5).abs() < 1.0, "{density} g/m2");
     for doc in ["docs/tools/plan-spray.md", "docs/workflow.md"] {
         let text = std::fs::read_to_string(root().join(doc)).unwrap();
-        assert!(text.contains("~97 g/m²"), "{doc} states the fill density");
-        assert!(!text.contains("~60 g/m²") && !text.contains("~93 g/m²"), "{doc}");
+        assert!(text.contains("~100 g/m²"), "{doc} states the fill density");
+        assert!(
+            !text.contains("~60 g/m²") && !text.contains("~93 g/m²") && !text.contains("~97 g/m²"),
+            "{doc}"
+        );
     }
 }
 

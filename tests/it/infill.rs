@@ -47,14 +47,14 @@ fn fill(d: &Document, args: &[&str]) -> Document {
     common::run_doc(EXE, args, doc::write_string(d).as_bytes())
 }
 
-/// (coverage of the region, paint outside it as a share of its area) of its fill lines, at
-/// 200 px/m.
+/// (coverage of the region, paint outside it as a share of its area) of every path infill made
+/// (the fill and the outline; the documents here hold only regions), at 200 px/m.
 fn measure(r: &Region, paths: &[Path]) -> (f64, f64) {
-    let fills: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Fill).collect();
-    measure_refs(r, &fills)
+    let refs: Vec<&Path> = paths.iter().collect();
+    measure_refs(r, &refs)
 }
 
-/// As [`measure`], of `refs` whatever their role (fill and outline).
+/// As [`measure`], of `refs`.
 fn measure_refs(r: &Region, refs: &[&Path]) -> (f64, f64) {
     let b = doc::bounds_of(r.rings.iter().flatten()).expect("a region has points");
     let frame = Frame::around(b, 200.0, 0.2);
@@ -145,14 +145,15 @@ fn a_concave_comb_is_covered_and_each_tooth_is_one_run() {
     let teeth: Vec<i64> = out
         .paths
         .iter()
-        .filter(|p| p.start()[1] > 0.7)
+        .filter(|p| p.cap == Cap::Wide && p.start()[1] > 0.7)
         .map(tooth_of)
         .collect();
     let changes = teeth.windows(2).filter(|w| w[0] != w[1]).count();
     assert_eq!(changes, 3, "{teeth:?}");
     // Boustrophedon: within a run, each line starts at the end where the previous one stopped.
-    for w in out.paths.windows(2) {
-        if w[0].start()[1] > 0.7 && tooth_of(&w[0]) == tooth_of(&w[1]) {
+    let wide: Vec<&Path> = out.paths.iter().filter(|p| p.cap == Cap::Wide).collect();
+    for w in wide.windows(2) {
+        if w[0].start()[1] > 0.7 && tooth_of(w[0]) == tooth_of(w[1]) {
             assert!(
                 (w[0].end()[0] - w[1].start()[0]).abs() < 1e-9,
                 "{} then {}",
@@ -161,13 +162,20 @@ fn a_concave_comb_is_covered_and_each_tooth_is_one_run() {
             );
         }
     }
-    for (n, p) in out.paths.iter().enumerate() {
+    for (n, p) in wide.iter().enumerate() {
         assert_eq!(p.id, format!("r5.{n}"));
         assert_eq!(
             (p.role, p.cap, p.width, p.color),
             (Role::Fill, Cap::Wide, 0.1, r.color)
         );
     }
+    // Then the outline: one closed thin-cap stroke round the comb, after the fill.
+    let outline: Vec<&Path> = out.paths.iter().filter(|p| p.role == Role::Stroke).collect();
+    assert_eq!(outline.len(), 1);
+    assert_eq!(
+        (outline[0].id.as_str(), outline[0].cap, outline[0].width),
+        ("r5.o0", Cap::Thin, 0.04)
+    );
 }
 
 /// A 2 m square turned by 0.4 rad about (3, 3).
@@ -213,7 +221,7 @@ fn slanted_and_self_intersecting_shapes_meet_the_goals() {
 #[test]
 fn whole_bands_inside_and_an_outline_paint_slanted_edges_without_overspill() {
     let tilted = tilted_square();
-    let args = ["--band", "0.05", "--outline", "--outline-width", "0.04"];
+    let args = ["--band", "0.0499", "--outline", "--outline-width", "0.04"];
     for (name, ring) in [("tilted square", tilted), ("disc", circle(0.0, 0.0, 1.5, 200))] {
         let r = region("r1", FillRule::Nonzero, vec![ring]);
         let d = fill(&doc_of(vec![r.clone()]), &args);
@@ -223,7 +231,9 @@ fn whole_bands_inside_and_an_outline_paint_slanted_edges_without_overspill() {
                 .any(|p| p.role == Role::Stroke && p.cap == Cap::Thin && p.width == 0.04)
         );
         let (cov, out) = measure_refs(&r, &all);
-        let (_, out_default) = measure(&r, &fill(&doc_of(vec![r.clone()]), &[]).paths);
+        // Against the balanced band without an outline (the defaults until 2026-12-23).
+        let old = ["--band", "0.025", "--no-outline"];
+        let (_, out_default) = measure(&r, &fill(&doc_of(vec![r.clone()]), &old).paths);
         eprintln!(
             "{name}: coverage {:.2}%, outside {:.2}% (defaults: {:.2}%)",
             100.0 * cov,
@@ -247,7 +257,7 @@ fn angle_hatches_in_that_direction_and_still_covers() {
     );
     let out = fill(&doc_of(vec![r.clone()]), &["--angle", "30"]);
     assert_goals("angle 30", &r, &out.paths);
-    for p in &out.paths {
+    for p in out.paths.iter().filter(|p| p.cap == Cap::Wide) {
         let a = (p.end()[1] - p.start()[1])
             .atan2(p.end()[0] - p.start()[0])
             .to_degrees();
@@ -447,9 +457,9 @@ fn min_gap_joins_spans_across_hairline_gaps_only() {
         vec![rect(0.0, 0.0, 1.0, 1.0), rect(1.003, 0.0, 2.003, 1.0)],
     );
     let spans_per_line = |d: &Document| {
-        let lines = d.paths.len();
-        let across = d
-            .paths
+        let wide: Vec<&Path> = d.paths.iter().filter(|p| p.cap == Cap::Wide).collect();
+        let lines = wide.len();
+        let across = wide
             .iter()
             .filter(|p| p.start()[0].min(p.end()[0]) < 0.9 && p.start()[0].max(p.end()[0]) > 1.1)
             .count();
