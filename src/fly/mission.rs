@@ -58,9 +58,6 @@ const WIND_OBSERVE: f64 = 3.0;
 
 /// SET_POSITION_TARGET_LOCAL_NED type mask: position and yaw (flight.md: 2552).
 pub const MASK_POSITION_YAW: u16 = 2552;
-/// Position, its velocity and yaw (2496): ArduPilot GUIDED's position-velocity target, which
-/// advances the position by the velocity between messages.
-pub const MASK_POSITION_VELOCITY_YAW: u16 = crate::mav::typemask::POSITION_VELOCITY_YAW;
 /// Velocity and yaw (2503).
 pub const MASK_VELOCITY_YAW: u16 = crate::mav::typemask::VELOCITY_YAW;
 /// Velocity, acceleration feed-forward and yaw (2055).
@@ -2015,8 +2012,7 @@ impl Executive {
     fn setpoint_acc(&mut self, now: f64, pos: Option<Wall3>, vel: Option<Wall3>, acc: Option<Wall3>) {
         let f = self.opts.frame;
         let (mask, p, v) = match (pos, vel) {
-            (Some(p), Some(v)) => (MASK_POSITION_VELOCITY_YAW, f.to_ned(p), f.vec_to_ned(v)),
-            (Some(p), None) => (MASK_POSITION_YAW, f.to_ned(p), [0.0; 3]),
+            (Some(p), _) => (MASK_POSITION_YAW, f.to_ned(p), [0.0; 3]),
             (None, Some(v)) if acc.is_some() => (MASK_VELOCITY_ACCEL_YAW, [0.0; 3], f.vec_to_ned(v)),
             (None, Some(v)) => (MASK_VELOCITY_YAW, [0.0; 3], f.vec_to_ned(v)),
             _ => return,
@@ -2028,10 +2024,7 @@ impl Executive {
         self.effects.push(Effect::Log(
             "/fly/setpoint",
             match pos {
-                Some(p) => match vel {
-                    Some(v) => json!({"kind": "position", "x": p[0], "y": p[1], "d": p[2], "vx": v[0], "vy": v[1], "vd": v[2]}),
-                    None => json!({"kind": "position", "x": p[0], "y": p[1], "d": p[2]}),
-                },
+                Some(p) => json!({"kind": "position", "x": p[0], "y": p[1], "d": p[2]}),
                 None => {
                     let v = vel.unwrap_or_default();
                     let a = acc.unwrap_or_default();
@@ -2221,40 +2214,31 @@ impl Executive {
                 let a = super::timing::MOVE_ACCEL;
                 let t = now - t0;
                 let t_acc = speed / a;
-                // Arc length along the move and its rate.
-                let (s, ds) = if len < speed * t_acc {
+                let s = if len < speed * t_acc {
                     let th = (len / a).sqrt();
                     if t < th {
-                        (0.5 * a * t * t, a * t)
+                        0.5 * a * t * t
                     } else {
-                        let left = (2.0 * th - t).max(0.0);
-                        (len - 0.5 * a * left.powi(2), a * left)
+                        len - 0.5 * a * (2.0 * th - t).max(0.0).powi(2)
                     }
                 } else {
                     let cruise = len - speed * t_acc;
                     if t < t_acc {
-                        (0.5 * a * t * t, a * t)
+                        0.5 * a * t * t
                     } else if t < t_acc + cruise / speed {
-                        (0.5 * speed * t_acc + speed * (t - t_acc), speed)
+                        0.5 * speed * t_acc + speed * (t - t_acc)
                     } else {
-                        let left = (t_acc - (t - t_acc - cruise / speed)).max(0.0);
-                        (len - 0.5 * a * left.powi(2), a * left)
+                        let tb = t - t_acc - cruise / speed;
+                        len - 0.5 * a * (t_acc - tb).max(0.0).powi(2)
                     }
                 };
-                let (k, rate) = if len > 1e-9 {
-                    ((s / len).clamp(0.0, 1.0), ds / len)
+                let k = if len > 1e-9 {
+                    (s / len).clamp(0.0, 1.0)
                 } else {
-                    (1.0, 0.0)
+                    1.0
                 };
                 let carrot = [from[0] + d[0] * k, from[1] + d[1] * k, from[2] + d[2] * k];
-                // The target's own velocity goes with it (ArduPilot GUIDED's position-velocity
-                // target): the position controller leads instead of trailing the carrot.
-                let vel = if k >= 1.0 {
-                    [0.0; 3]
-                } else {
-                    [d[0] * rate, d[1] * rate, d[2] * rate]
-                };
-                self.setpoint(now, Some(carrot), Some(vel));
+                self.setpoint(now, Some(carrot), None);
                 let arrived = k >= 1.0 && norm(sub(to, pos)) < tol && norm(fix.vel) < 0.15;
                 let late = t > len / speed.max(0.05) + 2.0 * t_acc + 15.0;
                 if late && !arrived {
@@ -2279,9 +2263,7 @@ impl Executive {
             }
             Leg::Settle { at, since, still } => {
                 let since = since.unwrap_or(now);
-                // The same kind of target as the move before it (position and a zero velocity):
-                // a change of kind restarts ArduPilot's shaping from where the drone is.
-                self.setpoint(now, Some(at), Some([0.0; 3]));
+                self.setpoint(now, Some(at), None);
                 let e = sub(at, pos);
                 let ok = e[0].abs() < 0.02 && e[1].abs() < 0.02 && e[2].abs() < 0.03 && norm(fix.vel) < 0.05;
                 let still = if ok { Some(still.unwrap_or(now)) } else { None };

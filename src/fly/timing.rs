@@ -8,8 +8,8 @@
 //! from rest up to the painting speed over the run-up, the speed held while painting, a brake
 //! to rest over the end of the lead-out. Every move is a trapezoidal target at [`MOVE_ACCEL`];
 //! the autopilot's position controller trails it, and a move ends only when the drone is within
-//! its tolerance and nearly still, which takes a lag more (fly sends each target with its
-//! velocity, so the lags are short); the settle at the standoff is the longest wait. The lags were measured in
+//! its tolerance and nearly still, which takes a lag more (longest for the approach, which must
+//! come within 3 cm). The lags were measured in
 //! lock-step against the simulator (`timing_matches_a_flight` in this module's tests, and
 //! docs/benchmarks.md "flight time"); ArduPilot's own position controller (PSC_* defaults) is
 //! of the same order, so the figures hold to the tolerance the tests give, not to the second.
@@ -32,14 +32,14 @@ pub const APPROACH_SPEED: f64 = 0.3;
 pub const BACK_OFF_TOL: f64 = 0.15;
 /// Time after the back-off's target has stopped until the drone is within [`BACK_OFF_TOL`]
 /// and slower than 0.15 m/s (the position controller trailing its target), s. Measured.
-pub const BACK_OFF_LAG: f64 = 0.05;
+pub const BACK_OFF_LAG: f64 = 0.5;
 /// The same for a move along the wall between paths (within 0.1 m), s. Measured.
 pub const TRAVEL_LAG: f64 = 0.6;
-/// The same for the approach to the standoff (within 3 cm), s. Measured.
-pub const APPROACH_LAG: f64 = 0.2;
-/// Time to settle at the standoff before a pass (within 2 cm and still for 0.3 s; the wall's
-/// wash pushes the drone out a few cm after the approach), s. Measured.
-pub const SETTLE: f64 = 3.1;
+/// The same for the approach to the standoff (within 3 cm, the controller's slowest
+/// convergence), s. Measured.
+pub const APPROACH_LAG: f64 = 3.2;
+/// Time to settle at the standoff before a pass (within 2 cm and still for 0.3 s), s. Measured.
+pub const SETTLE: f64 = 2.1;
 /// Time to come to rest after a pass (at least 0.3 s), s. Measured.
 pub const BRAKE: f64 = 0.5;
 /// Time a pass takes beyond its speed profile, s. Measured: the pass ends within 3 cm of its

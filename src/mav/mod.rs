@@ -80,8 +80,6 @@ pub mod typemask {
     pub const VELOCITY: u16 = 3527;
     /// Position only: 0x0DF8.
     pub const POSITION: u16 = 3576;
-    /// Position, velocity and yaw (acceleration and yaw rate ignored): 0x09C0.
-    pub const POSITION_VELOCITY_YAW: u16 = 2496;
     /// Velocity and yaw: 0x09C7.
     pub const VELOCITY_YAW: u16 = 2503;
     /// Velocity, acceleration (a feed-forward: ArduPilot's GUIDED `set_velaccel`) and yaw:

@@ -418,9 +418,8 @@ fn fly_paints_a_plan_and_lands_at_home() {
     ] {
         assert!(msgs.iter().any(|m| m.0 == topic), "no {topic} in the log");
     }
-    // In the sim's calm air the wind observer sees no push to speak of (its error while the
-    // moves accelerate reads up to ~0.3 m/s², a fifth of the limit), and the guard (push or lean
-    // over 1.5 m/s²) never acts.
+    // In the sim's calm air the wind observer sees no push to speak of, and the guard (push
+    // or lean over 1.5 m/s²) never acts.
     let wind: Vec<(f64, f64)> = msgs
         .iter()
         .filter(|m| m.0 == "/fly/wind")
@@ -432,7 +431,7 @@ fn fly_paints_a_plan_and_lands_at_home() {
     let est = wind.iter().map(|w| w.0).fold(0.0, f64::max);
     let push = wind.iter().map(|w| w.1).fold(0.0, f64::max);
     assert!(
-        wind.len() > 20 && est < 0.5 && push < 1.0,
+        wind.len() > 20 && est < 0.3 && push < 1.0,
         "{} records, estimate up to {est}, push {push}",
         wind.len()
     );
