@@ -1,7 +1,9 @@
 //! `score`: how well a paint log (from `sim`, or measured) matches the plan it was flying.
 //!
 //! Each paint sample (a centreline point with its width and colour) is matched to the nearest
-//! segment of a plan path *of the same colour* (an [`rstar`] index of segments per colour); a
+//! segment of a plan path *of the same colour* (an [`rstar`] index of segments per colour;
+//! wide-cap paint to the nearest wide-cap path of its colour first, so that a fill's paint is
+//! not taken for its thin outline's); a
 //! sample farther than [`Options::max_offset`] from every such path, or of a colour the plan
 //! does not use, is overspray. For every path, from the samples matched to it:
 //!
@@ -27,7 +29,7 @@
 //! Paths with fewer than two points, or a plan without paths, are reported with zero coverage.
 
 use crate::doc::paint_log::PaintSample;
-use crate::doc::{Color, Document, Path};
+use crate::doc::{Cap, Color, Document, Path};
 use crate::error::{Error, Result};
 use crate::render::raster::{Frame, mask_with, paint_samples, paths_mask};
 use rstar::primitives::{GeomWithData, Line};
@@ -248,17 +250,28 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
             c
         })
         .collect();
-    let mut trees: HashMap<Color, Vec<Seg>> = HashMap::new();
+    // An index per colour, and one of the wide-cap paths per colour: paint the log says is of
+    // the wide cap is matched to the wide-cap paths of its colour first (a region's fill lines),
+    // not to its thin outline 2 cm inside the edge, which a flight of the fill alone never
+    // flew. Paint without a cap in the log reads as thin (a measured log cannot tell), so thin
+    // paint is matched among all the paths of its colour, as is wide paint no wide path is
+    // near.
+    let mut wide: HashMap<Color, Vec<Seg>> = HashMap::new();
+    let mut by_colour: HashMap<Color, Vec<Seg>> = HashMap::new();
     for (i, p) in plan.paths.iter().enumerate() {
         for (k, w) in p.points.windows(2).enumerate() {
-            trees
-                .entry(p.color)
-                .or_default()
-                .push(GeomWithData::new(Line::new(w[0], w[1]), (i, k)));
+            let seg = GeomWithData::new(Line::new(w[0], w[1]), (i, k));
+            if p.cap == Cap::Wide {
+                wide.entry(p.color).or_default().push(seg);
+            }
+            by_colour.entry(p.color).or_default().push(seg);
         }
     }
-    let trees: HashMap<Color, RTree<Seg>> =
-        trees.into_iter().map(|(c, v)| (c, RTree::bulk_load(v))).collect();
+    let wide: HashMap<Color, RTree<Seg>> = wide.into_iter().map(|(c, v)| (c, RTree::bulk_load(v))).collect();
+    let by_colour: HashMap<Color, RTree<Seg>> = by_colour
+        .into_iter()
+        .map(|(c, v)| (c, RTree::bulk_load(v)))
+        .collect();
     let mut matched: Vec<Vec<Matched>> = (0..plan.paths.len()).map(|_| Vec::new()).collect();
     let mut over = Overspray::default();
     let mut prev_unmatched: Option<&PaintSample> = None;
@@ -266,8 +279,9 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
     let mut n_matched = 0;
     for s in samples {
         let p = [s.x, s.y];
-        let hit = trees.get(&s.color).and_then(|t| {
-            // The nearest segment by Euclidean distance; its projection gives s and e.
+        // The nearest segment by Euclidean distance within max_offset; its projection gives s
+        // and e.
+        let nearest = |t: &RTree<Seg>| {
             t.nearest_neighbor(&p).and_then(|seg| {
                 let (i, k) = seg.data;
                 if seg.geom().distance_2(&p) > opts.max_offset * opts.max_offset {
@@ -276,7 +290,11 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
                 let (arc, e, _) = project(&plan.paths[i], &cums[i], k, p);
                 Some((i, arc, e))
             })
-        });
+        };
+        let hit = (s.cap == Cap::Wide)
+            .then(|| wide.get(&s.color).and_then(nearest))
+            .flatten()
+            .or_else(|| by_colour.get(&s.color).and_then(nearest));
         match hit {
             Some((i, arc, e)) => {
                 matched[i].push(Matched { t: s.t, s: arc, e, p });
@@ -570,6 +588,36 @@ mod tests {
             "{} vs {expect}",
             r.overspray.area_m2
         );
+    }
+
+    #[test]
+    fn wide_cap_paint_goes_to_the_wide_paths_of_its_colour_not_a_nearer_thin_outline() {
+        // A fill line and, 2 cm above it, the region's thin outline (infill's default); the
+        // flight painted the fill only, its paint 1.5 cm above the line: nearer the outline.
+        let mut fill = line("r0.0", vec![[0.0, 0.0], [1.0, 0.0]]);
+        (fill.cap, fill.width, fill.role) = (Cap::Wide, 0.1, Role::Fill);
+        let outline = line("r0.o0", vec![[0.0, 0.02], [1.0, 0.02]]);
+        let doc = plan(vec![fill, outline]);
+        let wide: Vec<PaintSample> = samples(0.0, 1.0, 0.015, 0.01, 0.4, red())
+            .into_iter()
+            .map(|s| PaintSample {
+                cap: Cap::Wide,
+                width: 0.1,
+                ..s
+            })
+            .collect();
+        let r = score(&doc, &wide, &Options::default()).unwrap();
+        assert_eq!((r.paths[0].samples, r.paths[1].samples), (101, 0));
+        assert!((r.paths[0].cross_track.rms - 0.015).abs() < 1e-9);
+        // Paint without a cap (thin, as in a measured log) goes to the nearest path of its
+        // colour, whatever its cap.
+        let thin = samples(0.0, 1.0, 0.015, 0.01, 0.4, red());
+        let r = score(&doc, &thin, &Options::default()).unwrap();
+        assert_eq!((r.paths[0].samples, r.paths[1].samples), (0, 101));
+        // Wide paint with no wide path of its colour near goes to the nearest path too.
+        let only_outline = plan(vec![doc.paths[1].clone()]);
+        let r = score(&only_outline, &wide, &Options::default()).unwrap();
+        assert_eq!(r.paths[0].samples, 101);
     }
 
     #[test]

@@ -552,7 +552,15 @@ fn a_battery_sagging_under_the_floor_closes_the_valve_and_fly_lands_at_home() {
     );
     let b = bursts(&d, &paint);
     assert_eq!(b[0].len(), 1, "{:?}", b[0]);
-    assert!(b[0][0][1] > 0.8 && b[0][0][1] < 2.5, "partly painted: {:?}", b[0]);
+    // Painted from where paint started (the real-time run's start may differ from the dry
+    // run's by up to the timeline's slack) to the sag at 0.5 m/s, and at most 2 s beyond it
+    // while the valve closes.
+    let at_sag = 0.5 * (t - paint[0].t);
+    assert!(
+        b[0][0][1] > at_sag - 0.1 && b[0][0][1] < at_sag + 1.0 && b[0][0][1] < 4.0 - SLACK,
+        "partly painted: {:?}, {at_sag:.2} m at the sag",
+        b[0]
+    );
     assert!(b[1].is_empty(), "the next path is not started: {:?}", b[1]);
     let st = state(dir.path());
     let done = st["paths"]["0"]["painted"][0][1].as_f64().unwrap();
