@@ -527,18 +527,15 @@ mod tests {
             .filter(|(_, _, s)| s.starts_with("path ") && s.contains(": painting "))
             .map(|(t, _, _)| *t)
             .collect();
-        let end = h
-            .said
-            .iter()
-            .find(|(_, _, s)| s.starts_with("every path painted"))
-            .map(|(t, _, _)| *t)
-            .expect("fly says when it is done");
-        let airborne = h
-            .said
-            .iter()
-            .find(|(_, _, s)| s.starts_with("airborne"))
-            .map(|(t, _, _)| *t)
-            .expect("fly says when it is airborne");
+        let first_said = |start: &str| {
+            h.said
+                .iter()
+                .find(|(_, _, s)| s.starts_with(start))
+                .map(|(t, _, _)| *t)
+                .unwrap_or_else(|| panic!("fly says '{start}...'"))
+        };
+        let end = first_said("every path painted");
+        let airborne = first_said("airborne");
         assert_eq!(marks.len(), doc.paths.len(), "one pass each, no retry");
         (marks, end, airborne)
     }

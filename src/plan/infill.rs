@@ -1883,19 +1883,24 @@ mod tests {
             ],
             ..Document::default()
         };
-        let mut c = Collect::new();
-        run(doc, &Options::default(), &mut c).unwrap();
-        let low: Vec<&Warning> = c
-            .warnings
-            .iter()
-            .filter(|w| w.what.contains("painted under 95%"))
-            .collect();
-        assert_eq!(low.len(), 1, "{:?}", c.warnings);
+        let low = low_coverage_warnings(doc);
+        assert_eq!(low.len(), 1, "{low:?}");
         assert!(
             low[0].what.contains("1 region(s)") && low[0].what.contains("hair 0.0%"),
             "{}",
             low[0].what
         );
+    }
+
+    /// The warnings about regions painted under 95% of their area when `doc` is filled with the
+    /// defaults.
+    fn low_coverage_warnings(doc: Document) -> Vec<Warning> {
+        let mut c = Collect::new();
+        run(doc, &Options::default(), &mut c).unwrap();
+        c.warnings
+            .into_iter()
+            .filter(|w| w.what.contains("painted under 95%"))
+            .collect()
     }
 
     #[test]
@@ -1935,14 +1940,8 @@ mod tests {
             regions,
             ..Document::default()
         };
-        let mut c = Collect::new();
-        run(doc, &Options::default(), &mut c).unwrap();
-        let low: Vec<&Warning> = c
-            .warnings
-            .iter()
-            .filter(|w| w.what.contains("painted under 95%"))
-            .collect();
-        assert_eq!(low.len(), 1, "{:?}", c.warnings);
+        let low = low_coverage_warnings(doc);
+        assert_eq!(low.len(), 1, "{low:?}");
         let what = &low[0].what;
         assert!(what.starts_with("7 region(s) painted under 95%"), "{what}");
         let listed: Vec<&str> = what
