@@ -159,9 +159,9 @@ struct Args {
     /// NED heading of the wall's x axis, degrees (0: x points north, flight.md's frame).
     #[arg(long, value_name = "DEG", default_value_t = d().frame.x_heading.to_degrees(), allow_hyphen_values = true)]
     wall_heading: f64,
-    /// A fault `KIND@T[:DURATION]` (seconds): rc-takeover, link-loss, position-loss, battery-sag,
-    /// paint-out, gust. Repeatable.
-    #[arg(long, value_name = "KIND@T[:DUR]")]
+    /// A fault `KIND@T[:DURATION[:SIZE]]` (seconds; a gust's SIZE in m/s towards the wall, 6 when
+    /// not given): rc-takeover, link-loss, position-loss, battery-sag, paint-out, gust. Repeatable.
+    #[arg(long, value_name = "KIND@T[:DUR[:SIZE]]")]
     fault: Vec<String>,
     /// Write the painted wall as a PNG to FILE.
     #[arg(long, value_name = "FILE")]

@@ -56,6 +56,28 @@ const LEAN_SMOOTHING: f64 = 1.0;
 /// The observer's estimate is trusted after this long in the air, s.
 const WIND_OBSERVE: f64 = 3.0;
 
+/// The escape's model of the autopilot answering a closing wall: reaction time, s (its velocity
+/// loop first moves 0.08-0.28 s after a step), and the deceleration it then reaches, m/s² (under
+/// WPNAV_ACCEL, jerk-limited).
+pub const ESCAPE_REACTION: f64 = 0.35;
+/// See [`ESCAPE_REACTION`], m/s².
+pub const ESCAPE_DECEL: f64 = 1.2;
+/// The nozzle's gap to the wall that must remain once stopped, m.
+pub const ESCAPE_CLEARANCE: f64 = 0.015;
+/// Speed away from the wall while escaping, m/s.
+const ESCAPE_SPEED: f64 = 0.8;
+/// Acceleration feed-forward away from the wall while still closing on it, m/s² (the autopilot
+/// adds it to its velocity loop's output, the quickest lever a companion computer has; 2.5 is
+/// ArduPilot's WPNAV_ACCEL default, which caps it).
+const ESCAPE_ACCEL: f64 = 2.5;
+/// The escape ends this far beyond the standoff, moving away, m.
+const ESCAPE_CLEAR: f64 = 0.08;
+/// More escapes than this within [`ESCAPE_WINDOW`] and fly flies home and lands (the wind, or a
+/// wall distance that keeps reading close, will not let it paint).
+const ESCAPES_BEFORE_HOME: usize = 3;
+/// See [`ESCAPES_BEFORE_HOME`], s.
+const ESCAPE_WINDOW: f64 = 60.0;
+
 /// SET_POSITION_TARGET_LOCAL_NED type mask: position and yaw (flight.md: 2552).
 pub const MASK_POSITION_YAW: u16 = 2552;
 /// Velocity and yaw (2503).
@@ -274,6 +296,11 @@ enum Leg {
     Brake {
         since: Option<f64>,
     },
+    /// Away from the wall at once (velocity and acceleration feed-forward), the valve closed:
+    /// the drone is closing on the wall faster than its standoff allows.
+    Escape {
+        since: Option<f64>,
+    },
     Land,
 }
 
@@ -356,6 +383,8 @@ pub struct Executive {
     wind_logged: f64,
     /// Waiting off the wall for the wind to calm: since when, holding where.
     wind_hold: Option<(f64, Wall3)>,
+    /// When fly escaped from a closing wall, s (the last minute's).
+    escapes: VecDeque<f64>,
     queue: VecDeque<usize>,
     route: VecDeque<Leg>,
     phase: Phase,
@@ -446,6 +475,7 @@ impl Executive {
             lean_t: 0.0,
             wind_logged: f64::NEG_INFINITY,
             wind_hold: None,
+            escapes: VecDeque::new(),
             phase: Phase::WaitHeartbeat,
             effects: Vec::new(),
             vehicle: None,
@@ -2069,6 +2099,60 @@ impl Executive {
         self.velocity([0.0, 0.0, vd], now);
     }
 
+    /// True when the nozzle could not stop [`ESCAPE_CLEARANCE`] short of the wall: its gap now
+    /// (the wall distance less the nozzle's reach) under the distance the drone closes at its
+    /// measured speed towards the wall (beyond `planned_vd`, the setpoint's own speed along the
+    /// wall normal, m/s, negative towards it) in the autopilot's reaction time and deceleration.
+    fn closing_on_wall(&self, vel: Wall3, planned_vd: f64) -> bool {
+        let Some(d) = self.src.wall().map(|w| w.distance) else {
+            return false;
+        };
+        let gap = d - self.opts.nozzle[0];
+        let v = (planned_vd - vel[2]).max(0.0);
+        gap - v * ESCAPE_REACTION - v * v / (2.0 * ESCAPE_DECEL) < ESCAPE_CLEARANCE
+    }
+
+    /// Valve closed (by the caller), away from the wall first, then brake and back off.
+    fn start_escape(&mut self, now: f64, doing: &str) {
+        let d = self.src.wall().map_or(f64::NAN, |w| w.distance);
+        let v = self.src.position().map_or(0.0, |f| -f.vel[2]);
+        self.say(
+            Level::Warning,
+            format!(
+                "closing on the wall while {doing} ({d:.3} m, {v:.2} m/s towards it): escaping away from it"
+            ),
+        );
+        if self.valve_open {
+            self.close_now(now);
+        }
+        self.escapes.retain(|t| now - t < ESCAPE_WINDOW);
+        self.escapes.push_back(now);
+        if self.escapes.len() > ESCAPES_BEFORE_HOME && self.ending.is_none() {
+            let why = format!(
+                "closing on the wall {} times in {ESCAPE_WINDOW:.0} s",
+                self.escapes.len()
+            );
+            self.say(Level::Warning, format!("{why}: flying home to land"));
+            self.abort_after_land = true;
+            self.go_home(now, why);
+        }
+        self.route
+            .retain(|l| !matches!(l, Leg::Brake { .. } | Leg::Escape { .. }));
+        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        // Straight off the wall next, unless the route already begins so.
+        let backing_off = matches!(self.route.front(), Some(Leg::Move { to, .. }) if to[2] >= transit - 0.05);
+        if !backing_off && let Some(f) = self.src.position() {
+            self.route.push_front(Leg::Move {
+                to: [f.pos[0], f.pos[1], transit],
+                speed: super::timing::BACK_OFF_SPEED,
+                start: None,
+                tol: super::timing::BACK_OFF_TOL,
+            });
+        }
+        self.route.push_front(Leg::Brake { since: None });
+        self.route.push_front(Leg::Escape { since: None });
+    }
+
     fn stale(&self, now: f64) -> Option<String> {
         // Ages are judged on the vehicle's own clock as last heard (a stalled link or a paused
         // simulator is the link check's business, not staleness).
@@ -2214,24 +2298,37 @@ impl Executive {
                 let a = super::timing::MOVE_ACCEL;
                 let t = now - t0;
                 let t_acc = speed / a;
-                let s = if len < speed * t_acc {
+                // Distance along the move and its rate.
+                let (s, sv) = if len < speed * t_acc {
                     let th = (len / a).sqrt();
                     if t < th {
-                        0.5 * a * t * t
+                        (0.5 * a * t * t, a * t)
                     } else {
-                        len - 0.5 * a * (2.0 * th - t).max(0.0).powi(2)
+                        let r = (2.0 * th - t).max(0.0);
+                        (len - 0.5 * a * r * r, a * r)
                     }
                 } else {
                     let cruise = len - speed * t_acc;
                     if t < t_acc {
-                        0.5 * a * t * t
+                        (0.5 * a * t * t, a * t)
                     } else if t < t_acc + cruise / speed {
-                        0.5 * speed * t_acc + speed * (t - t_acc)
+                        (0.5 * speed * t_acc + speed * (t - t_acc), speed)
                     } else {
                         let tb = t - t_acc - cruise / speed;
-                        len - 0.5 * a * (t_acc - tb).max(0.0).powi(2)
+                        let r = (t_acc - tb).max(0.0);
+                        (len - 0.5 * a * r * r, a * r)
                     }
                 };
+                // Towards the wall (an approach), the carrot's own speed is no threat.
+                let carrot_vd = if len > 1e-9 && s < len {
+                    sv * d[2] / len
+                } else {
+                    0.0
+                };
+                if d[2] < 0.0 && self.closing_on_wall(fix.vel, carrot_vd) {
+                    self.start_escape(now, "approaching it");
+                    return self.route.pop_front();
+                }
                 let k = if len > 1e-9 {
                     (s / len).clamp(0.0, 1.0)
                 } else {
@@ -2261,6 +2358,10 @@ impl Executive {
                     })
                 }
             }
+            Leg::Settle { .. } if self.closing_on_wall(fix.vel, 0.0) => {
+                self.start_escape(now, "settling at the standoff");
+                self.route.pop_front()
+            }
             Leg::Settle { at, since, still } => {
                 let since = since.unwrap_or(now);
                 self.setpoint(now, Some(at), None);
@@ -2276,6 +2377,21 @@ impl Executive {
                         still,
                     })
                 }
+            }
+            Leg::Brake { .. } if self.closing_on_wall(fix.vel, 0.0) => {
+                self.start_escape(now, "braking");
+                self.route.pop_front()
+            }
+            Leg::Escape { since } => {
+                let since = since.unwrap_or(now);
+                let d = self.src.wall().map_or(pos[2], |w| w.distance);
+                let clear = d > self.opts.standoff() + ESCAPE_CLEAR && fix.vel[2] >= 0.0;
+                if clear || now - since > 3.0 {
+                    return None;
+                }
+                let acc = if fix.vel[2] < 0.2 { ESCAPE_ACCEL } else { 0.0 };
+                self.setpoint_acc(now, None, Some([0.0, 0.0, ESCAPE_SPEED]), Some([0.0, 0.0, acc]));
+                Some(Leg::Escape { since: Some(since) })
             }
             Leg::Brake { since } => {
                 let since = since.unwrap_or(now);
@@ -2503,6 +2619,16 @@ impl Executive {
             && self.valve_open
         {
             *hint = s;
+        }
+        if self.closing_on_wall(fix.vel, 0.0) {
+            let why = format!(
+                "closing on the wall ({d:.3} m, {:.2} m/s towards it)",
+                -fix.vel[2]
+            );
+            self.interrupt_pass_with(now, &mut p, &why);
+            self.after_pass(p.path, true);
+            self.start_escape(now, &format!("painting path {}", self.doc.paths[p.path].id));
+            return None;
         }
         let v = p.speed;
         let margin = 0.025;

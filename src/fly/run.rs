@@ -725,6 +725,7 @@ mod lockstep_tests {
                 kind: FaultKind::PositionLoss,
                 at: t0 + 2.0,
                 duration: 1.5,
+                size: None,
             }],
             ..cfg
         };
@@ -765,32 +766,30 @@ mod wind_tests {
 
     #[test]
     fn a_gust_during_a_pass_stops_the_paint_backs_off_and_the_path_is_finished_later() {
-        // fly's limits as they are: the pass breaks off beyond 1.5 x --max-cross-track or
-        // --max-distance-error, 0.46 s into the gust, before the wind guard sees the push.
-        gust_case(Options::default(), None, 0.8);
-        // With limits too wide to break it off, the wind guard does, 1.9 s in (the observer's
-        // lag and the gust's rise): slower, so the paint of those seconds strays off the line
-        // (88% of the line's footprint covered), hence the guard is no substitute for the
-        // trigger and interruption limits.
+        // A step gust of 4 m/s straight at the wall (a push of ~0.8 m/s²) for 6 s, 2 s into
+        // the paint: fly sees the wall distance closing, closes the valve and escapes (velocity
+        // and acceleration away) before the pass's own limits (1.5 x --max-distance-error) or the
+        // wind guard would act; the nozzle, 7.5 cm from the wall at the standoff, stays off it.
+        gust_case(Options::default(), 4.0, Some("escaping away from it"), 0.5);
+        // With limits too wide to break the pass off the escape acts all the same.
         let wide = Options {
             max_cross_track: 0.3,
             max_distance_error: 0.3,
             ..Options::default()
         };
-        gust_case(wide, Some("paint stopped, backing off"), 2.5);
+        gust_case(wide, 4.0, Some("escaping away from it"), 0.5);
     }
 
-    fn gust_case(opts: Options, said_first: Option<&str>, close_within: f64) {
+    fn gust_case(opts: Options, size: f64, said_first: Option<&str>, close_within: f64) {
         let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
         let doc = plan(vec![p]);
         let t0 = paint_start(&doc, &sim_config());
-        // The sim's gust fault: 6 m/s more towards the wall (a push of ~1.8 m/s²) for 6 s, 2 s
-        // into the paint.
         let cfg = Config {
             faults: vec![Fault {
                 kind: FaultKind::Gust,
                 at: t0 + 2.0,
                 duration: 6.0,
+                size: Some(size),
             }],
             ..sim_config()
         };
@@ -799,14 +798,18 @@ mod wind_tests {
         let gust = t0 + 2.0;
         let mut open_until = gust;
         let out = h.run(600.0, |h| {
-            closest = closest.min(h.sim.body.pos[2]);
+            closest = closest.min(crate::sim::physics::nozzle_gap(
+                &h.sim.cfg.airframe.rig,
+                &h.sim.pose(),
+            ));
             if h.sim.valve.open && h.sim.t > gust && h.sim.t < gust + 6.0 {
                 open_until = open_until.max(h.sim.t);
             }
         });
         eprintln!(
-            "valve open {:.2} s into the gust, closest centre {closest:.3} m",
-            open_until - gust
+            "valve open {:.2} s into the gust, nozzle at least {:.1} mm from the wall",
+            open_until - gust,
+            closest * 1000.0
         );
         let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
         assert!(h.sim.crash.is_none(), "{:?}", h.sim.crash);
@@ -814,8 +817,7 @@ mod wind_tests {
         if let Some(first) = said_first {
             assert!(said.iter().any(|s| s.contains(first)), "{said:?}");
         }
-        // The paint stops (the pass breaks off when the drone is pushed beyond the limits, or
-        // the wind guard sees the push first), the drone waits off the wall until the push has
+        // The paint stops, the drone waits off the wall until the push has
         // been under the limit for 30 s, and finishes the path.
         let held = said
             .iter()
@@ -832,16 +834,115 @@ mod wind_tests {
             open_until - gust
         );
         let rep = crate::score::score(&doc, h.sim.paint_log(), &crate::score::Options::default()).unwrap();
-        let want = if close_within < 1.0 { 0.95 } else { 0.85 };
-        assert!(rep.coverage > want, "{}", rep.table());
+        assert!(rep.coverage > 0.95, "{}", rep.table());
         // The whole line was painted, the second time from where the first burst stopped.
         let st = &h.exec.state.paths[&0];
         assert!(st.painted.covered() > 3.98, "{:?}", st.painted);
-        // The guard never touches the wall. The margin is thin: the gust's first 2 s push the
-        // centre to 0.482 m from the wall, the guard to 6 mm of it (issue 8: fly's control in
-        // gusts), whatever the gust's length, as the wind guard acts only after that.
-        let guard = crate::rig::Rig::SEED.guard_front();
-        assert!(closest > guard, "closest centre {closest:.3} m");
+        // The nozzle never touches the wall (the sim would call it a crash) and keeps a margin:
+        // 19.8 mm at 4 m/s (before the escape: on the wall; `gusts_up_to_5_m_s...` below).
+        assert!(closest > 0.01, "nozzle {:.1} mm from the wall", closest * 1000.0);
+    }
+
+    #[test]
+    fn gusts_up_to_5_m_s_straight_at_the_wall_leave_the_nozzle_off_it() {
+        // Step gusts of 2 s, 2 s into a pass. Up to 2 m/s the pass's own loop holds the wall
+        // (no escape: gusty air at working wind speeds must not break off every line); from
+        // 3 m/s fly escapes; at 5 m/s the nozzle stops 2 mm short of the wall.
+        for size in [2.0, 3.0, 5.0] {
+            let (gap, crash, said) = gust_run(size, 2.0);
+            let escaped = said.iter().any(|s| s.contains("escaping away from it"));
+            assert!(crash.is_none(), "{size} m/s: {crash:?}");
+            assert!(
+                gap > 0.001,
+                "{size} m/s: nozzle {:.1} mm from the wall",
+                gap * 1000.0
+            );
+            assert_eq!(escaped, size >= 3.0, "{size} m/s: {said:?}");
+        }
+    }
+
+    #[test]
+    fn a_wall_that_keeps_closing_in_sends_fly_home() {
+        // The wind guard off (a push limit no wind reaches), so fly goes straight back after
+        // each escape, and a 4 m/s gust at the wall every 6 s: after the fourth escape within
+        // a minute fly gives up, flies home and lands.
+        let doc = plan(vec![path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15)]);
+        let t0 = paint_start(&doc, &sim_config());
+        let faults = (0..40)
+            .map(|k| Fault {
+                kind: FaultKind::Gust,
+                at: t0 + 2.0 + 6.0 * f64::from(k),
+                duration: 1.0,
+                size: Some(4.0),
+            })
+            .collect();
+        let cfg = Config {
+            faults,
+            ..sim_config()
+        };
+        let opts = Options {
+            max_wind_push: 50.0,
+            ..Options::default()
+        };
+        let mut h = harness(doc, cfg, opts);
+        let out = h.run(900.0, |_| {});
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        assert!(h.sim.crash.is_none(), "{:?}", h.sim.crash);
+        let escapes = said
+            .iter()
+            .filter(|s| s.contains("escaping away from it"))
+            .count();
+        match &out {
+            Some(Outcome::Aborted(why)) => assert!(why.contains("closing on the wall 4 times"), "{why}"),
+            _ => panic!("{out:?} {said:?}"),
+        }
+        assert_eq!(escapes, 4, "{said:?}");
+        assert!(!h.sim.ap.armed, "landed and disarmed");
+    }
+
+    /// The gust envelope: step gusts towards the wall of 1..6 m/s, 2 s into a pass, for 0.5 and
+    /// 2 s; prints the nozzle's closest approach (`cargo test --lib gust_envelope -- --ignored
+    /// --nocapture`; docs/tools/fly.md quotes it). 6 m/s puts the nozzle on the wall.
+    #[test]
+    #[ignore]
+    fn gust_envelope() {
+        for size in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0] {
+            for dur in [0.5, 2.0] {
+                let (gap, crash, said) = gust_run(size, dur);
+                let escaped = said.iter().any(|s| s.contains("escaping"));
+                eprintln!(
+                    "gust {size} m/s for {dur} s: nozzle closest {:.1} mm, escaped {escaped}, crash {crash:?}",
+                    gap * 1000.0
+                );
+            }
+        }
+    }
+
+    /// One pass with a step gust of `size` m/s for `dur` s 2 s into the paint: the nozzle's
+    /// closest gap to the wall, m, the crash if any and what fly said.
+    fn gust_run(size: f64, dur: f64) -> (f64, Option<String>, Vec<String>) {
+        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
+        let doc = plan(vec![p]);
+        let t0 = paint_start(&doc, &sim_config());
+        let cfg = Config {
+            faults: vec![Fault {
+                kind: FaultKind::Gust,
+                at: t0 + 2.0,
+                duration: dur,
+                size: Some(size),
+            }],
+            ..sim_config()
+        };
+        let mut h = harness(doc, cfg, Options::default());
+        let mut gap = f64::INFINITY;
+        h.run(400.0, |h| {
+            gap = gap.min(crate::sim::physics::nozzle_gap(
+                &h.sim.cfg.airframe.rig,
+                &h.sim.pose(),
+            ));
+        });
+        let said = h.said.iter().map(|(_, _, s)| s.clone()).collect();
+        (gap, h.sim.crash.as_ref().map(|c| c.what.clone()), said)
     }
 
     #[test]

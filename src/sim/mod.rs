@@ -268,10 +268,15 @@ impl Config {
         positive(self.gust_time, "gust-time")?;
         positive(self.airframe.mass, "mass")?;
         positive(self.airframe.att_tau, "att-tau")?;
-        let front = self.airframe.rig.guard_front();
+        let rig = &self.airframe.rig;
+        let (front, what) = if rig.nozzle[0] > rig.guard_front() {
+            (rig.nozzle[0], "nozzle")
+        } else {
+            (rig.guard_front(), "guard")
+        };
         if self.start[2] <= front {
             return Err(Error::Usage(format!(
-                "--start: d = {} m puts the drone against the wall (its guard reaches {front:.3} m ahead)",
+                "--start: d = {} m puts the drone against the wall (its {what} reaches {front:.3} m ahead)",
                 self.start[2]
             )));
         }
@@ -623,8 +628,12 @@ impl Sim {
         let dt = self.cfg.dt;
         self.apply_faults();
         let mut wind = self.wind.step(&mut self.noise, dt);
-        if self.fault_active(FaultKind::Gust) {
-            wind = physics::add(wind, [0.0, 0.0, -6.0]);
+        let gust: f64 = (self.cfg.faults.iter())
+            .filter(|f| f.kind == FaultKind::Gust && f.active(self.t))
+            .map(|f| f.size.unwrap_or(fault::GUST_SPEED))
+            .sum();
+        if gust > 0.0 {
+            wind = physics::add(wind, [0.0, 0.0, -gust]);
         }
         self.wind_now = wind;
         let inputs = self.inputs();
@@ -661,6 +670,12 @@ impl Sim {
         if self.crash.is_none() && physics::guard_gap(&self.cfg.airframe.rig, &self.pose()) < 0.0 {
             self.crash_now(format!(
                 "the propeller guard touched the wall (centre {:.3} m from the wall)",
+                self.body.pos[2]
+            ));
+        }
+        if self.crash.is_none() && physics::nozzle_gap(&self.cfg.airframe.rig, &self.pose()) <= 0.0 {
+            self.crash_now(format!(
+                "the nozzle hit the wall (centre {:.3} m from the wall)",
                 self.body.pos[2]
             ));
         }
@@ -910,7 +925,7 @@ mod tests {
             boot_time: 0.0,
             valve_latency: (0.0, 0.0),
             spray_servo: 16,
-            start: [0.0, 0.0, 0.48],
+            start: [0.0, 0.0, 0.61],
             ..Config::default()
         };
         edges.check().unwrap();
@@ -963,7 +978,7 @@ mod tests {
                     start: [0.0, 0.0, 0.45],
                     ..d()
                 },
-                "--start: d = 0.45 m puts the drone against the wall (its guard reaches 0.476 m ahead)",
+                "--start: d = 0.45 m puts the drone against the wall (its nozzle reaches 0.600 m ahead)",
             ),
             (
                 Config {

@@ -348,6 +348,12 @@ pub fn guard_gap(rig: &crate::rig::Rig, pose: &super::paint::Pose) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The nozzle's distance from the wall, m: its tip on the boom, at the body's attitude (the can
+/// and its boom reach 12 cm past the guard; a tip at or past the wall is a crash).
+pub fn nozzle_gap(rig: &crate::rig::Rig, pose: &super::paint::Pose) -> f64 {
+    pose.point(rig.nozzle)[2]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -486,6 +492,21 @@ mod tests {
         let near = wall_wash(0.05, 0.6, 0.25)[2];
         let far = wall_wash(1.55, 0.6, 0.25)[2];
         assert!(near > 0.4 && far < 0.01 && far > 0.0);
+    }
+
+    #[test]
+    fn the_nozzle_gap_is_its_tip_on_the_boom() {
+        use super::super::paint::Pose;
+        let rig = crate::rig::Rig::SEED;
+        // Level, facing the wall, centre at the plans' standoff: the nozzle 7.5 cm from it.
+        let level = Pose::level([0.0, 2.0, 0.675], -FRAC_PI_2);
+        assert!((nozzle_gap(&rig, &level) - 0.075).abs() < 1e-9);
+        // Turned 30 degrees the boom points away: 0.675 - 0.6 cos 30.
+        let turned = Pose::level([0.0, 2.0, 0.675], -FRAC_PI_2 + 30f64.to_radians());
+        let want = 0.675 - 0.6 * 30f64.to_radians().cos();
+        assert!((nozzle_gap(&rig, &turned) - want).abs() < 1e-9);
+        // 8 cm closer, the tip is past the wall.
+        assert!(nozzle_gap(&rig, &Pose::level([0.0, 2.0, 0.595], -FRAC_PI_2)) < 0.0);
     }
 
     #[test]

@@ -214,11 +214,12 @@ fn flying_into_the_wall_is_a_crash_that_ends_the_run() {
     });
     let c = g.sim.crash.clone().expect("a crash");
     assert!(c.what.contains("wall"), "{}", c.what);
-    // The guard's front (0.476 m ahead of the centre) met the wall, a few cm of travel at most
-    // past it in one step.
-    let front = g.sim.cfg.airframe.rig.guard_front();
-    assert!(c.pos[2] < front && c.pos[2] > front - 0.05, "{c:?}");
-    assert!(c.what.contains("guard"), "{}", c.what);
+    // The nozzle's tip on its boom (0.60 m ahead of the centre, 12 cm past the guard) met the
+    // wall first, a few cm of travel at most past it in one step.
+    let front = g.sim.cfg.airframe.rig.nozzle[0];
+    assert!(front > g.sim.cfg.airframe.rig.guard_front());
+    assert!(c.pos[2] <= front && c.pos[2] > front - 0.05, "{c:?}");
+    assert!(c.what.contains("nozzle"), "{}", c.what);
     assert!(g.sim.finished() && !g.sim.ap.armed);
     assert!(g.texts().iter().any(|t| t.starts_with("Crash:")));
     let t = g.sim.t;
@@ -650,7 +651,12 @@ fn link_loss_silences_the_link_and_the_guided_timeout_stops_the_drone() {
 
 #[test]
 fn position_loss_stops_local_position_and_the_ekf_failsafe_lands() {
-    let mut cfg = calm();
+    // 1.5 m off the wall: dead-reckoned and then landing, the drone drifts (at the standoff
+    // its nozzle would touch the wall: a crash, which is fly's business to avoid).
+    let mut cfg = Config {
+        start: [0.0, 0.0, 1.5],
+        ..calm()
+    };
     cfg.faults = vec![Fault::parse("position-loss@12:10").unwrap()];
     let mut g = Gcs::new(cfg);
     g.stream(32, 0.1);
@@ -704,7 +710,11 @@ fn paint_out_stops_the_paint_though_the_valve_stays_open() {
 #[test]
 fn a_gust_fault_pushes_the_drone_towards_the_wall() {
     let run = |faults: Vec<Fault>| {
-        let mut cfg = calm();
+        // Hovering 1.5 m off the wall, no companion computer answering the push.
+        let mut cfg = Config {
+            start: [0.0, 0.0, 1.5],
+            ..calm()
+        };
         cfg.faults = faults;
         let mut g = Gcs::new(cfg);
         g.airborne(2.0);
@@ -721,6 +731,12 @@ fn a_gust_fault_pushes_the_drone_towards_the_wall() {
     assert!(
         gust_min < calm_min - 0.1,
         "closest approach {gust_min} m vs {calm_min} m"
+    );
+    // A gust of 3 m/s (its SIZE) pushes less: drag grows with the square of the wind.
+    let small_min = run(vec![Fault::parse("gust@12:2:3").unwrap()]);
+    assert!(
+        small_min > gust_min + 0.03 && small_min < calm_min - 0.01,
+        "closest approach {small_min} m (3 m/s) vs {gust_min} m (6 m/s) and {calm_min} m"
     );
 }
 
