@@ -180,7 +180,14 @@ fn check_header(h: &Header) -> Result<()> {
             ));
         }
     }
-    match h.version.as_u64() {
+    // `1.0` is the integer 1 to JSON Schema, so to the reader too.
+    let whole = h.version.as_u64().or_else(|| {
+        h.version
+            .as_f64()
+            .filter(|v| v.fract() == 0.0 && (0.0..1e15).contains(v))
+            .map(|v| v as u64)
+    });
+    match whole {
         Some(v) if v == u64::from(VERSION) => {}
         Some(v) => {
             return Err(Error::invalid(

@@ -8,6 +8,7 @@ pub mod flights;
 mod io;
 pub mod paint_log;
 mod points;
+mod strict;
 mod validate;
 
 pub use io::{read, read_str, read_str_lenient, write, write_string};
@@ -39,11 +40,16 @@ pub struct Document {
     /// Always [`FORMAT`].
     pub format: String,
     /// Always [`VERSION`] for documents this build reads.
+    #[serde(deserialize_with = "strict::int")]
     pub version: u32,
     /// Always `"m"`.
     pub units: String,
     /// The wall the mural goes on, when known.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub wall: Option<Wall>,
     /// One entry per tool that touched the document, oldest first.
     #[serde(default)]
@@ -212,16 +218,28 @@ pub fn bounds_of<'a>(points: impl IntoIterator<Item = &'a Point>) -> Option<[f64
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct Wall {
     /// Wall width, metres.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub width: Option<f64>,
     /// Wall height, metres.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub height: Option<f64>,
     /// Height of the wall frame's origin above the ground, metres.
     #[serde(default)]
     pub origin_height: f64,
     /// The wall's colour, used by the eraser.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub background: Option<Color>,
     /// Unknown fields, kept.
     #[serde(flatten)]
@@ -325,26 +343,50 @@ pub struct Path {
     )]
     pub lead_out: Option<Vec<Point>>,
     /// Constant painting speed, m/s.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub speed: Option<f64>,
     /// Valve trigger points.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub spray: Option<Spray>,
     /// The SVG element id it came from (`svg2paths`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub source: Option<String>,
     /// Paint-order number of the SVG shape it came from (`svg2paths`): where paths of different
     /// colours overlap, the lower layer is painted first (`sort-paths`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::opt_int"
+    )]
     pub layer: Option<u32>,
     /// Ids of the pieces `split-corners` joined into this path, in drawing order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub joined: Vec<String>,
     /// On an `erase` path: what the patch covers.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub erases: Option<Covers>,
     /// On a path written by `erase --repaint`: the segment it paints again.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub repaints: Option<Covers>,
     /// Unknown fields, kept.
     #[serde(flatten)]
@@ -408,13 +450,18 @@ pub struct SegmentRef {
     /// The source path's id.
     pub path: String,
     /// The source path's index in its plan.
+    #[serde(deserialize_with = "strict::int")]
     pub index: usize,
     /// Arc length along the source path's points where the segment starts, metres.
     pub from: f64,
     /// Arc length where it ends, metres, `>= from`.
     pub to: f64,
     /// The line of the segment list that named it, from 1.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::opt_int"
+    )]
     pub line: Option<usize>,
     /// Unknown fields, kept.
     #[serde(flatten)]
@@ -505,7 +552,11 @@ pub struct Spray {
     /// Valve (opening) latency assumed, seconds.
     pub latency: f64,
     /// Closing latency assumed, seconds; `None` means the same as `latency`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub close_latency: Option<f64>,
     /// Unknown fields, kept.
     #[serde(flatten)]
@@ -547,10 +598,18 @@ pub struct Region {
     #[serde(deserialize_with = "points::de_rings")]
     pub rings: Vec<Vec<Point>>,
     /// The SVG element id it came from (`svg2paths`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub source: Option<String>,
     /// Paint-order number of the SVG shape (as on paths); `infill` gives it to the region's lines.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::opt_int"
+    )]
     pub layer: Option<u32>,
     /// Unknown fields, kept.
     #[serde(flatten)]
@@ -561,6 +620,7 @@ pub struct Region {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Flight {
     /// Half-open range `[first, end)` of path indices.
+    #[serde(deserialize_with = "strict::int_pair")]
     pub paths: [usize; 2],
     /// The can's colour.
     pub color: Color,
@@ -569,13 +629,25 @@ pub struct Flight {
     /// Flight time, seconds.
     pub time_s: f64,
     /// Which can of its colour the flight uses, from 1 (`plan-spray`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::opt_int"
+    )]
     pub can: Option<u32>,
     /// Whether the flight starts a fresh can (`plan-spray`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub fresh_can: Option<bool>,
     /// Which budget ended the flight (`plan-spray`).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
+    #[serde(
+        default,
+        skip_serializing_if = "Option::is_none",
+        deserialize_with = "strict::present"
+    )]
     pub limit: Option<Limit>,
     /// Unknown fields, kept.
     #[serde(flatten)]

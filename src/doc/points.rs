@@ -72,15 +72,10 @@ pub fn de<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<Point>, D::Error> {
     d.deserialize_seq(Points)
 }
 
-/// `lead_in`, `lead_out`.
+/// `lead_in`, `lead_out`: optional, but when present a list of points (not `null`, as the
+/// schema has it).
 pub fn de_opt<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Vec<Point>>, D::Error> {
-    struct Wrap(Vec<Point>);
-    impl<'de> de::Deserialize<'de> for Wrap {
-        fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-            de(d).map(Wrap)
-        }
-    }
-    Ok(<Option<Wrap> as de::Deserialize>::deserialize(d)?.map(|w| w.0))
+    de(d).map(Some)
 }
 
 /// `rings`: a list of lists of points.

@@ -95,6 +95,9 @@ pub(crate) fn validate_contents(doc: &Document) -> Result<()> {
     for (i, r) in doc.regions.iter().enumerate() {
         let at = format!("regions[{i}]");
         unique_id(&mut ids, &r.id, &at)?;
+        if r.source.as_deref() == Some("") {
+            return Err(Error::invalid(format!("{at}.source"), "source is empty"));
+        }
         if r.rings.is_empty() {
             return Err(Error::invalid(
                 format!("{at}.rings"),

@@ -219,7 +219,68 @@ fn broken() -> Vec<Case> {
         }),
         ("unknown limit", |d| d["flights"][0]["limit"] = json!("fuel")),
         ("paths not an array", |d| d["paths"] = json!({})),
+        ("an empty region source", |d| {
+            d["regions"][0]["source"] = json!("")
+        }),
+        ("can beyond 32 bits", |d| {
+            d["flights"][0]["can"] = json!(5_000_000_000u64)
+        }),
+        ("a null speed", |d| d["paths"][0]["speed"] = json!(null)),
+        ("a null source", |d| d["paths"][0]["source"] = json!(null)),
+        ("a null layer", |d| d["paths"][0]["layer"] = json!(null)),
+        ("a null lead-in", |d| d["paths"][0]["lead_in"] = json!(null)),
+        ("a null spray", |d| d["paths"][0]["spray"] = json!(null)),
+        ("a null close_latency", |d| {
+            d["paths"][0]["spray"]["close_latency"] = json!(null)
+        }),
+        ("a null erases", |d| d["paths"][1]["erases"] = json!(null)),
+        ("a null line", |d| d["paths"][1]["erases"]["line"] = json!(null)),
+        ("a null region layer", |d| d["regions"][0]["layer"] = json!(null)),
+        ("a null wall", |d| d["wall"] = json!(null)),
+        ("a null wall width", |d| d["wall"]["width"] = json!(null)),
+        ("a null background", |d| d["wall"]["background"] = json!(null)),
+        ("a null can", |d| d["flights"][0]["can"] = json!(null)),
+        ("a null fresh_can", |d| d["flights"][0]["fresh_can"] = json!(null)),
+        ("a null limit", |d| d["flights"][0]["limit"] = json!(null)),
+        ("a fractional flight range", |d| {
+            d["flights"][0]["paths"] = json!([0, 1.5])
+        }),
+        ("a fractional erased index", |d| {
+            d["paths"][1]["erases"]["index"] = json!(9.5)
+        }),
     ]
+}
+
+/// Documents that differ from [`full`] only in how they write a value both the schema and the
+/// reader accept: integers with a zero fraction (JSON Schema counts `1.0` as an integer).
+fn equivalent() -> Vec<Case> {
+    vec![
+        ("version 1.0", |d| d["version"] = json!(1.0)),
+        ("layer 1.0", |d| d["paths"][0]["layer"] = json!(1.0)),
+        ("region layer 0.0", |d| d["regions"][0]["layer"] = json!(0.0)),
+        ("erased index 9.0", |d| {
+            d["paths"][1]["erases"]["index"] = json!(9.0)
+        }),
+        ("line 2.0", |d| d["paths"][1]["erases"]["line"] = json!(2.0)),
+        ("can 1.0", |d| d["flights"][0]["can"] = json!(1.0)),
+        ("flight range [0.0, 1.0]", |d| {
+            d["flights"][0]["paths"] = json!([0.0, 1.0])
+        }),
+    ]
+}
+
+#[test]
+fn the_schema_and_the_reader_accept_integers_written_with_a_zero_fraction() {
+    let v = validator();
+    let want = muralist::doc::read_str(&full().to_string()).unwrap();
+    for (name, edit) in equivalent() {
+        let mut d = full();
+        edit(&mut d);
+        let text = d.to_string();
+        assert!(v.is_valid(&d), "the schema refuses {name}: {text}");
+        let got = muralist::doc::read_str(&text).unwrap_or_else(|e| panic!("the reader refuses {name}: {e}"));
+        assert_eq!(got, want, "{name} reads as another document");
+    }
 }
 
 #[test]
