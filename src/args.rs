@@ -165,6 +165,16 @@ pub fn seconds(s: &str) -> Result<f64, String> {
     Ok(v)
 }
 
+/// A duration > 0, as [`seconds`] reads it.
+pub fn positive_seconds(s: &str) -> Result<f64, String> {
+    let v = seconds(s)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(format!("must be a time > 0, found {s}"))
+    }
+}
+
 /// Names for the components of an `N`-number list, for messages that have no flag to name them.
 fn component_names(n: usize) -> Vec<String> {
     let names: &[&str] = match n {
@@ -356,6 +366,9 @@ mod tests {
         assert_eq!(seconds("2h"), Ok(7200.0));
         assert!(seconds("-1").is_err());
         assert!(seconds("1e300").is_err());
+        assert_eq!(positive_seconds("0.5min"), Ok(30.0));
+        assert_eq!(positive_seconds("0"), Err("must be a time > 0, found 0".into()));
+        assert!(positive_seconds("-2s").is_err());
     }
 
     #[test]

@@ -3,7 +3,8 @@
 //! A reader (or a crash) sees either the old file or the whole new one, never half of it.
 //! [`Batch`] does the same for several files at once: every file is written to its temporary
 //! first, and only when all of them are written are they renamed into place, so a tool with
-//! several outputs (`plan-spray -o plan.json --json-summary s.json`) writes all or none.
+//! several outputs (`plan-spray -o plan.json --json-summary s.json`) writes all or none; a rename
+//! that fails half-way undoes the renames before it.
 //!
 //! Temporary files are registered while they exist; [`remove_temporaries`] deletes them, which
 //! [`crate::cli`]'s SIGINT/SIGTERM handler does before the process exits, so an interrupted write
@@ -108,24 +109,87 @@ impl Batch {
         Ok(())
     }
 
-    /// Renames every file into place (an interrupt waits until all are).
+    /// Renames every file into place (an interrupt waits until all are). When one rename fails,
+    /// those already made are undone: the files they replaced come back (kept meanwhile as hard
+    /// links beside them), the new ones they created go, so a failure still writes none.
     pub fn commit(mut self) -> Result<()> {
         let _commit = COMMIT.lock();
+        let mut done: Vec<(PathBuf, Option<PathBuf>)> = Vec::new();
+        let mut failed = None;
         for mut p in self.pending.drain(..) {
             let tmp = p.tmp.take().expect("a pending file has its temporary");
-            tmp.persist(&p.target)
-                .map_err(|e| Error::io(&p.target, e.error))?;
-            let dir = match p.target.parent() {
-                Some(d) if !d.as_os_str().is_empty() => d,
-                _ => Path::new("."),
+            let old = match keep_old(&p.target) {
+                Ok(old) => old,
+                Err(e) => {
+                    failed = Some(Error::io(&p.target, e));
+                    break;
+                }
             };
-            if let Ok(d) = std::fs::File::open(dir) {
+            if let Err(e) = tmp.persist(&p.target) {
+                if let Some(o) = &old {
+                    let _ = std::fs::remove_file(o);
+                    unregister(o);
+                }
+                failed = Some(Error::io(&p.target, e.error));
+                break;
+            }
+            done.push((p.target.clone(), old));
+        }
+        if let Some(e) = failed {
+            for (target, old) in done.into_iter().rev() {
+                let _ = match &old {
+                    Some(o) => std::fs::rename(o, &target),
+                    None => std::fs::remove_file(&target),
+                };
+                if let Some(o) = old {
+                    unregister(&o);
+                }
+            }
+            return Err(e);
+        }
+        for (target, old) in done {
+            if let Some(o) = old {
+                let _ = std::fs::remove_file(&o);
+                unregister(&o);
+            }
+            if let Ok(d) = std::fs::File::open(parent(&target)) {
                 // Makes the rename itself durable; not all platforms allow syncing a directory.
                 let _ = d.sync_all();
             }
         }
         Ok(())
     }
+}
+
+fn parent(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    }
+}
+
+/// A hard link to the file at `target` (if one is there) under a fresh name beside it, so that
+/// a failed batch can put it back; `None` when there is no file to keep.
+fn keep_old(target: &Path) -> std::io::Result<Option<PathBuf>> {
+    if !target.is_file() {
+        return Ok(None);
+    }
+    // A fresh unused name: made by tempfile, then freed for the link.
+    let name = tempfile::Builder::new()
+        .prefix(".muralist-old-")
+        .tempfile_in(parent(target))?
+        .into_temp_path();
+    let path = name.to_path_buf();
+    name.close()?;
+    match std::fs::hard_link(target, &path) {
+        Ok(()) => {}
+        // A file system without hard links: a copy does as well.
+        Err(_) => {
+            std::fs::copy(target, &path)?;
+        }
+    }
+    register(&path);
+    Ok(Some(path))
 }
 
 /// Replaces `path` with `bytes` atomically.
@@ -171,6 +235,49 @@ mod tests {
         std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o640)).unwrap();
         write_atomic(&p, b"2").unwrap();
         assert_eq!(std::fs::metadata(&p).unwrap().permissions().mode() & 0o777, 0o640);
+    }
+
+    #[test]
+    fn a_batch_whose_second_rename_fails_undoes_the_first() {
+        let dir = tempfile::tempdir().unwrap();
+        let plan = dir.path().join("plan.json");
+        std::fs::write(&plan, "old plan").unwrap();
+        let fresh = dir.path().join("fresh.json");
+        let sub = dir.path().join("sub");
+        std::fs::create_dir(&sub).unwrap();
+        let summary = sub.join("summary.json");
+        let mut b = Batch::new();
+        b.add(&plan, b"new plan").unwrap();
+        b.add(&fresh, b"new file").unwrap();
+        b.add(&summary, b"summary").unwrap();
+        // The third target's directory goes (its temporary with it): its rename fails.
+        std::fs::remove_dir_all(&sub).unwrap();
+        let e = b.commit().unwrap_err();
+        assert!(e.to_string().contains("summary.json"), "{e}");
+        // None written: the replaced file is back, the new one is gone, nothing else left.
+        assert_eq!(std::fs::read_to_string(&plan).unwrap(), "old plan");
+        assert!(!fresh.exists());
+        let left: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left, vec![std::ffi::OsString::from("plan.json")], "{left:?}");
+    }
+
+    #[test]
+    fn a_batch_replacing_files_leaves_no_kept_copy() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = dir.path().join("a.json");
+        let b = dir.path().join("b.json");
+        std::fs::write(&a, "old a").unwrap();
+        std::fs::write(&b, "old b").unwrap();
+        let mut batch = Batch::new();
+        batch.add(&a, b"new a").unwrap();
+        batch.add(&b, b"new b").unwrap();
+        batch.commit().unwrap();
+        assert_eq!(std::fs::read_to_string(&a).unwrap(), "new a");
+        assert_eq!(std::fs::read_to_string(&b).unwrap(), "new b");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
     }
 
     #[test]

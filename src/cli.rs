@@ -92,6 +92,10 @@ pub fn stage<S: Stage>(about: &'static str, after_help: &'static str) -> ExitCod
         let io = InOut::from_arg_matches(&m).map_err(|e| cli.clap_error(e))?;
         let opts = S::Options::from_arg_matches(&m).map_err(|e| cli.clap_error(e))?;
         S::check(&opts)?;
+        // Every output checked before the input is read and the work done.
+        let others = S::output_paths(&opts);
+        let outputs = io.output.iter().map(|p| ("-o", p.as_path()));
+        cli.check_outputs(outputs.chain(others.iter().map(|(f, p)| (*f, p.as_path()))))?;
         let doc = cli.read_document(&io)?;
         let name = input_name(&io.input);
         let (out, stats) = S::run(doc, &opts, cli.report()).map_err(|e| e.in_file(&name))?;

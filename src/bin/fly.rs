@@ -154,22 +154,22 @@ struct Args {
     #[arg(long, value_name = "M/S2", default_value_t = d().max_wind_push, value_parser = muralist::args::positive, allow_negative_numbers = true)]
     max_wind_push: f64,
     /// How long to wait off the wall for the wind to calm before flying home, seconds.
-    #[arg(long, value_name = "S", default_value_t = d().wind_wait, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = d().wind_wait, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     wind_wait: f64,
     /// A position older than this is stale, seconds.
-    #[arg(long, value_name = "S", default_value_t = d().stale_after, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = d().stale_after, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     stale_after: f64,
     /// Land when position or wall distance stays stale this long, seconds.
-    #[arg(long, value_name = "S", default_value_t = d().stale_land_after, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = d().stale_land_after, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     stale_land_after: f64,
     /// No message from the vehicle for this long is a lost link, seconds.
-    #[arg(long, value_name = "S", default_value_t = d().link_timeout, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = d().link_timeout, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     link_timeout: f64,
     /// A link lost longer than this ends the flight (home and land) once it returns, seconds.
-    #[arg(long, value_name = "S", default_value_t = d().link_land_after, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = d().link_land_after, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     link_land_after: f64,
     /// How long to wait for the position estimate and for arming, seconds.
-    #[arg(long, value_name = "S", default_value_t = d().ekf_timeout, value_parser = muralist::args::seconds, allow_negative_numbers = true)]
+    #[arg(long, value_name = "S", default_value_t = d().ekf_timeout, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     ekf_timeout: f64,
     /// Paint in the can at take-off, grams.
     #[arg(long, value_name = "G", default_value_t = d().paint_g, value_parser = muralist::args::non_negative, allow_negative_numbers = true)]
@@ -207,40 +207,11 @@ struct Args {
     sensors: muralist::fly::fused::SensorFlags,
 }
 
-fn positive(v: f64, flag: &str) -> Result<f64> {
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err(Error::Usage(format!("--{flag} must be a number > 0, not {v}")))
-    }
-}
-
 fn options(a: &Args) -> Result<Options> {
     if !a.wall_heading.is_finite() {
         return Err(Error::Usage("--wall-heading must be finite".into()));
     }
-    for (v, f) in [
-        (a.spray_distance, "spray-distance"),
-        (a.transit_distance, "transit-distance"),
-        (a.takeoff_height, "takeoff-height"),
-        (a.travel_speed, "travel-speed"),
-        (a.max_cross_track, "max-cross-track"),
-        (a.max_distance_error, "max-distance-error"),
-        (a.max_speed_error, "max-speed-error"),
-        (a.max_wind_push, "max-wind-push"),
-        (a.wind_wait, "wind-wait"),
-        (a.stale_after, "stale-after"),
-        (a.stale_land_after, "stale-land-after"),
-        (a.link_timeout, "link-timeout"),
-        (a.link_land_after, "link-land-after"),
-        (a.ekf_timeout, "ekf-timeout"),
-        (a.flow, "flow"),
-        (a.fill_flow, "fill-flow"),
-        (a.min_cell_voltage, "min-cell-voltage"),
-        (a.max_current, "max-current"),
-    ] {
-        positive(v, f)?;
-    }
+    // Every number flag is checked by its value parser (positive, metres, seconds > 0).
     let (lo, hi) = (
         muralist::footprint::STANDOFF_MIN,
         muralist::footprint::STANDOFF_MAX,

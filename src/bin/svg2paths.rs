@@ -29,6 +29,7 @@ fn main() -> ExitCode {
     cli::main(svg2paths::NAME, |cli| {
         let args: Args = cli.parse()?;
         svg2paths::check(&args.options)?;
+        cli.check_outputs(args.output.iter().map(|p| ("-o", p.as_path())))?;
         let name = input_name(&args.input);
         let svg = cli.read_bytes(&args.input)?;
         let palette = match &args.options.palette {

@@ -1889,7 +1889,8 @@ impl Executive {
         let home = self.home.unwrap_or(from);
         let (work, end) = self.paint_seconds(i, &gaps, Some([from[0], from[1]]));
         let back = ((end[0] - home[0]).powi(2) + (end[1] - home[1]).powi(2)).sqrt();
-        let travel = super::timing::move_time(back, self.opts.travel_speed, super::timing::TRAVEL_LAG);
+        // The pass's own off-wall leg is in `work`; the travel home after it.
+        let travel = self.opts.profile().travel(back);
         let landing = (from[1] - self.ground_y).max(0.0) / 0.5 + 5.0;
         let secs = work + travel + landing + 10.0;
         let flow = if p.cap == Cap::Wide {

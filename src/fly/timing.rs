@@ -197,14 +197,24 @@ impl Profile {
     /// Time from a hover at the transit distance to the next run-up `d` metres away along the
     /// wall, settled at the standoff: the move, the approach, the settle, s.
     pub fn onto_wall(&self, d: f64) -> f64 {
-        move_time(d, self.travel_speed, TRAVEL_LAG)
-            + move_time(self.out(), self.approach_speed, APPROACH_LAG)
-            + SETTLE
+        self.travel(d) + move_time(self.out(), self.approach_speed, APPROACH_LAG) + SETTLE
     }
 
     /// Time from the end of a pass to a hover at the transit distance: brake and back off, s.
     pub fn off_wall(&self) -> f64 {
         BRAKE + move_time(self.out(), BACK_OFF_SPEED, BACK_OFF_LAG)
+    }
+
+    /// Time of a move `d` metres along the wall at the transit distance (to the next run-up,
+    /// or home), s.
+    pub fn travel(&self, d: f64) -> f64 {
+        move_time(d, self.travel_speed, TRAVEL_LAG)
+    }
+
+    /// Time from the end of a pass to a hover `d` metres away along the wall (above home):
+    /// off the wall, then the travel, s. The landing is the caller's.
+    pub fn off_wall_to(&self, d: f64) -> f64 {
+        self.off_wall() + self.travel(d)
     }
 }
 

@@ -46,6 +46,12 @@ pub trait Stage {
     /// The stage itself: a pure function of the document and the options.
     fn run(doc: Document, opts: &Self::Options, report: &mut dyn Report) -> Result<(Document, Self::Stats)>;
 
+    /// The paths of the files [`Stage::outputs`] will write, each with its flag, so that the
+    /// caller can check them before the work (a missing directory found after a long run).
+    fn output_paths(_opts: &Self::Options) -> Vec<(&'static str, PathBuf)> {
+        Vec::new()
+    }
+
     /// Files the stage writes besides the document (e.g. `plan-spray --json-summary`), as
     /// (target, bytes): the caller writes them and the document all or none.
     fn outputs(_opts: &Self::Options, _stats: &Self::Stats) -> Result<Vec<(PathBuf, Vec<u8>)>> {

@@ -200,6 +200,13 @@ impl Stage for PlanSpray {
         run(doc, opts, report)
     }
 
+    fn output_paths(opts: &Options) -> Vec<(&'static str, PathBuf)> {
+        opts.json_summary
+            .iter()
+            .map(|p| ("--json-summary", p.clone()))
+            .collect()
+    }
+
     fn outputs(opts: &Options, summary: &Summary) -> Result<Vec<(PathBuf, Vec<u8>)>> {
         let Some(path) = &opts.json_summary else {
             return Ok(Vec::new());
@@ -454,13 +461,7 @@ pub fn hop_time(a: &Path, b: &Path, p: &Params) -> f64 {
 /// Time from the end of `path`'s pass back over the home point `h`: brake, back off, the move,
 /// s (the landing is `--landing-s`).
 pub fn return_time(path: &Path, h: Point, p: &Params) -> f64 {
-    let prof = p.profile();
-    prof.off_wall()
-        + timing::move_time(
-            dist(Profile::pass_end(path), h),
-            p.travel_speed,
-            timing::TRAVEL_LAG,
-        )
+    p.profile().off_wall_to(dist(Profile::pass_end(path), h))
 }
 
 /// Paint a planned path uses, grams: flow times the time the valve is open.

@@ -577,14 +577,38 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
             ""
         };
         let in_focus = focused(i);
+        // The wide cap's flat vertical fan: the bars it sweeps (crate::footprint), as filled
+        // polygons, so a slanted or vertical wide line shows what the fan really paints (an
+        // eraser patch's too: what it covers is what the fan sprays).
+        let fan = (p.cap == Cap::Wide)
+            .then(|| {
+                let fp = crate::footprint::Footprint::of_path(p);
+                let mut pts = p.points.clone();
+                if p.closed && pts.len() > 2 {
+                    pts.push(pts[0]);
+                }
+                crate::footprint::sweep(&pts, &fp)
+            })
+            .flatten();
         if p.role == Role::Erase && in_focus {
             let _ = write!(
                 s,
                 "<path class=\"erase-edge\" stroke=\"{ERASE_EDGE}\" stroke-dasharray=\"4 2\" stroke-width=\""
             );
-            num(&mut s, width + 3.0);
-            let _ = write!(s, "\"{cap} d=\"");
-            polyline(&mut s, &view, &p.points, false);
+            match &fan {
+                Some(polys) => {
+                    // Around the fan's bars: 1.5 px outside them once the patch covers the rest.
+                    s.push_str("3\" d=\"");
+                    for poly in polys {
+                        polyline(&mut s, &view, poly, true);
+                    }
+                }
+                None => {
+                    num(&mut s, width + 3.0);
+                    let _ = write!(s, "\"{cap} d=\"");
+                    polyline(&mut s, &view, &p.points, false);
+                }
+            }
             s.push_str("\"/>\n");
         }
         let colour = if !in_focus {
@@ -594,22 +618,13 @@ pub fn svg_over(doc: &Document, under: &[&Document], opts: &Options) -> Result<P
         } else {
             pale(p.color, f).to_string()
         };
-        if p.cap == Cap::Wide && p.role != Role::Erase {
-            // The wide cap's flat vertical fan: the bars it sweeps (crate::footprint), as filled
-            // polygons, so a slanted or vertical wide line shows what the fan really paints.
-            let fp = crate::footprint::Footprint::of_path(p);
-            let mut pts = p.points.clone();
-            if p.closed && pts.len() > 2 {
-                pts.push(pts[0]);
+        if let Some(polys) = &fan {
+            let _ = write!(s, "<path fill=\"{colour}\" stroke=\"none\" d=\"");
+            for poly in polys {
+                polyline(&mut s, &view, poly, true);
             }
-            if let Some(polys) = crate::footprint::sweep(&pts, &fp) {
-                let _ = write!(s, "<path fill=\"{colour}\" stroke=\"none\" d=\"");
-                for poly in &polys {
-                    polyline(&mut s, &view, poly, true);
-                }
-                s.push_str("\"/>\n");
-                continue;
-            }
+            s.push_str("\"/>\n");
+            continue;
         }
         let _ = write!(s, "<path stroke=\"{colour}\" stroke-width=\"");
         num(&mut s, width);
@@ -878,6 +893,43 @@ mod tests {
         assert_eq!(pale(Color([255, 0, 0]), 1.0), Color([255, 0, 0]));
         assert_eq!(pale(Color([255, 0, 0]), 0.0), Color([255, 255, 255]));
         assert_eq!(pale(Color([0, 0, 0]), 0.5), Color([128, 128, 128]));
+    }
+
+    #[test]
+    fn a_wide_cap_eraser_patch_is_drawn_as_the_fan_paints_it() {
+        // Wide-cap patches, one moving up and one sideways, drawn from the bars the flat
+        // vertical fan sweeps (crate::footprint), as the fills are, not as round-capped strokes.
+        let wall = Color([242, 239, 233]);
+        let up = Path::new(
+            "e0",
+            Role::Erase,
+            wall,
+            Cap::Wide,
+            0.1,
+            vec![[1.0, 1.0], [1.0, 2.0]],
+        );
+        let side = Path::new(
+            "e1",
+            Role::Erase,
+            wall,
+            Cap::Wide,
+            0.1,
+            vec![[2.0, 1.0], [3.0, 1.0]],
+        );
+        let doc = Document {
+            paths: vec![up, side],
+            ..Document::default()
+        };
+        let p = svg(&doc, &Options::default()).unwrap();
+        // Each patch: a dashed edge around its fan polygons and the polygons filled in its colour.
+        assert_eq!(p.svg.matches("class=\"erase-edge\"").count(), 2, "{}", p.svg);
+        let fills = p
+            .svg
+            .matches(&format!("<path fill=\"{wall}\" stroke=\"none\""))
+            .count();
+        assert_eq!(fills, 2, "{}", p.svg);
+        // No stroked polyline the cap's width across (the round-footprint drawing).
+        assert!(!p.svg.contains(&format!("<path stroke=\"{wall}\"")), "{}", p.svg);
     }
 
     #[test]

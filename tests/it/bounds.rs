@@ -265,11 +265,12 @@ fn sigint_and_sigterm_leave_no_temporary_file() {
 }
 
 #[test]
-fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
+fn plan_spray_checks_its_outputs_before_the_work_and_writes_both_or_neither() {
     let doc = br##"{"format":"muralist/paths","version":1,"units":"m","paths":[{"id":"p","role":"stroke","color":"#000000","cap":"thin","width":0.02,"points":[[1,1],[2,1]]}]}"##;
     let dir = tempfile::tempdir().unwrap();
     let plan = dir.path().join("plan.json");
-    // The summary's directory does not exist: neither file appears.
+    // The summary's directory does not exist: refused before the work (a usage error naming the
+    // flag), neither file appears.
     let bad = dir.path().join("no/such/dir/summary.json");
     let out = run(
         env!("CARGO_BIN_EXE_plan-spray"),
@@ -281,14 +282,18 @@ fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
         ],
         doc,
     );
-    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
-    assert!(stderr(&out).contains("summary.json"), "{}", stderr(&out));
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("plan-spray: error: --json-summary ") && err.contains("does not exist"),
+        "{err}"
+    );
     assert_eq!(
         std::fs::read_dir(dir.path()).unwrap().count(),
         0,
         "nothing written"
     );
-    // The plan's target is a directory: the summary is not written either.
+    // The plan's target is a directory: refused, the summary not written either.
     let summary = dir.path().join("summary.json");
     let out = run(
         env!("CARGO_BIN_EXE_plan-spray"),
@@ -300,7 +305,9 @@ fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
         ],
         doc,
     );
-    assert_ne!(out.status.code(), Some(0));
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("-o ") && err.contains("is a directory"), "{err}");
     assert!(!summary.exists(), "the summary waits for the plan");
     // Both fine: both written.
     let out = run(
@@ -321,6 +328,40 @@ fn plan_spray_writes_its_plan_and_summary_together_or_neither() {
         "no temporary left"
     );
     common::root(); // the helpers stay in use
+}
+
+#[test]
+fn every_planning_stage_checks_its_output_before_reading_its_input() {
+    // A missing directory for -o is reported before the input is read (the input here is not
+    // even JSON), so a long run never ends in "cannot write".
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no/such/out.json").display().to_string();
+    for bin in [
+        env!("CARGO_BIN_EXE_svg2paths"),
+        env!("CARGO_BIN_EXE_split-corners"),
+        env!("CARGO_BIN_EXE_infill"),
+        env!("CARGO_BIN_EXE_sort-paths"),
+        env!("CARGO_BIN_EXE_extend-paths"),
+        env!("CARGO_BIN_EXE_plan-spray"),
+    ] {
+        // svg2paths needs the art's size first (a usage check of the options alone).
+        let mut args = vec!["-o", missing.as_str()];
+        if bin.ends_with("svg2paths") {
+            args.extend(["--width", "1"]);
+        }
+        let out = run(bin, &args, b"not json");
+        let err = stderr(&out);
+        let name = std::path::Path::new(bin)
+            .file_name()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        assert_eq!(out.status.code(), Some(2), "{name}: {err}");
+        assert!(
+            err.starts_with(&format!("{name}: error: -o ")) && err.contains("does not exist"),
+            "{name}: {err}"
+        );
+    }
 }
 
 #[test]

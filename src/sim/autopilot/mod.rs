@@ -19,8 +19,10 @@
 //!   default, which is off.
 //! - Modes STABILIZE, ALT_HOLD, GUIDED, LOITER, RTL, LAND, BRAKE; while disarmed any of them is
 //!   accepted (GUIDED before the EKF is ready too: arming then fails with `Arm: ...`); armed,
-//!   modes that need a position need a position estimate. SET_MODE is never acknowledged;
-//!   MAV_CMD_DO_SET_MODE is, at once; the heartbeat shows the mode at its next beat.
+//!   modes that need a position need a position estimate. SET_MODE is not acknowledged
+//!   (ArduPilot answers it with a COMMAND_ACK for "command" 11, SET_MODE's message id, which the
+//!   `mavlink` crate can neither encode nor decode: docs/ardupilot.md); MAV_CMD_DO_SET_MODE is,
+//!   at once; the heartbeat shows the mode at its next beat.
 //! - The pilot's radio (throttle low, mode switch on FLTMODE_CH) and RC_CHANNELS_OVERRIDE: LOITER
 //!   and ALT_HOLD follow the throttle stick, so with the stick low they descend at full rate.
 //! - GUIDED targets are shaped (speed, acceleration and jerk limits) and flown by a position and
@@ -1371,8 +1373,9 @@ impl Autopilot {
                 let after = std::mem::take(&mut self.after_ack);
                 self.outbox.extend(after);
             }
-            // ArduPilot 4.7 sends no COMMAND_ACK for SET_MODE: clients see the mode in the
-            // heartbeat.
+            // ArduPilot acks SET_MODE with a COMMAND_ACK whose command is 11 (the message's id, no
+            // MAV_CMD): the mavlink crate cannot encode it, so no ack here; clients see the mode
+            // in the heartbeat.
             MavMessage::SET_MODE(m)
                 if ours(m.target_system)
                     && m.base_mode

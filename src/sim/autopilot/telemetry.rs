@@ -31,14 +31,17 @@ pub(super) const STREAMABLE: [u32; 13] = [0, 1, 24, 30, 32, 33, 36, 65, 85, 132,
 /// Messages MAV_CMD_REQUEST_MESSAGE sends one of.
 pub(super) const REQUESTABLE: [u32; 15] = [0, 1, 24, 30, 32, 33, 36, 65, 85, 132, 147, 148, 193, 242, 245];
 
-/// The messages of a REQUEST_DATA_STREAM group, as ArduCopter groups them (only those the sim
-/// sends; EXTENDED_SYS_STATE rides with EXTENDED_STATUS here).
+/// The messages of a REQUEST_DATA_STREAM group, as ArduCopter groups them (its
+/// `STREAM_*_msgs` tables in ArduCopter/GCS_Mavlink.cpp), only those the sim sends:
+/// EXTENDED_STATUS carries SYS_STATUS and GPS_RAW_INT (ArduCopter's also MEMINFO,
+/// MISSION_CURRENT, NAV_CONTROLLER_OUTPUT, POSITION_TARGET_GLOBAL_INT, ...); POSITION_TARGET_LOCAL_NED
+/// and EXTENDED_SYS_STATE are in no group and come only by SET_MESSAGE_INTERVAL.
 #[allow(deprecated)]
 pub(super) fn group(stream: MavDataStream) -> &'static [u32] {
     use MavDataStream as S;
     match stream {
-        S::MAV_DATA_STREAM_ALL => &[1, 24, 30, 32, 33, 36, 65, 85, 132, 147, 193, 245],
-        S::MAV_DATA_STREAM_EXTENDED_STATUS => &[1, 24, 85, 245],
+        S::MAV_DATA_STREAM_ALL => &[1, 24, 30, 32, 33, 36, 65, 132, 147, 193],
+        S::MAV_DATA_STREAM_EXTENDED_STATUS => &[1, 24],
         S::MAV_DATA_STREAM_RC_CHANNELS => &[36, 65],
         S::MAV_DATA_STREAM_POSITION => &[32, 33],
         S::MAV_DATA_STREAM_EXTRA1 => &[30],

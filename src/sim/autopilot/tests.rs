@@ -222,6 +222,30 @@ fn message_intervals_start_and_stop_streams_and_zero_means_off() {
         [0, 132, 147, 193],
         "EXTRA3: DISTANCE_SENSOR, BATTERY_STATUS, EKF_STATUS_REPORT"
     );
+    // EXTENDED_STATUS as ArduCopter's: SYS_STATUS and GPS_RAW_INT of what the sim sends, not
+    // POSITION_TARGET_LOCAL_NED (85) or EXTENDED_SYS_STATE (245), which no group carries.
+    #[allow(deprecated)]
+    b.send(req(dialect::MavDataStream::MAV_DATA_STREAM_EXTRA3, 0, 0));
+    #[allow(deprecated)]
+    b.send(req(dialect::MavDataStream::MAV_DATA_STREAM_EXTENDED_STATUS, 4, 1));
+    let t = b.t;
+    b.run(1.0);
+    let mut got = b.ids(t + 0.001, b.t);
+    got.retain(|&id| id != 111);
+    assert_eq!(
+        got,
+        [0, 1, 24],
+        "EXTENDED_STATUS: SYS_STATUS, GPS_RAW_INT (and TIMESYNC)"
+    );
+    #[allow(deprecated)]
+    b.send(req(dialect::MavDataStream::MAV_DATA_STREAM_ALL, 4, 1));
+    let t = b.t;
+    b.run(1.0);
+    let all = b.ids(t + 0.001, b.t);
+    assert!(
+        !all.contains(&85) && !all.contains(&245),
+        "ALL: the groups' messages only: {all:?}"
+    );
     #[allow(deprecated)]
     b.send(req(dialect::MavDataStream::MAV_DATA_STREAM_ALL, 0, 0));
     let t = b.t;
