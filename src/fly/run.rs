@@ -906,14 +906,16 @@ mod wind_tests {
     #[test]
     #[ignore]
     fn gust_envelope() {
-        for size in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0] {
-            for dur in [0.5, 2.0] {
-                let (gap, crash, said) = gust_run(size, dur);
-                let escaped = said.iter().any(|s| s.contains("escaping"));
-                eprintln!(
-                    "gust {size} m/s for {dur} s: nozzle closest {:.1} mm, escaped {escaped}, crash {crash:?}",
-                    gap * 1000.0
-                );
+        for spray in [0.075, 0.10] {
+            for size in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0] {
+                for dur in [0.5, 2.0] {
+                    let (gap, crash, said) = gust_run_at(size, dur, spray);
+                    let escaped = said.iter().any(|s| s.contains("escaping"));
+                    eprintln!(
+                        "--spray-distance {spray}: gust {size} m/s for {dur} s: nozzle closest {:.1} mm, escaped {escaped}, crash {crash:?}",
+                        gap * 1000.0
+                    );
+                }
             }
         }
     }
@@ -921,6 +923,11 @@ mod wind_tests {
     /// One pass with a step gust of `size` m/s for `dur` s 2 s into the paint: the nozzle's
     /// closest gap to the wall, m, the crash if any and what fly said.
     fn gust_run(size: f64, dur: f64) -> (f64, Option<String>, Vec<String>) {
+        gust_run_at(size, dur, Options::default().spray_distance)
+    }
+
+    /// [`gust_run`] with the nozzle `spray` metres from the wall while painting.
+    fn gust_run_at(size: f64, dur: f64, spray: f64) -> (f64, Option<String>, Vec<String>) {
         let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
         let doc = plan(vec![p]);
         let t0 = paint_start(&doc, &sim_config());
@@ -933,7 +940,11 @@ mod wind_tests {
             }],
             ..sim_config()
         };
-        let mut h = harness(doc, cfg, Options::default());
+        let opts = Options {
+            spray_distance: spray,
+            ..Options::default()
+        };
+        let mut h = harness(doc, cfg, opts);
         let mut gap = f64::INFINITY;
         h.run(400.0, |h| {
             gap = gap.min(crate::sim::physics::nozzle_gap(
