@@ -142,6 +142,78 @@ pub struct Report {
     pub cross_track: CrossTrack,
     /// Sum of painted lengths / sum of lengths.
     pub coverage: f64,
+    /// The valve's latency as the paint shows it (None without a path to fit it on).
+    pub valve: Option<ValveFit>,
+}
+
+/// The valve's latencies as the paint shows them, a calibration for the crew's unit: a path
+/// painted `start_offset` late at `speed` opened `start_offset / speed` later than its plan
+/// assumed, one that overshot by `end_offset` closed that much later. The medians over the
+/// paths painted whole in one go (coverage >= 95%, both ends within 10 cm of the path's, with
+/// `speed` and `spray`), so an interrupted or skipped path does not pull the fit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValveFit {
+    /// Paths the fit rests on.
+    pub paths: usize,
+    /// Mean start offset over them, m (positive: late).
+    pub start_offset: f64,
+    /// Mean end offset over them, m (positive: overshoot).
+    pub end_offset: f64,
+    /// The plan's opening latency (median over them), s.
+    pub planned_open: f64,
+    /// The plan's closing latency (median), s.
+    pub planned_close: f64,
+    /// The opening latency the paint shows (median), s.
+    pub open: f64,
+    /// The closing latency the paint shows (median), s.
+    pub close: f64,
+}
+
+/// A fit differing from the plan by less than this is not worth re-planning for, s (2.5 mm at
+/// 0.5 m/s).
+pub const VALVE_FIT_TOLERANCE: f64 = 0.005;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// Fits [`ValveFit`] to the scored paths of `plan`.
+pub fn valve_fit(plan: &Document, paths: &[PathScore]) -> Option<ValveFit> {
+    let mut rows = Vec::new();
+    for ps in paths {
+        let path = &plan.paths[ps.index];
+        let (Some(spray), Some(v), Some(a), Some(b)) =
+            (&path.spray, path.speed, ps.start_offset, ps.end_offset)
+        else {
+            continue;
+        };
+        if v <= 0.0 || ps.coverage < 0.95 || a.abs() > 0.1 || b.abs() > 0.1 {
+            continue;
+        }
+        let close = spray.close_latency.unwrap_or(spray.latency);
+        rows.push([a, b, spray.latency, close, spray.latency + a / v, close + b / v]);
+    }
+    if rows.is_empty() {
+        return None;
+    }
+    let n = rows.len() as f64;
+    // Per path: start and end offsets, planned open and close latencies, fitted ones.
+    let col = |k: usize| rows.iter().map(|r: &[f64; 6]| r[k]).collect::<Vec<f64>>();
+    Some(ValveFit {
+        paths: rows.len(),
+        start_offset: col(0).iter().sum::<f64>() / n,
+        end_offset: col(1).iter().sum::<f64>() / n,
+        planned_open: median(col(2)),
+        planned_close: median(col(3)),
+        open: median(col(4)),
+        close: median(col(5)),
+    })
 }
 
 type Seg = GeomWithData<Line<[f64; 2]>, (usize, usize)>;
@@ -354,7 +426,9 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
         });
     }
     areas(plan, samples, opts, &mut over);
+    let valve = valve_fit(plan, &scores);
     Ok(Report {
+        valve,
         paths: scores,
         overspray: over,
         samples: samples.len(),
@@ -475,6 +549,29 @@ impl Report {
             self.overspray.covered_area_m2,
             self.overspray.plan_area_m2
         ));
+        if let Some(v) = &self.valve {
+            let mm = |m: f64| format!("{:+.0} mm", m * 1000.0);
+            s.push_str(&format!(
+                "\nvalve: over {} whole paths paint started {} (late +) and stopped {} (long +) \
+                 from the ends: the unit's latency looks like {:.3} s opening, {:.3} s closing \
+                 (the plan assumed {:.3}, {:.3})",
+                v.paths,
+                mm(v.start_offset),
+                mm(v.end_offset),
+                v.open,
+                v.close,
+                v.planned_open,
+                v.planned_close
+            ));
+            if (v.open - v.planned_open).abs() > VALVE_FIT_TOLERANCE
+                || (v.close - v.planned_close).abs() > VALVE_FIT_TOLERANCE
+            {
+                s.push_str(&format!(
+                    "; re-plan with plan-spray --latency {:.3} --close-latency {:.3}",
+                    v.open, v.close
+                ));
+            }
+        }
         s
     }
 }
@@ -483,6 +580,73 @@ impl Report {
 mod tests {
     use super::*;
     use crate::doc::{Cap, Role};
+
+    #[test]
+    fn the_valve_fit_reads_the_units_latency_from_where_paint_started_and_stopped() {
+        let mut p = Path::new(
+            "a",
+            Role::Stroke,
+            crate::doc::Color([0, 0, 0]),
+            Cap::Thin,
+            0.02,
+            vec![[0.0, 0.0], [2.0, 0.0]],
+        );
+        p.speed = Some(0.5);
+        p.spray = Some(crate::doc::Spray {
+            on: 0.0,
+            off: 2.0,
+            latency: 0.15,
+            close_latency: Some(0.12),
+            extra: crate::doc::Extra::new(),
+        });
+        let mut q = p.clone();
+        q.id = "b".into();
+        let mut broken = p.clone();
+        broken.id = "c".into();
+        let doc = plan(vec![p, q, broken]);
+        let row = |i: usize, a: f64, b: f64, coverage: f64| PathScore {
+            index: i,
+            id: doc.paths[i].id.clone(),
+            length: 2.0,
+            painted_length: 2.0 * coverage,
+            coverage,
+            samples: 100,
+            cross_track: CrossTrack::default(),
+            start_offset: Some(a),
+            end_offset: Some(b),
+            speed: Speed::default(),
+        };
+        // Paint started 20 mm late and overshot 10 mm at 0.5 m/s: 40 ms later opening, 20 ms
+        // later closing; the half-painted third path is left out.
+        let rows = [
+            row(0, 0.02, 0.01, 0.99),
+            row(1, 0.02, 0.01, 0.99),
+            row(2, 0.5, -0.9, 0.3),
+        ];
+        let v = valve_fit(&doc, &rows).unwrap();
+        assert_eq!(v.paths, 2);
+        assert!(
+            (v.open - 0.19).abs() < 1e-9 && (v.close - 0.14).abs() < 1e-9,
+            "{v:?}"
+        );
+        assert!((v.planned_open - 0.15).abs() < 1e-12 && (v.planned_close - 0.12).abs() < 1e-12);
+        let rep = Report {
+            paths: rows.to_vec(),
+            overspray: Overspray::default(),
+            samples: 0,
+            matched: 0,
+            cross_track: CrossTrack::default(),
+            coverage: 1.0,
+            valve: Some(v),
+        };
+        assert!(
+            rep.table()
+                .contains("re-plan with plan-spray --latency 0.190 --close-latency 0.140"),
+            "{}",
+            rep.table()
+        );
+        assert!(valve_fit(&doc, &rows[2..]).is_none(), "nothing whole to fit on");
+    }
 
     fn plan(paths: Vec<Path>) -> Document {
         Document {

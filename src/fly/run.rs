@@ -374,6 +374,29 @@ pub mod accuracy {
 
     /// The benchmark's plan: five strokes (horizontal, vertical, diagonal, an arc, a faster line).
     pub fn bench_plan() -> Document {
+        bench_plan_with(0.15, 0.15)
+    }
+
+    /// [`bench_plan`] planned for a valve of these opening and closing latencies, s.
+    pub fn bench_plan_with(open: f64, close: f64) -> Document {
+        let mut doc = bench_plan_at();
+        for p in &mut doc.paths {
+            let (v, len) = (p.speed.unwrap_or(0.5), p.length());
+            let lead = p
+                .lead_in
+                .as_ref()
+                .map_or(0.0, |l| crate::geom::polyline_length(l));
+            if let Some(sp) = p.spray.as_mut() {
+                sp.latency = open;
+                sp.close_latency = Some(close);
+                sp.on = lead - v * open;
+                sp.off = lead + len - v * close;
+            }
+        }
+        doc
+    }
+
+    fn bench_plan_at() -> Document {
         let arc: Vec<[f64; 2]> = (0..=40)
             .map(|k| {
                 let a = std::f64::consts::PI * f64::from(k) / 40.0;
@@ -399,13 +422,24 @@ pub mod accuracy {
         duty: f64,
         coverage: f64,
         crashed: bool,
-        hit_wall: bool,
+        /// What the simulator called the crash (the nozzle or the guard on the wall).
+        hit_wall: Option<String>,
         /// Ended off the wall because of the wind (`Options::max_wind_push`).
         wind: bool,
     }
 
     /// Flies `doc` with `controller` at `wind` m/s (gusts of half), seed `seed`.
     fn run(doc: &Document, controller: Controller, wind: f64, seed: u64) -> Row {
+        run_fit(doc, controller, wind, seed).0
+    }
+
+    /// [`run`], and the valve's latencies as `score` reads them from the paint.
+    fn run_fit(
+        doc: &Document,
+        controller: Controller,
+        wind: f64,
+        seed: u64,
+    ) -> (Row, Option<crate::score::ValveFit>) {
         let cfg = Config {
             wind: [wind, 0.0, 0.0],
             gust: wind / 2.0,
@@ -431,7 +465,8 @@ pub mod accuracy {
             rep.paths.iter().filter_map(f).map(f64::abs).sum::<f64>() / n
         };
         let sum = h.sim.summary();
-        Row {
+        let fit = rep.valve.clone();
+        let row = Row {
             rms: rep.cross_track.rms,
             p95: rep.cross_track.p95,
             start: mean_abs(&|p| p.start_offset),
@@ -440,9 +475,55 @@ pub mod accuracy {
             duty: sum.paint_used_g / h.sim.cfg.flow / sum.flight_time.max(1e-9),
             coverage: rep.coverage,
             crashed,
-            hit_wall: h.sim.crash.is_some(),
+            hit_wall: h.sim.crash.as_ref().map(|c| c.what.clone()),
             wind: matches!(&out, Some(Outcome::Aborted(w)) if w.contains("wind")),
-        }
+        };
+        (row, fit)
+    }
+
+    /// The ends with a calibrated valve, in calm air: fly the plan, let `score` read the unit's
+    /// latencies from where paint started and stopped, plan again with them (as the crew does
+    /// with `plan-spray --latency --close-latency`), fly again. The markdown table: before and
+    /// after, mean |start| and |stop| offsets, mm.
+    pub fn calibration_table() -> String {
+        let (first, fit, second, refit) = calibration();
+        let mut out = String::from(
+            "| valve in the plan | open s | close s | start mm | stop mm |\n|---|---|---|---|---|\n",
+        );
+        out += &format!(
+            "| assumed | {:.3} | {:.3} | {:.1} | {:.1} |\n",
+            fit.planned_open,
+            fit.planned_close,
+            first.start * 1000.0,
+            first.stop * 1000.0
+        );
+        out += &format!(
+            "| fitted by score | {:.3} | {:.3} | {:.1} | {:.1} |\n",
+            fit.open,
+            fit.close,
+            second.start * 1000.0,
+            second.stop * 1000.0
+        );
+        out += &format!(
+            "(the second flight's own fit: {:.3} / {:.3} s)\n",
+            refit.open, refit.close
+        );
+        out
+    }
+
+    /// The flights of [`calibration_table`]: the first, `score`'s fit of it, the second (planned
+    /// with that fit), its own fit.
+    fn calibration() -> (Row, crate::score::ValveFit, Row, crate::score::ValveFit) {
+        let (first, fit) = run_fit(&bench_plan(), Controller::Fly, 0.0, 7);
+        let fit = fit.expect("the calm flight paints every path whole");
+        let (second, refit) = run_fit(&bench_plan_with(fit.open, fit.close), Controller::Fly, 0.0, 7);
+        (first, fit, second, refit.expect("and again"))
+    }
+
+    /// Mean |start| and |stop| offsets, m, before and after the calibration.
+    pub fn calibrated_ends() -> ([f64; 2], [f64; 2]) {
+        let (a, _, b, _) = calibration();
+        ([a.start, a.stop], [b.start, b.stop])
     }
 
     /// Runs the accuracy benchmark and returns its markdown table.
@@ -465,11 +546,11 @@ pub mod accuracy {
                     r.cv + 0.0,
                     r.duty + 0.0,
                     r.coverage * 100.0 + 0.0,
-                    match (r.crashed, r.hit_wall) {
-                        (_, true) => " (crashed: the guard touched the wall)",
-                        (true, false) if r.wind => " (flew home: wind over --max-wind-push)",
-                        (true, false) => " (did not finish)",
-                        _ => "",
+                    match (r.crashed, &r.hit_wall) {
+                        (_, Some(what)) => format!(" (crashed: {what})"),
+                        (true, None) if r.wind => " (flew home: wind over --max-wind-push)".into(),
+                        (true, None) => " (did not finish)".into(),
+                        _ => String::new(),
                     }
                 );
                 rows.push(r);
@@ -500,6 +581,21 @@ mod tests {
     #[ignore]
     fn accuracy_table() {
         println!("{}", super::accuracy::table());
+    }
+
+    #[test]
+    fn a_valve_calibrated_from_score_starts_and_stops_paint_within_1_cm_of_the_ends() {
+        // The sim's unit (seed 7) is ~45 ms slower than the 0.15 s the plan assumed: paint
+        // starts and stops ~2 cm late. Planned again with score's fit, within 1 cm.
+        let (before, after) = super::accuracy::calibrated_ends();
+        assert!(before[0] > 0.015 && before[1] > 0.015, "{before:?}");
+        assert!(after[0] < 0.01 && after[1] < 0.01, "{after:?}");
+    }
+
+    #[test]
+    #[ignore]
+    fn calibration_table() {
+        println!("{}", super::accuracy::calibration_table());
     }
 
     #[test]
