@@ -671,6 +671,65 @@ fn position_loss_stops_local_position_and_the_ekf_failsafe_lands() {
 }
 
 #[test]
+fn the_gcs_failsafe_acts_on_lost_heartbeats_only_when_enabled() {
+    // FS_GCS_ENABLE 0 (ArduCopter's default): heartbeats stopping change nothing; 1: RTL after
+    // FS_GCS_TIMEOUT (5 s) with "GCS Failsafe"; 5: LAND.
+    let fly = |enable: Option<&str>| {
+        let mut cfg = calm();
+        cfg.params = enable
+            .map(|e| vec![format!("FS_GCS_ENABLE={e}")])
+            .unwrap_or_default();
+        let mut g = Gcs::new(cfg);
+        g.airborne(3.0);
+        // Heartbeats at 1 Hz for 10 s, then none.
+        g.run_with(10.0, 1.0, |g| g.send(gcs_heartbeat()));
+        let t = g.sim.t;
+        g.run(4.0);
+        let early = g.sim.ap.mode;
+        g.run(3.0);
+        let texts: Vec<String> = g
+            .got
+            .iter()
+            .filter(|(at, _)| *at >= t)
+            .filter_map(|(_, m)| match m {
+                MavMessage::STATUSTEXT(s) => Some(statustext(s)),
+                _ => None,
+            })
+            .collect();
+        (early, g.sim.ap.mode, texts)
+    };
+    let (early, late, texts) = fly(None);
+    assert_eq!((early, late), (copter::GUIDED, copter::GUIDED), "{texts:?}");
+    assert!(!texts.iter().any(|t| t.contains("GCS Failsafe")), "{texts:?}");
+    let (early, late, texts) = fly(Some("1"));
+    assert_eq!(early, copter::GUIDED, "not before FS_GCS_TIMEOUT");
+    assert_eq!(late, copter::RTL, "{texts:?}");
+    assert!(texts.iter().any(|t| t == "GCS Failsafe"), "{texts:?}");
+    let (_, late, _) = fly(Some("5"));
+    assert_eq!(late, copter::LAND);
+}
+
+#[test]
+fn wp_yaw_behavior_0_keeps_the_nose_on_a_position_target_without_a_yaw() {
+    // Default 2: the nose turns along the travel (type_masks_are_read_as_ardupilot_reads_them);
+    // 0: it never turns by itself.
+    let mut cfg = calm();
+    cfg.params = vec!["WP_YAW_BEHAVIOR=0".into()];
+    let mut g = Gcs::new(cfg);
+    g.airborne(3.0);
+    let before = g.sim.body.yaw;
+    g.send(position([1.0, 4.0, 2.5]));
+    g.run(10.0);
+    let p = g.sim.body.pos;
+    assert!((p[0] - 1.0).abs() < 0.05 && (p[1] - 4.0).abs() < 0.05, "{p:?}");
+    assert!(
+        (g.sim.body.yaw - before).abs() < 1f64.to_radians(),
+        "turned {} degrees",
+        (g.sim.body.yaw - before).to_degrees()
+    );
+}
+
+#[test]
 fn battery_sag_drops_the_voltage_and_triggers_the_failsafe() {
     let mut cfg = calm();
     cfg.faults = vec![Fault::parse("battery-sag@16").unwrap()];
