@@ -34,6 +34,12 @@ type HmacSha256 = hmac::Hmac<sha2::Sha256>;
 
 /// Frame length, bytes.
 pub const FRAME_LEN: usize = 82;
+
+/// The backup radio's serial speed, baud, on both ends (`track --serial-baud`, `fly
+/// --fixes-baud`), one value so the two defaults cannot drift apart (115200, the usual ESP32
+/// UART speed).
+pub const BACKUP_BAUD: u32 = 115_200;
+
 const BODY_LEN: usize = 50;
 const MAGIC: [u8; 4] = *b"MFX\x01";
 /// Shortest key accepted, bytes.

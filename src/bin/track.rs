@@ -75,7 +75,7 @@ struct Args {
     #[arg(long, value_name = "DEVICE")]
     serial: Option<String>,
     /// Speed of the serial port, baud.
-    #[arg(long, value_name = "BAUD", default_value_t = 115_200)]
+    #[arg(long, value_name = "BAUD", default_value_t = muralist::fixlink::BACKUP_BAUD)]
     serial_baud: u32,
     /// The shared key file (at least 32 bytes, raw or hex) that signs the fixes.
     #[arg(long, value_name = "FILE")]

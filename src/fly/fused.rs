@@ -370,7 +370,7 @@ pub struct SensorFlags {
     #[arg(long, value_name = "DEVICE")]
     pub fixes_serial: Option<String>,
     /// Speed of the backup radio's port, baud.
-    #[arg(long, value_name = "BAUD", default_value_t = 115_200)]
+    #[arg(long, value_name = "BAUD", default_value_t = crate::fixlink::BACKUP_BAUD)]
     pub fixes_baud: u32,
     /// With --sensors real: the X4 LiDAR's serial port.
     #[arg(long, value_name = "DEVICE")]

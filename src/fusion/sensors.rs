@@ -82,7 +82,7 @@ impl Config {
             frame,
             listen,
             serial: None,
-            serial_baud: 115_200,
+            serial_baud: crate::fixlink::BACKUP_BAUD,
             lidar: None,
             lidar_offset: crate::sim::devices::SEED_LIDAR_OFFSET,
             max_age: 0.5,
