@@ -169,9 +169,9 @@ pub struct ValveFit {
     pub close: f64,
 }
 
-/// A fit differing from the plan by less than this is not worth re-planning for, s (2.5 mm at
-/// 0.5 m/s).
-pub const VALVE_FIT_TOLERANCE: f64 = 0.005;
+/// A fit differing from the plan by less than this is not worth re-planning for, s (5 mm at
+/// 0.5 m/s, half the 1 cm the ends are held to; a flight's fit wanders by a few ms).
+pub const VALVE_FIT_TOLERANCE: f64 = 0.010;
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
@@ -550,7 +550,8 @@ impl Report {
             self.overspray.plan_area_m2
         ));
         if let Some(v) = &self.valve {
-            let mm = |m: f64| format!("{:+.0} mm", m * 1000.0);
+            // Rounded first, so that -0.4 mm reads +0, not -0.
+            let mm = |m: f64| format!("{:+.0} mm", (m * 1000.0).round() + 0.0);
             s.push_str(&format!(
                 "\nvalve: over {} whole paths paint started {} (late +) and stopped {} (long +) \
                  from the ends: the unit's latency looks like {:.3} s opening, {:.3} s closing \
