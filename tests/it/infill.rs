@@ -511,7 +511,9 @@ fn corpus_icons_fill_to_valid_documents() {
             100.0 * cov,
             100.0 * outside
         );
-        assert!(cov > 0.9 && outside < 0.06, "{name}: {cov} {outside}");
+        // Issue 10's goal under the fan: >= 98% covered, <= 2% outside (measured 99.9-100% and
+        // 0-0.1% on these four).
+        assert!(cov >= 0.98 && outside <= 0.02, "{name}: {cov} {outside}");
     }
 }
 
