@@ -333,7 +333,22 @@ fn sort(
                     let share = budget.mul_f64(group.len() as f64 / remaining.max(1) as f64);
                     // A time box of a year is as good as none, and cannot overflow the clock.
                     let deadline = now + share.min(Duration::from_secs(365 * 86_400));
-                    let stats = improve(&doc.paths, &mut chosen, fixed_start, prev, deadline);
+                    // The time box as a bar of its milliseconds, then back to the sorting bar.
+                    let done = (doc.paths.len() - remaining + group.len()) as u64;
+                    progress.start(
+                        "improving the order (ms of --improve-seconds)",
+                        share.as_millis() as u64,
+                    );
+                    let stats = improve(
+                        &doc.paths,
+                        &mut chosen,
+                        fixed_start,
+                        prev,
+                        deadline,
+                        &mut *progress,
+                    );
+                    progress.start("sorting", doc.paths.len() as u64);
+                    progress.advance(done);
                     summary.two_opt_moves += stats.two_opt;
                     summary.or_opt_moves += stats.or_opt;
                     summary.kicks_kept += stats.kicks;
@@ -1189,7 +1204,9 @@ fn improve(
     from: Option<Point>,
     anchor: Point,
     deadline: Instant,
+    progress: &mut dyn Report,
 ) -> Stats {
+    let began = Instant::now();
     let m = chosen.len();
     let fixed = m as u32;
     let mut ends = Vec::with_capacity(2 * m + 2);
@@ -1224,6 +1241,10 @@ fn improve(
         queued: vec![true; m + 1],
         steps: 0,
         deadline,
+        progress,
+        began,
+        ticked: began,
+        reported: 0,
     };
     ls.queued[m] = false;
     if ls.run(&mut t, &neigh, &mut stats).is_none() {
@@ -1231,6 +1252,8 @@ fn improve(
     } else {
         perturb(&mut t, &neigh, &mut ls, &mut stats);
     }
+    // The time since the last tick, so the unit ends at the time spent.
+    ls.tick(Instant::now());
     // Read the cycle from the fixed node, leaving through its real end.
     let n = t.len();
     let pf = t.pos[m] as usize;
@@ -1265,14 +1288,23 @@ fn improve(
 
 /// The local search's work list: nodes whose neighbourhood may hold an improving move (the
 /// nodes not queued have their "don't look" bit set).
-struct Search {
+struct Search<'a> {
     queue: VecDeque<u32>,
     queued: Vec<bool>,
     steps: u64,
     deadline: Instant,
+    /// Advanced by the milliseconds spent since `began`, every [`TICK`] or so.
+    progress: &'a mut dyn Report,
+    began: Instant,
+    ticked: Instant,
+    /// Milliseconds reported so far.
+    reported: u64,
 }
 
-impl Search {
+/// How often the improvement phase reports its progress.
+const TICK: Duration = Duration::from_millis(50);
+
+impl Search<'_> {
     fn push(&mut self, node: u32) {
         let n = node as usize;
         // The last node is the fixed start: never a move's origin.
@@ -1284,7 +1316,22 @@ impl Search {
 
     fn out_of_time(&mut self) -> bool {
         self.steps += 1;
-        self.steps.is_multiple_of(64) && Instant::now() >= self.deadline
+        if !self.steps.is_multiple_of(64) {
+            return false;
+        }
+        let now = Instant::now();
+        if now.duration_since(self.ticked) >= TICK {
+            self.tick(now);
+        }
+        now >= self.deadline
+    }
+
+    /// Reports the milliseconds spent since the last report (whole ones, none lost to rounding).
+    fn tick(&mut self, now: Instant) {
+        let total = now.duration_since(self.began).as_millis() as u64;
+        self.progress.advance(total.saturating_sub(self.reported));
+        self.reported = self.reported.max(total);
+        self.ticked = now;
     }
 
     /// Applies improving 2-opt and or-opt moves until none is left; returns their total gain,
@@ -1329,7 +1376,7 @@ const KICK_SPAN: usize = 30;
 /// adjacent short runs of paths at a random place (a local double bridge, which 2-opt and
 /// or-opt cannot undo in one move), re-run the local search around it, and keep the result only
 /// if the whole is shorter; otherwise undo. Seeded, so deterministic up to the deadline.
-fn perturb(t: &mut Tour, neigh: &[Vec<u32>], ls: &mut Search, stats: &mut Stats) {
+fn perturb(t: &mut Tour, neigh: &[Vec<u32>], ls: &mut Search<'_>, stats: &mut Stats) {
     let n = t.len();
     let span = KICK_SPAN.min(n / 4);
     if span < 4 {
@@ -1682,6 +1729,63 @@ mod tests {
     }
 
     #[test]
+    fn the_improvement_phase_reports_its_time_box_as_progress() {
+        // A recording reporter: every unit of work started, and the steps it advanced.
+        #[derive(Default)]
+        struct Rec(Vec<(String, u64, u64)>);
+        impl Report for Rec {
+            fn warn(&mut self, _: Warning) {}
+            fn start(&mut self, what: &str, len: u64) {
+                self.0.push((what.to_string(), len, 0));
+            }
+            fn advance(&mut self, steps: u64) {
+                if let Some(last) = self.0.last_mut() {
+                    last.2 += steps;
+                }
+            }
+            fn finish(&mut self) {}
+        }
+        // 3000 scattered strokes: more than the time box's 300 ms of search (in a debug build).
+        let mut rng = crate::sim::rng::Noise::new(3);
+        let paths: Vec<Path> = (0..3000)
+            .map(|k| {
+                let (x, y) = (20.0 * rng.uniform(), 10.0 * rng.uniform());
+                line(&format!("p{k}"), &[[x, y], [x + 0.3, y]])
+            })
+            .collect();
+        let opts = Options {
+            objective: Objective::Travel,
+            improve: Duration::from_millis(300),
+            ..Options::default()
+        };
+        let doc = Document {
+            paths,
+            ..Document::default()
+        };
+        let mut rec = Rec::default();
+        let (_, _, summary) = sort(doc, &opts, &mut rec).expect("sorts");
+        let improving = rec
+            .0
+            .iter()
+            .find(|u| u.0.starts_with("improving the order"))
+            .expect("a unit for it");
+        assert_eq!(improving.1, 300, "{:?}", rec.0);
+        // Cut off by the time box (as here, in a debug build), the unit ran full: the time spent
+        // is at least the box. A machine fast enough to converge first ends it sooner.
+        if !summary.converged {
+            assert!(improving.2 >= 300, "advanced {} ms of 300", improving.2);
+        }
+        // The sorting bar comes back whole.
+        let last = rec.0.last().unwrap();
+        assert_eq!(
+            (last.0.as_str(), last.1, last.2),
+            ("sorting", 3000, 3000),
+            "{:?}",
+            rec.0
+        );
+    }
+
+    #[test]
     fn greedy_matching_chains_touching_paths() {
         // A shuffled row of unit strokes, alternately reversed: matching alone chains them end to
         // end with no travel, starting from the end nearest the start point.
@@ -1736,6 +1840,7 @@ mod tests {
             Some([0.0, 0.0]),
             [0.0, 0.0],
             Instant::now() + Duration::from_secs(10),
+            &mut crate::report::Quiet,
         );
         assert!(stats.converged);
         assert!(
