@@ -22,7 +22,7 @@ fn plan(n: usize) -> Document {
             .map(|k| [x + 0.05 * k as f64, y + 0.01 * (k % 3) as f64])
             .collect();
         let mut p = Path::new(
-            &format!("p{i}"),
+            format!("p{i}"),
             Role::Stroke,
             Color([200, 40, 30]),
             Cap::Thin,
