@@ -8,7 +8,7 @@
 //!
 //! `cargo bench --bench infill` (env `INFILL_LIMIT=N` to take every k-th icon so that N are used,
 //! `INFILL_WIDTHS=2,4` for the widths in metres, `INFILL_NO_DETAIL=1` without the thin-cap detail
-//! lines, `INFILL_OUTLINE=1` with the outline, `INFILL_OUTLINE_WIDTH`, `INFILL_BAND`,
+//! lines, `INFILL_NO_OUTLINE=1` without the outline (infill's default strokes it), `INFILL_OUTLINE_WIDTH`, `INFILL_BAND`,
 //! `INFILL_INSET`, `INFILL_THIN` in metres and `INFILL_OVERLAP` to try other values). Needs
 //! ../shared/corpus; skips without it.
 
@@ -48,7 +48,8 @@ fn measure(doc: &Document, f: &mut Figures) {
         inset: env("INFILL_INSET"),
         thin: env("INFILL_THIN"),
         overlap: env("INFILL_OVERLAP").unwrap_or(infill::DEFAULT_OVERLAP),
-        outline: std::env::var("INFILL_OUTLINE").is_ok(),
+        // infill's default (the outline on) unless INFILL_NO_OUTLINE is set.
+        outline: std::env::var("INFILL_NO_OUTLINE").is_err(),
         outline_width: env("INFILL_OUTLINE_WIDTH").unwrap_or(infill::DEFAULT_OUTLINE_WIDTH),
         no_detail: std::env::var("INFILL_NO_DETAIL").is_ok(),
         ..Default::default()
@@ -149,14 +150,19 @@ fn main() {
         .collect();
     let o = infill::Options::default();
     println!(
-        "infill on {} simple-icons, default options (the flat fan: cap {} m, spacing {} m, inset {:.4} m, thin {:.3} m, band {:.4} m; detail lines at the thin cap {} m), {PX_PER_M} px/m, wide paths rasterised as the fan's bars",
+        "infill on {} simple-icons, default options (the flat fan: cap {} m, spacing {} m, inset {:.4} m, thin {:.3} m, band {:.4} m; detail lines at the thin cap {} m; {}), {PX_PER_M} px/m, wide paths rasterised as the fan's bars",
         files.len(),
         o.cap_width,
         o.spacing(),
         o.inset(),
         o.thin(),
         o.band(),
-        o.detail_width
+        o.detail_width,
+        if std::env::var("INFILL_NO_OUTLINE").is_err() {
+            format!("the outline at {} m", o.outline_width)
+        } else {
+            "no outline".to_string()
+        }
     );
     for w in widths {
         let mut f = Figures {
