@@ -75,10 +75,7 @@ impl Batch {
     /// Writes `bytes` to a temporary beside `path` (synced to disk); the file appears at `path`
     /// only on [`Batch::commit`]. An error leaves no temporary behind.
     pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
-        let dir = match path.parent() {
-            Some(d) if !d.as_os_str().is_empty() => d,
-            _ => Path::new("."),
-        };
+        let dir = parent(path);
         if path.is_dir() {
             return Err(Error::io(
                 path,
@@ -116,9 +113,13 @@ impl Batch {
         let _commit = COMMIT.lock();
         let mut done: Vec<(PathBuf, Option<PathBuf>)> = Vec::new();
         let mut failed = None;
-        for mut p in self.pending.drain(..) {
+        let n = self.pending.len();
+        for (k, mut p) in self.pending.drain(..).enumerate() {
             let tmp = p.tmp.take().expect("a pending file has its temporary");
-            let old = match keep_old(&p.target) {
+            // Only a rename that a later failure may have to undo needs the old file kept: not
+            // the last one (so a single file, fly's state after every valve event, costs nothing).
+            let keep = if k + 1 < n { keep_old(&p.target) } else { Ok(None) };
+            let old = match keep {
                 Ok(old) => old,
                 Err(e) => {
                     failed = Some(Error::io(&p.target, e));

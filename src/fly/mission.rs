@@ -2627,7 +2627,7 @@ impl Executive {
                 -fix.vel[2]
             );
             self.interrupt_pass_with(now, &mut p, &why);
-            self.after_pass(p.path, true);
+            // The escape, then its brake and back-off (what after_pass would queue).
             self.start_escape(now, &format!("painting path {}", self.doc.paths[p.path].id));
             return None;
         }

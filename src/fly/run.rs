@@ -876,22 +876,36 @@ mod wind_tests {
         gust_case(wide, 4.0, Some("escaping away from it"), 0.5);
     }
 
-    fn gust_case(opts: Options, size: f64, said_first: Option<&str>, close_within: f64) {
-        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
-        let doc = plan(vec![p]);
-        let t0 = paint_start(&doc, &sim_config());
-        let cfg = Config {
-            faults: vec![Fault {
+    /// The gust tests' plan (one 4 m line at 0.5 m/s) and a simulator with `count` step gusts of
+    /// `size` m/s straight at the wall, each `dur` s long, the first 2 s into the paint (as a dry
+    /// run paints it) and then every `every` s; and when the first comes, s.
+    fn long_line_in_gusts(
+        size: f64,
+        dur: f64,
+        count: u32,
+        every: f64,
+    ) -> (crate::doc::Document, Config, f64) {
+        let doc = plan(vec![path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15)]);
+        let first = paint_start(&doc, &sim_config()) + 2.0;
+        let faults = (0..count)
+            .map(|k| Fault {
                 kind: FaultKind::Gust,
-                at: t0 + 2.0,
-                duration: 6.0,
+                at: first + every * f64::from(k),
+                duration: dur,
                 size: Some(size),
-            }],
+            })
+            .collect();
+        let cfg = Config {
+            faults,
             ..sim_config()
         };
+        (doc, cfg, first)
+    }
+
+    fn gust_case(opts: Options, size: f64, said_first: Option<&str>, close_within: f64) {
+        let (doc, cfg, gust) = long_line_in_gusts(size, 6.0, 1, 0.0);
         let mut h = harness(doc.clone(), cfg, opts);
         let mut closest = f64::INFINITY;
-        let gust = t0 + 2.0;
         let mut open_until = gust;
         let out = h.run(600.0, |h| {
             closest = closest.min(crate::sim::physics::nozzle_gap(
@@ -962,20 +976,7 @@ mod wind_tests {
         // The wind guard off (a push limit no wind reaches), so fly goes straight back after
         // each escape, and a 4 m/s gust at the wall every 6 s: after the fourth escape within
         // a minute fly gives up, flies home and lands.
-        let doc = plan(vec![path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15)]);
-        let t0 = paint_start(&doc, &sim_config());
-        let faults = (0..40)
-            .map(|k| Fault {
-                kind: FaultKind::Gust,
-                at: t0 + 2.0 + 6.0 * f64::from(k),
-                duration: 1.0,
-                size: Some(4.0),
-            })
-            .collect();
-        let cfg = Config {
-            faults,
-            ..sim_config()
-        };
+        let (doc, cfg, _) = long_line_in_gusts(4.0, 1.0, 40, 6.0);
         let opts = Options {
             max_wind_push: 50.0,
             ..Options::default()
@@ -1024,18 +1025,7 @@ mod wind_tests {
 
     /// [`gust_run`] with the nozzle `spray` metres from the wall while painting.
     fn gust_run_at(size: f64, dur: f64, spray: f64) -> (f64, Option<String>, Vec<String>) {
-        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
-        let doc = plan(vec![p]);
-        let t0 = paint_start(&doc, &sim_config());
-        let cfg = Config {
-            faults: vec![Fault {
-                kind: FaultKind::Gust,
-                at: t0 + 2.0,
-                duration: dur,
-                size: Some(size),
-            }],
-            ..sim_config()
-        };
+        let (doc, cfg, _) = long_line_in_gusts(size, dur, 1, 0.0);
         let opts = Options {
             spray_distance: spray,
             ..Options::default()
