@@ -7,8 +7,10 @@
 //!   the end of the lead-out; the command is the profile plus a feed-forward of its
 //!   acceleration times the velocity loop's time constant, plus a proportional term on the
 //!   measured speed error (the autopilot's velocity loop lags; this keeps the speed, hence the
-//!   line width, uniform). The direction is the tangent a little ahead (`preview`), so curves
-//!   are entered on time.
+//!   line width, uniform). The direction is the path's tangent at the spray point's projection
+//!   (a look-ahead of 0.15 s along it, once needed to enter curves on time, cut the arc's
+//!   corner once the curve's acceleration was fed forward: 9.5 mm RMS on the benchmark's arc
+//!   against 4.6).
 //! - **across the path** in the wall plane, a PID on the cross-track error of the spray point
 //!   (where the nozzle's axis meets the wall), its derivative from the measured velocity;
 //! - **to the wall**, a PID on the distance error, derivative from the measured velocity.
@@ -46,7 +48,8 @@ pub struct Gains {
     pub k_speed: f64,
     /// Time constant of the autopilot's velocity loop assumed by the feed-forward, s.
     pub tau: f64,
-    /// How far ahead the direction of travel is taken, s.
+    /// How far ahead on the path the curvature of the centripetal feed-forward is taken, s
+    /// (the autopilot's shaping delays an acceleration by about this much).
     pub preview: f64,
     /// Acceleration of the run-up ramp, m/s².
     pub accel: f64,
@@ -189,7 +192,7 @@ impl Tracker {
         let (v_ref, a_ref) = self.profile(proj.s, t);
         let v_along =
             (v_ref + g.tau * a_ref + g.k_speed * (v_ref - along)).clamp(-0.2, 1.6 * self.speed.max(0.1));
-        let look = line.tangent(proj.s + v_ref * g.preview);
+        let look = tn;
         let e = proj.lateral;
         self.i_ct = (self.i_ct + e * dt).clamp(-0.05, 0.05);
         let raw_n = -g.kp * e - g.kd * lat_v - g.ki * self.i_ct;
@@ -205,7 +208,7 @@ impl Tracker {
         ];
         // The path's own acceleration: v² κ towards the centre of the curve, κ the signed
         // curvature of the circle through the path's points [`CURVE_WINDOW`] before and after
-        // the look-ahead point (a polyline's tangent turns only at its vertices; the circle
+        // the point `preview` s ahead (a polyline's tangent turns only at its vertices; the circle
         // through three points spreads the turn over the window). The tangential acceleration
         // of the profile is not sent: the velocity command already leads it (`tau a_ref`).
         let s_look = proj.s + v_ref * g.preview;

@@ -483,29 +483,32 @@ pub mod accuracy {
 
     /// The ends with a calibrated valve, in calm air: fly the plan, let `score` read the unit's
     /// latencies from where paint started and stopped, plan again with them (as the crew does
-    /// with `plan-spray --latency --close-latency`), fly again. The markdown table: before and
-    /// after, mean |start| and |stop| offsets, mm.
+    /// with `plan-spray --latency --close-latency`), fly again; then both plans in 2 m/s wind
+    /// (gusts of 1). The markdown table: before and after, mean |start| and |stop| offsets, mm.
     pub fn calibration_table() -> String {
         let (first, fit, second, refit) = calibration();
         let mut out = String::from(
-            "| valve in the plan | open s | close s | start mm | stop mm |\n|---|---|---|---|---|\n",
+            "| valve in the plan | wind m/s (gust) | open s | close s | start mm | stop mm |\n|---|---|---|---|---|---|\n",
         );
+        let mut row = |what: &str, wind: f64, open: f64, close: f64, r: &Row| {
+            out += &format!(
+                "| {what} | {wind:.0} ({:.0}) | {open:.3} | {close:.3} | {:.1} | {:.1} |\n",
+                wind / 2.0,
+                r.start * 1000.0,
+                r.stop * 1000.0
+            );
+        };
+        row("assumed", 0.0, fit.planned_open, fit.planned_close, &first);
+        row("fitted by score", 0.0, fit.open, fit.close, &second);
+        // The crew calibrates once, in the morning's calm, and paints in the day's wind.
+        let calibrated = bench_plan_with(fit.open, fit.close);
+        let wind = 2.0;
+        let before = run(&bench_plan(), Controller::Fly, wind, 7);
+        let after = run(&calibrated, Controller::Fly, wind, 7);
+        row("assumed", wind, fit.planned_open, fit.planned_close, &before);
+        row("fitted by score (calm)", wind, fit.open, fit.close, &after);
         out += &format!(
-            "| assumed | {:.3} | {:.3} | {:.1} | {:.1} |\n",
-            fit.planned_open,
-            fit.planned_close,
-            first.start * 1000.0,
-            first.stop * 1000.0
-        );
-        out += &format!(
-            "| fitted by score | {:.3} | {:.3} | {:.1} | {:.1} |\n",
-            fit.open,
-            fit.close,
-            second.start * 1000.0,
-            second.stop * 1000.0
-        );
-        out += &format!(
-            "(the second flight's own fit: {:.3} / {:.3} s)\n",
+            "(the second calm flight's own fit: {:.3} / {:.3} s)\n",
             refit.open, refit.close
         );
         out
