@@ -134,14 +134,21 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
-fn integral_image(img: &Gray) -> Vec<u64> {
+/// The summed-area table, `(w + 1) x (h + 1)`, in wrapping 32-bit arithmetic: its entries may
+/// wrap on a large bright image, but a window's sum (four entries added and subtracted, modulo
+/// 2^32) is exact for any window under 16.8 million pixels.
+fn integral_image(img: &Gray) -> Vec<u32> {
     let (w, h) = (img.width, img.height);
-    let mut s = vec![0u64; (w + 1) * (h + 1)];
-    for y in 0..h {
-        let mut row = 0u64;
-        for x in 0..w {
-            row += u64::from(img.data[y * w + x]);
-            s[(y + 1) * (w + 1) + x + 1] = s[y * (w + 1) + x + 1] + row;
+    let stride = w + 1;
+    let mut s = vec![0u32; stride * (h + 1)];
+    for (y, px) in img.data.chunks_exact(w).take(h).enumerate() {
+        let (done, rest) = s.split_at_mut((y + 1) * stride);
+        let above = &done[y * stride + 1..];
+        let here = &mut rest[1..stride];
+        let mut row = 0u32;
+        for ((o, &a), &p) in here.iter_mut().zip(above).zip(px) {
+            row = row.wrapping_add(u32::from(p));
+            *o = a.wrapping_add(row);
         }
     }
     s
@@ -150,11 +157,19 @@ fn integral_image(img: &Gray) -> Vec<u64> {
 /// Runs `(y, x0, x1)` of dark pixels, row by row: a pixel is dark when it is below the mean of
 /// its (2r+1)^2 window (clipped at the edges) minus `c`, tested in integers as
 /// `(pixel + c) * n < sum`.
-fn dark_runs(img: &Gray, s: &[u64], r: usize, c: f64) -> Vec<(usize, usize, usize)> {
+///
+/// Each row is first tested into a byte mask (in the interior, where the window is whole, a
+/// branch-free loop the compiler vectorises), then scanned for runs eight bytes at a time.
+fn dark_runs(img: &Gray, s: &[u32], r: usize, c: f64) -> Vec<(usize, usize, usize)> {
     let (w, h) = (img.width, img.height);
-    let c = c.max(0.0).round() as u64;
+    // No pixel is 255 levels below its window's mean: a larger `c` finds nothing either way,
+    // and keeps `(p + c) * n` inside 32 bits.
+    let c = c.clamp(0.0, 256.0).round() as u32;
     let stride = w + 1;
     let mut runs = Vec::new();
+    let mut mask = vec![0u8; w];
+    // The interior columns: x - r >= 0 and x + r + 1 <= w.
+    let (lo, hi) = (r.min(w), w.saturating_sub(r).max(r.min(w)));
     for y in 0..h {
         let y0 = y.saturating_sub(r);
         let y1 = (y + r + 1).min(h);
@@ -163,28 +178,65 @@ fn dark_runs(img: &Gray, s: &[u64], r: usize, c: f64) -> Vec<(usize, usize, usiz
             &s[y1 * stride..(y1 + 1) * stride],
         );
         let px = &img.data[y * w..(y + 1) * w];
-        let rows = (y1 - y0) as u64;
-        let mut open: Option<usize> = None;
-        for (x, &p) in px.iter().enumerate() {
+        let rows = (y1 - y0) as u32;
+        let edge = |x: usize| {
             let x0 = x.saturating_sub(r);
             let x1 = (x + r + 1).min(w);
-            let sum = bot[x1] + top[x0] - top[x1] - bot[x0];
-            let n = rows * (x1 - x0) as u64;
-            let dark = (u64::from(p) + c) * n < sum;
-            match (dark, open) {
-                (true, None) => open = Some(x),
-                (false, Some(x0)) => {
-                    runs.push((y, x0, x - 1));
-                    open = None;
-                }
-                _ => {}
+            let sum = bot[x1]
+                .wrapping_sub(bot[x0])
+                .wrapping_sub(top[x1])
+                .wrapping_add(top[x0]);
+            let n = rows * (x1 - x0) as u32;
+            u8::from((u32::from(px[x]) + c) * n < sum)
+        };
+        for x in (0..lo).chain(hi..w) {
+            mask[x] = edge(x);
+        }
+        if hi > lo {
+            let m = hi - lo;
+            let n = rows * (2 * r + 1) as u32;
+            let (b1, b0) = (&bot[lo + r + 1..][..m], &bot[lo - r..][..m]);
+            let (t1, t0) = (&top[lo + r + 1..][..m], &top[lo - r..][..m]);
+            let (p, out) = (&px[lo..hi], &mut mask[lo..hi]);
+            for i in 0..m {
+                let sum = b1[i].wrapping_sub(b0[i]).wrapping_sub(t1[i]).wrapping_add(t0[i]);
+                out[i] = u8::from((u32::from(p[i]) + c) * n < sum);
             }
         }
-        if let Some(x0) = open {
-            runs.push((y, x0, w - 1));
-        }
+        mask_runs(&mask, y, &mut runs);
     }
     runs
+}
+
+/// Appends the runs of ones in one row's 0/1 `mask` as `(y, x0, x1)`, skipping eight bytes at a
+/// time where nothing changes.
+fn mask_runs(mask: &[u8], y: usize, runs: &mut Vec<(usize, usize, usize)>) {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    let w = mask.len();
+    let mut open: Option<usize> = None;
+    let mut x = 0;
+    while x < w {
+        if x + 8 <= w {
+            let word = u64::from_le_bytes(mask[x..x + 8].try_into().expect("eight bytes"));
+            let same = if open.is_some() { ONES } else { 0 };
+            if word == same {
+                x += 8;
+                continue;
+            }
+        }
+        match (mask[x] != 0, open) {
+            (true, None) => open = Some(x),
+            (false, Some(x0)) => {
+                runs.push((y, x0, x - 1));
+                open = None;
+            }
+            _ => {}
+        }
+        x += 1;
+    }
+    if let Some(x0) = open {
+        runs.push((y, x0, w - 1));
+    }
 }
 
 /// A dark region: for each row it spans, the leftmost and rightmost pixel.
@@ -698,6 +750,92 @@ mod tests {
             let truth = cam.project([w[0], w[1], 0.0]).unwrap();
             assert!(dist(*c, truth) < 0.2, "{c:?} vs {truth:?}");
         }
+    }
+
+    /// The threshold as first written: 64-bit sums, a branch per pixel.
+    fn dark_runs_plain(img: &Gray, r: usize, c: f64) -> Vec<(usize, usize, usize)> {
+        let (w, h) = (img.width, img.height);
+        let px = |x: usize, y: usize| u64::from(img.data[y * w + x]);
+        let mut runs = Vec::new();
+        for y in 0..h {
+            let mut open: Option<usize> = None;
+            for x in 0..w {
+                let (y0, y1) = (y.saturating_sub(r), (y + r + 1).min(h));
+                let (x0, x1) = (x.saturating_sub(r), (x + r + 1).min(w));
+                let sum: u64 = (y0..y1)
+                    .flat_map(|v| (x0..x1).map(move |u| (u, v)))
+                    .map(|(u, v)| px(u, v))
+                    .sum();
+                let n = ((y1 - y0) * (x1 - x0)) as u64;
+                let dark = (px(x, y) as f64 + c.max(0.0).round()) * (n as f64) < sum as f64;
+                match (dark, open) {
+                    (true, None) => open = Some(x),
+                    (false, Some(s)) => {
+                        runs.push((y, s, x - 1));
+                        open = None;
+                    }
+                    _ => {}
+                }
+            }
+            if let Some(s) = open {
+                runs.push((y, s, w - 1));
+            }
+        }
+        runs
+    }
+
+    #[test]
+    fn the_fast_threshold_finds_the_runs_of_the_plain_one() {
+        let mut rng = crate::sim::rng::Noise::new(5);
+        for (w, h) in [(37, 23), (9, 40), (64, 64), (3, 3)] {
+            // Noise over a gradient, with bright blocks: runs of every length, at the edges too.
+            let data: Vec<u8> = (0..w * h)
+                .map(|i| {
+                    let (x, y) = (i % w, i / w);
+                    let base = if (x / 5 + y / 4) % 3 == 0 {
+                        230.0
+                    } else {
+                        40.0 + 2.0 * x as f64
+                    };
+                    (base + rng.gauss(20.0)).clamp(0.0, 255.0) as u8
+                })
+                .collect();
+            let img = Gray {
+                width: w,
+                height: h,
+                data,
+            };
+            let s = integral_image(&img);
+            for r in [1, 2, 7, 30] {
+                for c in [0.0, 7.0, 300.0] {
+                    let fast = dark_runs(&img, &s, r, c);
+                    assert_eq!(fast, dark_runs_plain(&img, r, c), "{w}x{h} r {r} c {c}");
+                    if c == 7.0 && w > 8 {
+                        assert!(!fast.is_empty(), "{w}x{h} r {r}: some pixel is dark");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn window_sums_are_exact_where_the_table_wraps() {
+        // 4200 x 4200 white pixels: the table's last entries pass 2^32.
+        let (w, h) = (4200, 4200);
+        let img = Gray {
+            width: w,
+            height: h,
+            data: vec![255; w * h],
+        };
+        let s = integral_image(&img);
+        let at = |x: usize, y: usize| s[y * (w + 1) + x];
+        let (x0, y0, x1, y1) = (4100, 4100, 4200, 4200);
+        let sum = at(x1, y1)
+            .wrapping_sub(at(x0, y1))
+            .wrapping_sub(at(x1, y0))
+            .wrapping_add(at(x0, y0));
+        assert_eq!(sum, 255 * 100 * 100);
+        assert!(255u64 * (w * h) as u64 > u64::from(u32::MAX));
     }
 
     #[test]
