@@ -1,5 +1,6 @@
-//! `track`: the ground station's IR-LED tracker. Replays (or follows) a folder of frames and
-//! prints one fix a line; live, signs each fix and sends it to `fly` over UDP and a serial radio.
+//! `track`: the ground station's IR-LED tracker. Replays (or follows) a folder of frames, or reads
+//! a V4L2 camera, and prints one fix a line; live, signs each fix and sends it to `fly` over UDP
+//! and a serial radio.
 //! See docs/tools/track.md.
 
 use clap::Parser;
@@ -8,14 +9,12 @@ use muralist::error::{Error, Warning};
 use muralist::fixlink::{self, Key, Kind, Signer, Verifier};
 use muralist::mav::Address;
 use muralist::vision::calibrate::CameraFile;
-use muralist::vision::gray::Gray;
+use muralist::vision::capture::{Camera, Folder, FrameSource};
 use muralist::vision::track::{Pattern, Tracker, TrackerConfig};
 use std::io::Write;
 use std::net::UdpSocket;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
-use std::sync::atomic::Ordering;
-use std::time::{Duration, Instant};
 
 /// The library's defaults, the one place they are written.
 fn d() -> TrackerConfig {
@@ -28,22 +27,27 @@ fn d() -> TrackerConfig {
     about = "Track the drone's three IR LEDs in camera frames: one fix a line (JSON: t, x, y, quality) \
              on stdout, and signed fixes to fly over UDP and a serial radio",
     after_help = "Examples:\n  track --camera camera.json --frames rec/ --standoff 0.45 > fixes.jsonl\n  \
+                  track --camera camera.json --device /dev/video0 --send 127.0.0.1:14600 --key fix.key\n  \
                   track --camera camera.json --frames /run/cam --watch 5 --send 127.0.0.1:14600 --key fix.key\n\n\
                   Frames are PNG or PGM files named in time order; a PGM's `# t=SECONDS` comment is its \
-                  capture time, otherwise frame i is at i / --fps. Live capture from a V4L2 device is not \
-                  built in: a capture program (or `sim --sensors real`) fills a folder and --watch follows it."
+                  capture time, otherwise frame i is at i / --fps. A V4L2 camera (--device) is read at the \
+                  camera file's size in GREY, Y16, YUYV or UYVY, each frame timed as it arrives."
 )]
+#[command(group = clap::ArgGroup::new("source").required(true).args(["frames", "device"]))]
 struct Args {
     /// The calibrated camera (camera.json from `calibrate`).
     #[arg(long, value_name = "FILE")]
     camera: PathBuf,
     /// Folder of frames (PNG or PGM), named in time order.
     #[arg(long, value_name = "DIR")]
-    frames: PathBuf,
+    frames: Option<PathBuf>,
+    /// A V4L2 camera to read live, e.g. /dev/video0.
+    #[arg(long, value_name = "DEVICE")]
+    device: Option<PathBuf>,
     /// The drone's distance from the wall, metres (until fly sends its measurement).
     #[arg(long, value_name = "M", default_value_t = d().standoff, value_parser = muralist::args::positive_metres)]
     standoff: f64,
-    /// Frame rate for frames without a capture time, Hz.
+    /// Frame rate for frames without a capture time, and asked of a --device, Hz.
     #[arg(long, value_name = "HZ", default_value = "60", value_parser = muralist::args::positive)]
     fps: f64,
     /// Grey level (0-255) at or above which a pixel is an LED candidate.
@@ -65,7 +69,8 @@ struct Args {
     /// Grey level of a difference frame at or above which a pixel is a candidate.
     #[arg(long, value_name = "N", default_value_t = d().diff_threshold)]
     diff_threshold: u8,
-    /// Follow the folder as frames arrive; stop after this many seconds without a new one.
+    /// Follow the folder as frames arrive; stop after this many seconds without a new one, s
+    /// (a --device: 5 unless given).
     #[arg(long, value_name = "S", value_parser = muralist::args::seconds)]
     watch: Option<f64>,
     /// Send signed fixes to fly at this UDP address, HOST:PORT.
@@ -83,39 +88,6 @@ struct Args {
     /// Allow --send to a non-loopback address.
     #[arg(long)]
     allow_remote: bool,
-}
-
-/// Frame files of a folder, sorted by name (hidden files, such as a writer's temporaries, left out).
-fn list_frames(dir: &Path) -> muralist::Result<Vec<PathBuf>> {
-    {
-        use std::os::unix::fs::FileTypeExt;
-        if std::fs::metadata(dir).is_ok_and(|m| m.file_type().is_char_device()) {
-            return Err(Error::Usage(format!(
-                "--frames {}: a device, not a folder: live V4L2 capture is not built in; run a \
-                 capture program that writes frames into a folder, and --watch it",
-                dir.display()
-            )));
-        }
-    }
-    let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound => Error::Usage(format!("--frames {}: no such folder", dir.display())),
-        _ => Error::read(dir, e),
-    })?;
-    let mut v: Vec<PathBuf> = rd
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .filter(|p| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            let ext = p
-                .extension()
-                .and_then(|e| e.to_str())
-                .unwrap_or("")
-                .to_ascii_lowercase();
-            !name.starts_with('.') && (ext == "png" || ext == "pgm")
-        })
-        .collect();
-    v.sort();
-    Ok(v)
 }
 
 struct Links {
@@ -199,92 +171,64 @@ fn main() -> ExitCode {
             differencing: args.differencing,
             ..TrackerConfig::default()
         };
+        let (want_w, want_h) = (camera.k.width, camera.k.height);
         let mut tracker = Tracker::new(camera, cfg);
         let stop = cli.stop_flag();
+        let (mut source, what): (Box<dyn FrameSource>, String) = match (&args.frames, &args.device) {
+            (Some(dir), _) => (
+                Box::new(Folder::open(dir, args.watch, args.fps)?),
+                dir.display().to_string(),
+            ),
+            (None, Some(dev)) => {
+                let watch = args.watch.unwrap_or(5.0);
+                let cam = Camera::open(dev, Some((want_w, want_h)), Some(args.fps), watch)?;
+                for n in &cam.notes {
+                    cli.warn(&Warning::new("", n.clone()));
+                }
+                (Box::new(cam), dev.display().to_string())
+            }
+            (None, None) => unreachable!("clap requires --frames or --device"),
+        };
         let mut out = std::io::stdout().lock();
         let mut bad = 0u64;
-        let mut index = 0u64;
-        let mut last: Option<PathBuf> = None;
-        let mut idle_since = Instant::now();
-        let mut any = false;
-        loop {
-            let frames = list_frames(&args.frames)?;
-            let new: Vec<PathBuf> = frames
-                .into_iter()
-                .filter(|p| last.as_ref().is_none_or(|l| p > l))
-                .collect();
-            if new.is_empty() {
-                match args.watch {
-                    None => break,
-                    Some(w) => {
-                        if stop.load(Ordering::Relaxed) || idle_since.elapsed().as_secs_f64() > w {
-                            break;
-                        }
-                        if let Some(l) = links.as_mut() {
-                            receive_standoff(l, &mut tracker);
-                        }
-                        std::thread::sleep(Duration::from_millis(2));
-                        continue;
-                    }
-                }
+        while let Some(frame) = source.next(&stop, &mut || {
+            if let Some(l) = links.as_mut() {
+                receive_standoff(l, &mut tracker);
             }
-            idle_since = Instant::now();
-            for p in new {
-                if stop.load(Ordering::Relaxed) {
-                    break;
-                }
-                any = true;
-                last = Some(p.clone());
-                let i = index;
-                index += 1;
-                let (img, t) = match Gray::read(&p) {
-                    Ok(v) => v,
-                    Err(e) => {
-                        bad += 1;
-                        if bad <= 5 {
-                            cli.warn(&Warning::new("", format!("{e}: frame skipped")));
-                        }
-                        continue;
-                    }
-                };
-                let t = t.unwrap_or(i as f64 / args.fps);
-                if let Some(l) = links.as_mut() {
-                    receive_standoff(l, &mut tracker);
-                }
-                match tracker.process(&img, t) {
-                    Ok(Some(found)) => {
-                        let f = found.fix;
-                        let line = serde_json::to_string(&f).expect("a fix serialises");
-                        writeln!(out, "{line}").map_err(|e| Error::io(Path::new("<stdout>"), e))?;
-                        if let Some(l) = links.as_mut() {
-                            let frame = l.signer.sign(Kind::Fix, f.t, f.x, f.y, f.quality as f32);
-                            send(l, &frame);
-                        }
-                    }
-                    Ok(None) => {}
-                    Err(e) => {
-                        bad += 1;
-                        if bad <= 5 {
-                            cli.warn(&Warning::new(
-                                p.display().to_string(),
-                                format!("{e}: frame skipped"),
-                            ));
-                        }
-                    }
-                }
+        })? {
+            if let Some(l) = links.as_mut() {
+                receive_standoff(l, &mut tracker);
             }
-            if args.watch.is_none() || stop.load(Ordering::Relaxed) {
-                break;
+            let result = match frame.image {
+                Ok((img, t)) => tracker.process(&img, t),
+                Err(e) => Err(e),
+            };
+            match result {
+                Ok(Some(found)) => {
+                    let f = found.fix;
+                    let line = serde_json::to_string(&f).expect("a fix serialises");
+                    writeln!(out, "{line}").map_err(|e| Error::io(Path::new("<stdout>"), e))?;
+                    if let Some(l) = links.as_mut() {
+                        let frame = l.signer.sign(Kind::Fix, f.t, f.x, f.y, f.quality as f32);
+                        send(l, &frame);
+                    }
+                }
+                Ok(None) => {}
+                Err(e) => {
+                    bad += 1;
+                    if bad <= 5 {
+                        cli.warn(&Warning::new(frame.name, format!("{e}: frame skipped")));
+                    }
+                }
             }
         }
-        if !any {
-            return Err(match args.watch {
-                Some(w) => Error::Runtime(format!(
-                    "{}: no frames arrived in {w} s (is the camera delivering?)",
-                    args.frames.display()
+        if !source.any() {
+            return Err(match (args.watch, &args.device) {
+                (_, Some(_)) | (Some(_), None) => Error::Runtime(format!(
+                    "{what}: no frames arrived in {} s (is the camera delivering?)",
+                    args.watch.unwrap_or(5.0)
                 )),
-                None => Error::invalid("", "no PNG or PGM frames in the folder")
-                    .in_file(&args.frames.display().to_string()),
+                (None, None) => Error::invalid("", "no PNG or PGM frames in the folder").in_file(&what),
             });
         }
         if bad > 5 {

@@ -4,11 +4,13 @@
 //! - [`camera`]: OpenCV's camera model (pinhole + `k1 k2 p1 p2 k3`) and the pose in the wall
 //!   frame; a pixel's ray meets the plane at the drone's standoff ([`camera::Camera::pixel_to_plane`]).
 //! - [`aruco`]: DICT_4X4_50 detection with subpixel corners; [`pnp`]: planar pose.
+//! - [`capture`]: `track`'s frames, from a folder or a V4L2 camera.
 //! - [`render`]: synthetic photos and IR frames with known truth, for tests, benchmarks and `sim`.
 
 pub mod aruco;
 pub mod calibrate;
 pub mod camera;
+pub mod capture;
 pub mod chessboard;
 pub mod gray;
 pub mod leds;

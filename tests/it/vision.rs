@@ -433,7 +433,35 @@ fn track_refuses_bad_input() {
             // A camera device (any character device) is not a folder of frames.
             vec!["--camera", s(&camfile), "--frames", "/dev/null", "--watch", "1"],
             2,
-            "/dev/null: a device, not a folder: live V4L2 capture is not built in",
+            "/dev/null: a device, not a folder: read a V4L2 camera with --device /dev/null",
+        ),
+        (
+            // Any character device opens, but only a V4L2 one answers its queries.
+            vec!["--camera", s(&camfile), "--device", "/dev/null"],
+            2,
+            "--device /dev/null: not a V4L2 device",
+        ),
+        (
+            vec!["--camera", s(&camfile), "--device", "/dev/video-nonexistent"],
+            2,
+            "--device /dev/video-nonexistent: no such device",
+        ),
+        (
+            vec![
+                "--camera",
+                s(&camfile),
+                "--device",
+                "/dev/null",
+                "--frames",
+                s(&empty),
+            ],
+            2,
+            "cannot be used with",
+        ),
+        (
+            vec!["--camera", s(&camfile)],
+            2,
+            "--frames <DIR>|--device <DEVICE>",
         ),
         (
             vec!["--camera", s(&camfile), "--frames", s(&empty), "--watch", "0.3"],

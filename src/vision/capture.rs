@@ -1,0 +1,552 @@
+//! Where `track`'s frames come from: a folder of frame files (replayed, or followed as a capture
+//! program fills it), or a V4L2 camera read live.
+//!
+//! Both are a [`FrameSource`]: each call gives the next frame with its capture time, a frame
+//! that could not be read (named, so `track` counts and skips it), or the end. A source waits
+//! for frames in short slices, calling back between them so that `track` can take in what `fly`
+//! sends meanwhile, and gives up after its `watch` seconds without one.
+
+use super::gray::Gray;
+use crate::error::{Error, Result};
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// One frame from a source.
+#[derive(Debug)]
+pub struct Frame {
+    /// What the frame is called in messages: its file, or the device and frame number.
+    pub name: String,
+    /// The image and its capture time (s), or why it could not be read.
+    pub image: std::result::Result<(Gray, f64), String>,
+}
+
+/// A source of frames.
+pub trait FrameSource {
+    /// The next frame, or `None` at the end (a replayed folder done, nothing new for the watch
+    /// time, or `stop` set). `idle` is called every few milliseconds while waiting.
+    fn next(&mut self, stop: &AtomicBool, idle: &mut dyn FnMut()) -> Result<Option<Frame>>;
+    /// Whether any frame at all has come.
+    fn any(&self) -> bool;
+}
+
+/// A folder of PNG or PGM frames named in time order.
+#[derive(Debug)]
+pub struct Folder {
+    dir: PathBuf,
+    /// Follow the folder, ending after this many seconds without a new frame; `None`: replay
+    /// what is there.
+    watch: Option<f64>,
+    /// Frame rate for frames without a capture time, Hz.
+    fps: f64,
+    last: Option<PathBuf>,
+    pending: VecDeque<PathBuf>,
+    index: u64,
+    idle_since: Instant,
+}
+
+impl Folder {
+    /// A folder source; fails (usage) for a missing folder or a device given as one.
+    pub fn open(dir: &Path, watch: Option<f64>, fps: f64) -> Result<Folder> {
+        let mut f = Folder {
+            dir: dir.to_path_buf(),
+            watch,
+            fps,
+            last: None,
+            pending: VecDeque::new(),
+            index: 0,
+            idle_since: Instant::now(),
+        };
+        f.pending = f.list()?.into();
+        Ok(f)
+    }
+
+    /// Frame files newer (by name) than the last one taken, sorted by name; hidden files, such
+    /// as a writer's temporaries, left out.
+    fn list(&self) -> Result<Vec<PathBuf>> {
+        use std::os::unix::fs::FileTypeExt;
+        if std::fs::metadata(&self.dir).is_ok_and(|m| m.file_type().is_char_device()) {
+            return Err(Error::Usage(format!(
+                "--frames {}: a device, not a folder: read a V4L2 camera with --device {}",
+                self.dir.display(),
+                self.dir.display()
+            )));
+        }
+        let rd = std::fs::read_dir(&self.dir).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => {
+                Error::Usage(format!("--frames {}: no such folder", self.dir.display()))
+            }
+            _ => Error::read(&self.dir, e),
+        })?;
+        let mut v: Vec<PathBuf> = rd
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| {
+                let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+                let ext = p
+                    .extension()
+                    .and_then(|e| e.to_str())
+                    .unwrap_or("")
+                    .to_ascii_lowercase();
+                !name.starts_with('.') && (ext == "png" || ext == "pgm")
+            })
+            .filter(|p| self.last.as_ref().is_none_or(|l| p > l))
+            .collect();
+        v.sort();
+        Ok(v)
+    }
+}
+
+impl FrameSource for Folder {
+    fn next(&mut self, stop: &AtomicBool, idle: &mut dyn FnMut()) -> Result<Option<Frame>> {
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            if let Some(p) = self.pending.pop_front() {
+                self.idle_since = Instant::now();
+                self.last = Some(p.clone());
+                let i = self.index;
+                self.index += 1;
+                let image = Gray::read(&p)
+                    .map(|(g, t)| (g, t.unwrap_or(i as f64 / self.fps)))
+                    .map_err(|e| e.to_string());
+                return Ok(Some(Frame {
+                    name: p.display().to_string(),
+                    image,
+                }));
+            }
+            let Some(w) = self.watch else {
+                return Ok(None);
+            };
+            if self.idle_since.elapsed().as_secs_f64() > w {
+                return Ok(None);
+            }
+            idle();
+            std::thread::sleep(Duration::from_millis(2));
+            self.pending = self.list()?.into();
+        }
+    }
+
+    fn any(&self) -> bool {
+        self.index > 0
+    }
+}
+
+/// A camera's pixel layout that `track` can read as grey levels.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// `GREY`: one byte a pixel.
+    Grey,
+    /// `Y16 `: 16-bit little-endian grey; the high byte is kept.
+    Y16,
+    /// `YUYV`: packed 4:2:2, luma in the even bytes.
+    Yuyv,
+    /// `UYVY`: packed 4:2:2, luma in the odd bytes.
+    Uyvy,
+}
+
+impl Layout {
+    /// The layout of a V4L2 fourcc, if `track` reads it. An IR camera offers `GREY` (preferred)
+    /// or `Y16 `; a colour camera with its IR filter removed, `YUYV` or `UYVY`.
+    pub fn of_fourcc(f: [u8; 4]) -> Option<Layout> {
+        match &f {
+            b"GREY" => Some(Layout::Grey),
+            b"Y16 " => Some(Layout::Y16),
+            b"YUYV" => Some(Layout::Yuyv),
+            b"UYVY" => Some(Layout::Uyvy),
+            _ => None,
+        }
+    }
+
+    /// The fourccs in the order `track` asks for them.
+    pub const PREFERRED: [[u8; 4]; 4] = [*b"GREY", *b"Y16 ", *b"YUYV", *b"UYVY"];
+
+    /// Bytes a pixel.
+    fn bytes(self) -> usize {
+        match self {
+            Layout::Grey => 1,
+            _ => 2,
+        }
+    }
+
+    /// The grey image of one buffer of `w` x `h` pixels, rows `stride` bytes apart (0: packed).
+    pub fn to_gray(
+        self,
+        data: &[u8],
+        w: usize,
+        h: usize,
+        stride: usize,
+    ) -> std::result::Result<Gray, String> {
+        let row = w * self.bytes();
+        let stride = if stride == 0 { row } else { stride };
+        if stride < row {
+            return Err(format!("rows of {stride} bytes are shorter than {w} pixels"));
+        }
+        let need = stride * h.saturating_sub(1) + row;
+        if h == 0 || w == 0 || data.len() < need {
+            return Err(format!(
+                "a {}-byte buffer for a {w}x{h} frame of {need} bytes (a torn frame?)",
+                data.len()
+            ));
+        }
+        let mut g = Gray::new(w, h);
+        for (y, out) in g.data.chunks_exact_mut(w).enumerate() {
+            let src = &data[y * stride..y * stride + row];
+            match self {
+                Layout::Grey => out.copy_from_slice(src),
+                Layout::Y16 => out
+                    .iter_mut()
+                    .zip(src.chunks_exact(2))
+                    .for_each(|(o, p)| *o = p[1]),
+                Layout::Yuyv => out
+                    .iter_mut()
+                    .zip(src.chunks_exact(2))
+                    .for_each(|(o, p)| *o = p[0]),
+                Layout::Uyvy => out
+                    .iter_mut()
+                    .zip(src.chunks_exact(2))
+                    .for_each(|(o, p)| *o = p[1]),
+            }
+        }
+        Ok(g)
+    }
+}
+
+/// A V4L2 capture device, streaming.
+pub struct Camera {
+    /// What the device could not do as asked, for `track` to print (the frame rate).
+    pub notes: Vec<String>,
+    path: PathBuf,
+    stream: linuxvideo::stream::ReadStream,
+    layout: Layout,
+    size: (usize, usize, usize),
+    /// End after this many seconds without a frame.
+    watch: f64,
+    index: u64,
+    idle_since: Instant,
+}
+
+impl std::fmt::Debug for Camera {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Camera")
+            .field("path", &self.path)
+            .field("layout", &self.layout)
+            .field("size", &self.size)
+            .finish()
+    }
+}
+
+impl Camera {
+    /// Opens `path`, asks for `size` (width, height; the device's current size if `None`) in
+    /// the first grey-readable layout it offers, at `fps` if given, and starts streaming.
+    /// Errors say what the device is or lacks: no such device (usage), not a V4L2 capture
+    /// device (usage), no grey-readable format (usage), busy or failing (runtime).
+    pub fn open(path: &Path, size: Option<(u32, u32)>, fps: Option<f64>, watch: f64) -> Result<Camera> {
+        use linuxvideo::format::{Format, PixFormat, PixelFormat};
+        use linuxvideo::{BufType, CapabilityFlags, Device, Fract};
+        let name = path.display().to_string();
+        let not_v4l2 = |e: &std::io::Error| Error::Usage(format!("--device {name}: not a V4L2 device ({e})"));
+        let dev = Device::open(path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => Error::Usage(format!("--device {name}: no such device")),
+            _ if e.raw_os_error() == Some(rustix::io::Errno::NOTTY.raw_os_error()) => not_v4l2(&e),
+            std::io::ErrorKind::PermissionDenied => Error::Usage(format!(
+                "--device {name}: permission denied (is the user in the `video` group?)"
+            )),
+            _ => Error::Runtime(format!("--device {name}: cannot open: {e}")),
+        })?;
+        let caps = dev.capabilities().map_err(|e| not_v4l2(&e))?;
+        if !caps
+            .device_capabilities()
+            .contains(CapabilityFlags::VIDEO_CAPTURE)
+        {
+            return Err(Error::Usage(format!(
+                "--device {name}: {} is not a video capture device",
+                caps.card()
+            )));
+        }
+        let offered: Vec<[u8; 4]> = dev
+            .formats(BufType::VIDEO_CAPTURE)
+            .filter_map(|f| f.ok())
+            .map(|f| f.pixel_format().as_fourcc())
+            .collect();
+        let Some(fourcc) = Layout::PREFERRED.into_iter().find(|f| offered.contains(f)) else {
+            let list: Vec<String> = offered
+                .iter()
+                .map(|f| String::from_utf8_lossy(f).into_owned())
+                .collect();
+            return Err(Error::Usage(format!(
+                "--device {name}: offers no grey-readable format (GREY, Y16, YUYV, UYVY); it offers: {}",
+                if list.is_empty() {
+                    "none".into()
+                } else {
+                    list.join(", ")
+                }
+            )));
+        };
+        let (w, h) = match size {
+            Some(s) => s,
+            None => match dev.format(BufType::VIDEO_CAPTURE) {
+                Ok(Format::VideoCapture(f)) => (f.width(), f.height()),
+                _ => (1280, 1024),
+            },
+        };
+        let capture = dev
+            .video_capture(PixFormat::new(w, h, PixelFormat::from_fourcc(fourcc)))
+            .map_err(|e| Error::Runtime(format!("--device {name}: cannot set the format: {e}")))?;
+        let got = capture.format();
+        let layout = Layout::of_fourcc(got.pixel_format().as_fourcc()).ok_or_else(|| {
+            Error::Runtime(format!(
+                "--device {name}: asked for {}, the driver chose {} instead",
+                String::from_utf8_lossy(&fourcc),
+                got.pixel_format()
+            ))
+        })?;
+        if size.is_some_and(|s| s != (got.width(), got.height())) {
+            return Err(Error::Usage(format!(
+                "--device {name}: cannot deliver {w}x{h}; the driver offers {}x{} (the camera file's size must match the frames)",
+                got.width(),
+                got.height()
+            )));
+        }
+        let mut notes = Vec::new();
+        if let Some(fps) = fps {
+            // Many drivers round the rate to one they have, and some cannot set it at all: a
+            // note, not a failure (track times each frame as it arrives either way).
+            let den = (fps * 1000.0).round().max(1.0) as u32;
+            match capture.set_frame_interval(Fract::new(1000, den)) {
+                Ok(f) if f.numerator() > 0 && f.denominator() > 0 => {
+                    let got = f64::from(f.denominator()) / f64::from(f.numerator());
+                    if (got - fps).abs() > 0.05 * fps {
+                        notes.push(format!(
+                            "{name}: asked for {fps} frames a second, the driver runs at {got:.1}"
+                        ));
+                    }
+                }
+                Ok(_) => {}
+                Err(e) => notes.push(format!(
+                    "{name}: cannot set {fps} frames a second ({e}); running at the driver's rate"
+                )),
+            }
+        }
+        let size = (
+            got.width() as usize,
+            got.height() as usize,
+            got.bytes_per_line() as usize,
+        );
+        let stream = capture
+            .into_stream()
+            .map_err(|e| Error::Runtime(format!("--device {name}: cannot start streaming: {e}")))?;
+        Ok(Camera {
+            notes,
+            path: path.to_path_buf(),
+            stream,
+            layout,
+            size,
+            watch,
+            index: 0,
+            idle_since: Instant::now(),
+        })
+    }
+
+    /// The frames' width and height, pixels.
+    pub fn size(&self) -> (usize, usize) {
+        (self.size.0, self.size.1)
+    }
+}
+
+impl FrameSource for Camera {
+    fn next(&mut self, stop: &AtomicBool, idle: &mut dyn FnMut()) -> Result<Option<Frame>> {
+        use rustix::event::{PollFd, PollFlags, Timespec, poll};
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                return Ok(None);
+            }
+            if self.idle_since.elapsed().as_secs_f64() > self.watch {
+                return Ok(None);
+            }
+            let mut fds = [PollFd::new(&self.stream, PollFlags::IN)];
+            let slice = Timespec {
+                tv_sec: 0,
+                tv_nsec: 5_000_000,
+            };
+            match poll(&mut fds, Some(&slice)) {
+                Ok(0) => {
+                    idle();
+                    continue;
+                }
+                Ok(_) => {}
+                Err(rustix::io::Errno::INTR) => continue,
+                Err(e) => return Err(Error::Runtime(format!("{}: {e}", self.path.display()))),
+            }
+            // The capture time: when the buffer is handed over (the crate does not expose the
+            // driver's monotonic timestamp); exposure and transfer before it are not in it.
+            let t = crate::fixlink::now();
+            let (w, h, stride) = self.size;
+            let layout = self.layout;
+            let image = self
+                .stream
+                .dequeue(|buf| {
+                    Ok(if buf.is_error() {
+                        Err("the driver marked the frame as corrupt".to_string())
+                    } else {
+                        layout.to_gray(&buf, w, h, stride).map(|g| (g, t))
+                    })
+                })
+                .map_err(|e| Error::Runtime(format!("{}: reading a frame: {e}", self.path.display())))?;
+            self.idle_since = Instant::now();
+            let i = self.index;
+            self.index += 1;
+            return Ok(Some(Frame {
+                name: format!("{} frame {i}", self.path.display()),
+                image,
+            }));
+        }
+    }
+
+    fn any(&self) -> bool {
+        self.index > 0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_layout_reads_the_luma_with_padded_rows() {
+        // A 3x2 image with levels 10, 20, .. 60, rows padded to 8 bytes (Grey) or 10 (2 bytes/px).
+        let levels = [10u8, 20, 30, 40, 50, 60];
+        for layout in [Layout::Grey, Layout::Y16, Layout::Yuyv, Layout::Uyvy] {
+            let bpp = layout.bytes();
+            let stride = if bpp == 1 { 8 } else { 10 };
+            let mut data = vec![0xEEu8; stride * 2];
+            for (i, &l) in levels.iter().enumerate() {
+                let (x, y) = (i % 3, i / 3);
+                let at = y * stride + x * bpp;
+                match layout {
+                    Layout::Grey => data[at] = l,
+                    // Y16: the low byte is noise below the grey level kept.
+                    Layout::Y16 => data[at..at + 2].copy_from_slice(&[0x37, l]),
+                    Layout::Yuyv => data[at..at + 2].copy_from_slice(&[l, 0x80]),
+                    Layout::Uyvy => data[at..at + 2].copy_from_slice(&[0x80, l]),
+                }
+            }
+            let g = layout.to_gray(&data, 3, 2, stride).unwrap();
+            assert_eq!(g.data, levels, "{layout:?}");
+            // Packed rows (stride 0) read the same.
+            let packed: Vec<u8> = (0..2)
+                .flat_map(|y| data[y * stride..y * stride + 3 * bpp].to_vec())
+                .collect();
+            assert_eq!(
+                layout.to_gray(&packed, 3, 2, 0).unwrap().data,
+                levels,
+                "{layout:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn short_buffers_and_rows_are_refused_not_read_past() {
+        let e = Layout::Yuyv.to_gray(&[0; 11], 3, 2, 0).unwrap_err();
+        assert!(e.contains("11-byte buffer") && e.contains("12 bytes"), "{e}");
+        let e = Layout::Grey.to_gray(&[0; 100], 8, 2, 4).unwrap_err();
+        assert!(e.contains("shorter than 8 pixels"), "{e}");
+        assert!(Layout::Grey.to_gray(&[], 0, 0, 0).is_err());
+    }
+
+    #[test]
+    fn fourccs_map_to_layouts_in_preference_order() {
+        let got: Vec<Option<Layout>> = Layout::PREFERRED.iter().map(|f| Layout::of_fourcc(*f)).collect();
+        assert_eq!(
+            got,
+            [
+                Some(Layout::Grey),
+                Some(Layout::Y16),
+                Some(Layout::Yuyv),
+                Some(Layout::Uyvy)
+            ]
+        );
+        assert_eq!(Layout::of_fourcc(*b"MJPG"), None);
+    }
+
+    #[test]
+    fn a_folder_replays_in_name_order_and_names_bad_frames() {
+        let dir = tempfile::tempdir().unwrap();
+        let g = Gray::new(4, 3);
+        std::fs::write(dir.path().join("b.pgm"), g.to_pgm(Some(2.5))).unwrap();
+        std::fs::write(dir.path().join("a.pgm"), g.to_pgm(None)).unwrap();
+        std::fs::write(dir.path().join("c.png"), b"not a png").unwrap();
+        std::fs::write(dir.path().join(".d.pgm"), g.to_pgm(None)).unwrap();
+        std::fs::write(dir.path().join("e.txt"), b"x").unwrap();
+        let mut f = Folder::open(dir.path(), None, 10.0).unwrap();
+        let stop = AtomicBool::new(false);
+        let mut got = Vec::new();
+        while let Some(fr) = f.next(&stop, &mut || {}).unwrap() {
+            got.push((
+                fr.name.rsplit('/').next().unwrap().to_string(),
+                fr.image.map(|(_, t)| t),
+            ));
+        }
+        assert_eq!(got.len(), 3, "{got:?}");
+        assert_eq!(got[0], ("a.pgm".to_string(), Ok(0.0)));
+        assert_eq!(got[1], ("b.pgm".to_string(), Ok(2.5)));
+        assert!(got[2].0 == "c.png" && got[2].1.is_err(), "{got:?}");
+        assert!(f.any());
+    }
+
+    #[test]
+    fn a_followed_folder_takes_new_frames_and_ends_after_the_watch_time() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut f = Folder::open(dir.path(), Some(0.3), 10.0).unwrap();
+        let stop = AtomicBool::new(false);
+        let path = dir.path().join("0001.pgm");
+        let mut wrote = false;
+        let mut idles = 0;
+        let first = f
+            .next(&stop, &mut || {
+                idles += 1;
+                if !wrote {
+                    std::fs::write(&path, Gray::new(2, 2).to_pgm(Some(7.0))).unwrap();
+                    wrote = true;
+                }
+            })
+            .unwrap()
+            .expect("the frame written while waiting");
+        assert_eq!(first.image.unwrap().1, 7.0);
+        assert!(idles >= 1);
+        let t = Instant::now();
+        assert!(f.next(&stop, &mut || {}).unwrap().is_none());
+        assert!(t.elapsed().as_secs_f64() >= 0.3);
+    }
+
+    #[test]
+    fn a_missing_folder_or_a_device_is_a_usage_error() {
+        let e = Folder::open(Path::new("/no/such/frames"), None, 60.0).unwrap_err();
+        assert!(
+            matches!(&e, Error::Usage(m) if m.contains("no such folder")),
+            "{e}"
+        );
+        let e = Folder::open(Path::new("/dev/null"), None, 60.0).unwrap_err();
+        assert!(
+            matches!(&e, Error::Usage(m) if m.contains("--device /dev/null")),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_device_that_is_missing_or_not_a_camera_is_a_usage_error() {
+        let e = Camera::open(Path::new("/dev/video-none"), None, None, 5.0).unwrap_err();
+        assert!(
+            matches!(&e, Error::Usage(m) if m.contains("no such device")),
+            "{e}"
+        );
+        // /dev/null opens but answers no V4L2 query.
+        let e = Camera::open(Path::new("/dev/null"), None, None, 5.0).unwrap_err();
+        assert!(
+            matches!(&e, Error::Usage(m) if m.contains("not a V4L2 device")),
+            "{e}"
+        );
+    }
+}
