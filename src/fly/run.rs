@@ -430,7 +430,12 @@ pub mod accuracy {
 
     /// Flies `doc` with `controller` at `wind` m/s (gusts of half), seed `seed`.
     fn run(doc: &Document, controller: Controller, wind: f64, seed: u64) -> Row {
-        run_fit(doc, controller, wind, seed).0
+        run_gusts(doc, controller, wind, wind / 2.0, seed)
+    }
+
+    /// [`run`] with gusts of standard deviation `gust` m/s.
+    fn run_gusts(doc: &Document, controller: Controller, wind: f64, gust: f64, seed: u64) -> Row {
+        run_fit(doc, controller, wind, gust, seed).0
     }
 
     /// [`run`], and the valve's latencies as `score` reads them from the paint.
@@ -438,11 +443,12 @@ pub mod accuracy {
         doc: &Document,
         controller: Controller,
         wind: f64,
+        gust: f64,
         seed: u64,
     ) -> (Row, Option<crate::score::ValveFit>) {
         let cfg = Config {
             wind: [wind, 0.0, 0.0],
-            gust: wind / 2.0,
+            gust,
             seed,
             ..sim_config()
         };
@@ -517,9 +523,15 @@ pub mod accuracy {
     /// The flights of [`calibration_table`]: the first, `score`'s fit of it, the second (planned
     /// with that fit), its own fit.
     fn calibration() -> (Row, crate::score::ValveFit, Row, crate::score::ValveFit) {
-        let (first, fit) = run_fit(&bench_plan(), Controller::Fly, 0.0, 7);
+        let (first, fit) = run_fit(&bench_plan(), Controller::Fly, 0.0, 0.0, 7);
         let fit = fit.expect("the calm flight paints every path whole");
-        let (second, refit) = run_fit(&bench_plan_with(fit.open, fit.close), Controller::Fly, 0.0, 7);
+        let (second, refit) = run_fit(
+            &bench_plan_with(fit.open, fit.close),
+            Controller::Fly,
+            0.0,
+            0.0,
+            7,
+        );
         (first, fit, second, refit.expect("and again"))
     }
 
@@ -529,19 +541,32 @@ pub mod accuracy {
         ([a.start, a.stop], [b.start, b.stop])
     }
 
-    /// Runs the accuracy benchmark and returns its markdown table.
+    /// Runs the accuracy benchmark and returns its markdown table: gusts of a standard
+    /// deviation of half the mean wind.
     pub fn table() -> String {
+        table_with([0.0, 2.0, 4.0, 6.0], 0.5)
+    }
+
+    /// The benchmark at 2, 4 and 6 m/s with gusts *peaking* at half the mean wind, as a
+    /// forecast's "gusts of 2 m/s" means: a standard deviation of a fifth of the mean (gusts
+    /// peak at 2-3 standard deviations).
+    pub fn peak_gust_table() -> String {
+        table_with([2.0, 4.0, 6.0], 0.2)
+    }
+
+    /// The markdown table at `winds` m/s with gusts of standard deviation `gust_share` of each.
+    fn table_with<const N: usize>(winds: [f64; N], gust_share: f64) -> String {
         let mut out = String::new();
         let doc = bench_plan();
-        out += "| wind m/s (gust) | controller | xt rms mm | xt p95 mm | start mm | stop mm | speed cv | duty | coverage |\n";
+        out += "| wind m/s (gust sd) | controller | xt rms mm | xt p95 mm | start mm | stop mm | speed cv | duty | coverage |\n";
         out += "|---|---|---|---|---|---|---|---|---|\n";
-        for wind in [0.0, 2.0, 4.0, 6.0] {
+        for wind in winds {
+            let gust = wind * gust_share;
             let mut rows = Vec::new();
             for (name, c) in [("fly", Controller::Fly), ("waypoint", Controller::Waypoint)] {
-                let r = run(&doc, c, wind, 7);
+                let r = run_gusts(&doc, c, wind, gust, 7);
                 out += &format!(
-                    "| {wind:.0} ({:.0}) | {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.0}%{} |\n",
-                    wind / 2.0,
+                    "| {wind:.0} ({gust:.1}) | {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.3} | {:.2} | {:.0}%{} |\n",
                     r.rms * 1000.0 + 0.0,
                     r.p95 * 1000.0 + 0.0,
                     r.start * 1000.0 + 0.0,
@@ -593,6 +618,12 @@ mod tests {
         let (before, after) = super::accuracy::calibrated_ends();
         assert!(before[0] > 0.015 && before[1] > 0.015, "{before:?}");
         assert!(after[0] < 0.01 && after[1] < 0.01, "{after:?}");
+    }
+
+    #[test]
+    #[ignore]
+    fn peak_gust_table() {
+        println!("{}", super::accuracy::peak_gust_table());
     }
 
     #[test]
