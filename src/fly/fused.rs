@@ -229,12 +229,20 @@ pub mod closed_loop {
         v[((v.len() - 1) as f64 * q).round() as usize]
     }
 
-    /// Flies `doc` in `wind` (gusts of half) on the ideal estimate or the real chain; `sensors`
-    /// gives the camera and markers (its defaults: the 1280x1024 camera 10 m out).
-    pub fn fly(doc: &Document, wind: f64, seed: u64, real: bool, sensors: &SensorOptions) -> Flight {
+    /// Flies `doc` in `wind` m/s with gusts of standard deviation `gust` m/s on the ideal
+    /// estimate or the real chain; `sensors` gives the camera and markers (its defaults: the
+    /// 1280x1024 camera 10 m out).
+    pub fn fly(
+        doc: &Document,
+        wind: f64,
+        gust: f64,
+        seed: u64,
+        real: bool,
+        sensors: &SensorOptions,
+    ) -> Flight {
         let cfg = Config {
             wind: [wind, 0.0, 0.0],
-            gust: wind / 2.0,
+            gust,
             seed,
             ..sim_config()
         };
@@ -309,23 +317,23 @@ pub mod closed_loop {
         }
     }
 
-    /// The benchmark's markdown table: fly's bench plan calm, and at 4 m/s wind with 2 m/s
-    /// gusts, on each estimate.
+    /// The benchmark's markdown table: fly's bench plan calm, and at 4 m/s wind with gusts of
+    /// 2 m/s standard deviation and with gusts peaking at 2 m/s (standard deviation 0.8; see
+    /// `fly::run::accuracy::peak_gust_table`), on each estimate.
     pub fn table() -> String {
         let doc = bench_plan();
         let sensors = SensorOptions::new(std::path::PathBuf::new());
         let mut out = String::from(
-            "| wind m/s (gust) | estimate | est. xy rms mm | est. xy p95 mm | d rms mm | painted xt rms mm | xt p95 mm | coverage | frames (fixes) | ending |\n|---|---|---|---|---|---|---|---|---|---|\n",
+            "| wind m/s (gust sd) | estimate | est. xy rms mm | est. xy p95 mm | d rms mm | painted xt rms mm | xt p95 mm | coverage | frames (fixes) | ending |\n|---|---|---|---|---|---|---|---|---|---|\n",
         );
-        for wind in [0.0, 4.0] {
+        for (wind, gust) in [(0.0, 0.0), (4.0, 2.0), (4.0, 0.8)] {
             for (name, real) in [
                 ("sim's ideal (autopilot)", false),
                 ("real chain (camera + LiDAR)", true),
             ] {
-                let f = fly(&doc, wind, 7, real, &sensors);
+                let f = fly(&doc, wind, gust, 7, real, &sensors);
                 out += &format!(
-                    "| {wind:.0} ({:.0}) | {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0}% | {} | {} |\n",
-                    wind / 2.0,
+                    "| {wind:.0} ({gust:.1}) | {name} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0}% | {} | {} |\n",
                     f.estimate_rms * 1e3,
                     f.estimate_p95 * 1e3,
                     f.distance_rms * 1e3,
