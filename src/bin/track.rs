@@ -9,7 +9,7 @@ use muralist::error::{Error, Warning};
 use muralist::fixlink::{self, Key, Kind, Signer, Verifier};
 use muralist::mav::Address;
 use muralist::vision::calibrate::CameraFile;
-use muralist::vision::capture::{Camera, Folder, FrameSource};
+use muralist::vision::capture::{Camera, Folder, FrameSource, Socket};
 use muralist::vision::track::{Pattern, Tracker, TrackerConfig};
 use std::io::Write;
 use std::net::UdpSocket;
@@ -28,12 +28,13 @@ fn d() -> TrackerConfig {
              on stdout, and signed fixes to fly over UDP and a serial radio",
     after_help = "Examples:\n  track --camera camera.json --frames rec/ --standoff 0.45 > fixes.jsonl\n  \
                   track --camera camera.json --device /dev/video0 --send 127.0.0.1:14600 --key fix.key\n  \
+                  track --camera camera.json --frames-socket sensors/camera.sock\n  \
                   track --camera camera.json --frames /run/cam --watch 5 --send 127.0.0.1:14600 --key fix.key\n\n\
                   Frames are PNG or PGM files named in time order; a PGM's `# t=SECONDS` comment is its \
                   capture time, otherwise frame i is at i / --fps. A V4L2 camera (--device) is read at the \
                   camera file's size in GREY, Y16, YUYV or UYVY, each frame timed as it arrives."
 )]
-#[command(group = clap::ArgGroup::new("source").required(true).args(["frames", "device"]))]
+#[command(group = clap::ArgGroup::new("source").required(true).args(["frames", "frames_socket", "device"]))]
 struct Args {
     /// The calibrated camera (camera.json from `calibrate`).
     #[arg(long, value_name = "FILE")]
@@ -41,6 +42,9 @@ struct Args {
     /// Folder of frames (PNG or PGM), named in time order.
     #[arg(long, value_name = "DIR")]
     frames: Option<PathBuf>,
+    /// A Unix socket streaming PGM frames (`sim --camera-socket`: SENSORS_DIR/camera.sock).
+    #[arg(long, value_name = "PATH")]
+    frames_socket: Option<PathBuf>,
     /// A V4L2 camera to read live, e.g. /dev/video0.
     #[arg(long, value_name = "DEVICE")]
     device: Option<PathBuf>,
@@ -70,7 +74,7 @@ struct Args {
     #[arg(long, value_name = "N", default_value_t = d().diff_threshold)]
     diff_threshold: u8,
     /// Follow the folder as frames arrive; stop after this many seconds without a new one, s
-    /// (a --device: 5 unless given).
+    /// (a --device or --frames-socket: 5 unless given).
     #[arg(long, value_name = "S", value_parser = muralist::args::seconds)]
     watch: Option<f64>,
     /// Send signed fixes to fly at this UDP address, HOST:PORT.
@@ -174,21 +178,26 @@ fn main() -> ExitCode {
         let (want_w, want_h) = (camera.k.width, camera.k.height);
         let mut tracker = Tracker::new(camera, cfg);
         let stop = cli.stop_flag();
-        let (mut source, what): (Box<dyn FrameSource>, String) = match (&args.frames, &args.device) {
-            (Some(dir), _) => (
-                Box::new(Folder::open(dir, args.watch, args.fps)?),
-                dir.display().to_string(),
-            ),
-            (None, Some(dev)) => {
-                let watch = args.watch.unwrap_or(5.0);
-                let cam = Camera::open(dev, Some((want_w, want_h)), Some(args.fps), watch)?;
-                for n in &cam.notes {
-                    cli.warn(&Warning::new("", n.clone()));
+        let live_watch = args.watch.unwrap_or(5.0);
+        let (mut source, what): (Box<dyn FrameSource>, String) =
+            match (&args.frames, &args.frames_socket, &args.device) {
+                (Some(dir), _, _) => (
+                    Box::new(Folder::open(dir, args.watch, args.fps)?),
+                    dir.display().to_string(),
+                ),
+                (None, Some(sock), _) => (
+                    Box::new(Socket::new(sock, live_watch)),
+                    sock.display().to_string(),
+                ),
+                (None, None, Some(dev)) => {
+                    let cam = Camera::open(dev, Some((want_w, want_h)), Some(args.fps), live_watch)?;
+                    for n in &cam.notes {
+                        cli.warn(&Warning::new("", n.clone()));
+                    }
+                    (Box::new(cam), dev.display().to_string())
                 }
-                (Box::new(cam), dev.display().to_string())
-            }
-            (None, None) => unreachable!("clap requires --frames or --device"),
-        };
+                (None, None, None) => unreachable!("clap requires --frames, --frames-socket or --device"),
+            };
         let mut out = std::io::stdout().lock();
         let mut bad = 0u64;
         while let Some(frame) = source.next(&stop, &mut || {
@@ -223,12 +232,12 @@ fn main() -> ExitCode {
             }
         }
         if !source.any() {
-            return Err(match (args.watch, &args.device) {
-                (_, Some(_)) | (Some(_), None) => Error::Runtime(format!(
-                    "{what}: no frames arrived in {} s (is the camera delivering?)",
-                    args.watch.unwrap_or(5.0)
-                )),
-                (None, None) => Error::invalid("", "no PNG or PGM frames in the folder").in_file(&what),
+            return Err(if args.frames.is_some() && args.watch.is_none() {
+                Error::invalid("", "no PNG or PGM frames in the folder").in_file(&what)
+            } else {
+                Error::Runtime(format!(
+                    "{what}: no frames arrived in {live_watch} s (is the camera delivering?)"
+                ))
             });
         }
         if bad > 5 {

@@ -57,6 +57,9 @@ pub struct Options {
     pub drop: f64,
     /// Frames kept in the folder (older ones are deleted).
     pub keep: usize,
+    /// Stream the frames on the Unix socket `camera.sock` in the folder instead of writing
+    /// them into `frames/` (`track --frames-socket`).
+    pub socket: bool,
     /// The IR scene's light: background, sunlight gradient, glints, reflection, LED spot (its
     /// `leds`, `velocity` and `on` are set from the drone each frame).
     pub scene: IrScene,
@@ -136,6 +139,7 @@ impl Options {
             latency: 0.03,
             drop: 0.02,
             keep: 120,
+            socket: false,
             scene: IrScene {
                 // A 5 W LED at 10 m: a small, saturated spot.
                 led_sigma: 1.2,
@@ -238,6 +242,10 @@ pub struct SensorArgs {
     /// Fraction of camera frames dropped, 0-1.
     #[arg(long, value_name = "FRACTION", default_value_t = d().drop)]
     pub frame_drop: f64,
+    /// Stream the IR frames on the Unix socket camera.sock in --sensors-dir (for `track
+    /// --frames-socket`) instead of writing them into frames/.
+    #[arg(long)]
+    pub camera_socket: bool,
     /// Sunlight glints on the wall in the IR frames (at most 1000).
     #[arg(long, value_name = "N", default_value_t = d().scene.glints)]
     pub glints: usize,
@@ -296,6 +304,7 @@ impl SensorArgs {
         o.fps = self.camera_fps;
         o.latency = self.camera_latency;
         o.drop = self.frame_drop;
+        o.socket = self.camera_socket;
         o.scene.glints = self.glints;
         if let Some(r) = self.reflection
             && !(0.0..=1.0).contains(&r)
@@ -340,6 +349,8 @@ pub struct Stats {
     pub frames: u64,
     /// Frames dropped on purpose (the camera's dropouts).
     pub dropped: u64,
+    /// Frames a socket reader's full queue did not take (it read too slowly).
+    pub reader_dropped: u64,
     /// LiDAR revolutions sent.
     pub revolutions: u64,
     /// LiDAR bytes that found the pseudo-terminal full (nobody reading) and were lost.
@@ -370,6 +381,8 @@ pub struct Devices {
     index: u64,
     written: VecDeque<PathBuf>,
     lidar: Option<X4Pty>,
+    /// The frames' socket (`Options::socket`).
+    server: Option<crate::vision::capture::FrameServer>,
     /// What happened.
     pub stats: Stats,
 }
@@ -442,7 +455,15 @@ impl Devices {
         } else {
             None
         };
+        let server = if opts.socket {
+            Some(crate::vision::capture::FrameServer::bind(
+                &dir.join("camera.sock"),
+            )?)
+        } else {
+            None
+        };
         Ok(Devices {
+            server,
             cam: SimCamera::new(&opts, t),
             noise: Noise::new(opts.seed ^ 0xC0FF_EE00),
             clock,
@@ -473,11 +494,16 @@ impl Devices {
         let o = &self.opts;
         let p = o.camera.pose.position();
         let mut s = format!(
-            "sensors in {}: calibration.png, markers.txt, intrinsics.json; IR frames {}x{} at {} Hz in frames/ (camera at {:.2},{:.2},{:.2} m)",
+            "sensors in {}: calibration.png, markers.txt, intrinsics.json; IR frames {}x{} at {} Hz {} (camera at {:.2},{:.2},{:.2} m)",
             o.dir.display(),
             o.camera.k.width,
             o.camera.k.height,
             o.fps,
+            if o.socket {
+                "on the socket camera.sock"
+            } else {
+                "in frames/"
+            },
             p[0],
             p[1],
             p[2]
@@ -495,9 +521,25 @@ impl Devices {
     pub fn summary(&self) -> String {
         let st = &self.stats;
         let mut s = format!(
-            "sensors: {} frames written, {} dropped; {} LiDAR revolutions ({} bytes lost to a full pseudo-terminal)",
-            st.frames, st.dropped, st.revolutions, st.lidar_lost_bytes
+            "sensors: {} frames {}, {} dropped; {} LiDAR revolutions ({} bytes lost to a full pseudo-terminal)",
+            st.frames,
+            if self.server.is_some() {
+                "streamed"
+            } else {
+                "written"
+            },
+            st.dropped,
+            st.revolutions,
+            st.lidar_lost_bytes
         );
+        if let Some(srv) = &self.server {
+            s.push_str(&format!(
+                "; frames streamed on {} to {} reader(s), {} missed by a reader too slow for them",
+                srv.path().display(),
+                srv.connected,
+                st.reader_dropped
+            ));
+        }
         if let Some(e) = &st.first_error {
             s.push_str(&format!(
                 "; {} frames not written, the first: {e}",
@@ -534,6 +576,12 @@ impl Devices {
     }
 
     fn write_frame(&mut self, img: &Gray, stamp: f64) {
+        if let Some(server) = self.server.as_mut() {
+            server.send(img, stamp);
+            self.stats.frames += 1;
+            self.stats.reader_dropped = server.dropped;
+            return;
+        }
         let dir = self.opts.dir.join("frames");
         let name = format!("f{:09}.pgm", self.index);
         self.index += 1;

@@ -1,5 +1,11 @@
 //! Where `track`'s frames come from: a folder of frame files (replayed, or followed as a capture
-//! program fills it), or a V4L2 camera read live.
+//! program fills it), a local socket that streams them (`sim --camera-socket`), or a V4L2
+//! camera read live.
+//!
+//! The socket's stream is binary PGMs back to back, each with its `# t=SECONDS` capture time
+//! ([`Gray::to_pgm`]): self-delimiting, the same bytes a frame file holds. [`FrameServer`] writes
+//! it (each reader on its own thread behind a short queue, so a slow reader loses frames, as a
+//! camera would, instead of holding up the writer) and [`Socket`] reads it.
 //!
 //! Both are a [`FrameSource`]: each call gives the next frame with its capture time, a frame
 //! that could not be read (named, so `track` counts and skips it), or the end. A source waits
@@ -126,6 +132,250 @@ impl FrameSource for Folder {
             idle();
             std::thread::sleep(Duration::from_millis(2));
             self.pending = self.list()?.into();
+        }
+    }
+
+    fn any(&self) -> bool {
+        self.index > 0
+    }
+}
+
+/// The longest header a frame stream may carry before its raster, bytes (a PGM header with a
+/// time is about 40): past it the stream is not one of frames.
+const MAX_HEADER: usize = 4096;
+
+/// Frames queued for one socket reader before new ones are dropped.
+const SOCKET_QUEUE: usize = 4;
+
+/// The writing end of a frame stream: a Unix stream socket listening at a path.
+#[derive(Debug)]
+pub struct FrameServer {
+    path: PathBuf,
+    listener: std::os::unix::net::UnixListener,
+    readers: Vec<std::sync::mpsc::SyncSender<std::sync::Arc<Vec<u8>>>>,
+    /// Frames a reader's full queue did not take (counted once per reader and frame).
+    pub dropped: u64,
+    /// Readers that connected.
+    pub connected: u64,
+}
+
+impl FrameServer {
+    /// Listens at `path` (a stale socket there, from an earlier run, is replaced; any other
+    /// file is not).
+    pub fn bind(path: &Path) -> Result<FrameServer> {
+        use std::os::unix::fs::FileTypeExt;
+        if let Ok(m) = std::fs::symlink_metadata(path) {
+            if !m.file_type().is_socket() {
+                return Err(Error::Usage(format!(
+                    "{}: exists and is not a socket (not replaced)",
+                    path.display()
+                )));
+            }
+            std::fs::remove_file(path).map_err(|e| Error::io(path, e))?;
+        }
+        let listener = std::os::unix::net::UnixListener::bind(path)
+            .map_err(|e| Error::Runtime(format!("{}: cannot listen: {e}", path.display())))?;
+        listener
+            .set_nonblocking(true)
+            .map_err(|e| Error::Runtime(format!("{}: {e}", path.display())))?;
+        Ok(FrameServer {
+            path: path.to_path_buf(),
+            listener,
+            readers: Vec::new(),
+            dropped: 0,
+            connected: 0,
+        })
+    }
+
+    /// The socket's path.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Readers connected now.
+    pub fn readers(&self) -> usize {
+        self.readers.len()
+    }
+
+    /// Takes in readers that connected, then queues `frame` (captured at Unix time `t`) for
+    /// each; a reader whose queue is full misses it, one that has gone is forgotten.
+    pub fn send(&mut self, frame: &Gray, t: f64) {
+        while let Ok((stream, _)) = self.listener.accept() {
+            let (tx, rx) = std::sync::mpsc::sync_channel::<std::sync::Arc<Vec<u8>>>(SOCKET_QUEUE);
+            // Accepted sockets may inherit the listener's non-blocking mode: the writer blocks.
+            if stream.set_nonblocking(false).is_err() {
+                continue;
+            }
+            std::thread::spawn(move || {
+                use std::io::Write;
+                let mut stream = stream;
+                while let Ok(bytes) = rx.recv() {
+                    if stream.write_all(&bytes).is_err() {
+                        break;
+                    }
+                }
+            });
+            self.readers.push(tx);
+            self.connected += 1;
+        }
+        if self.readers.is_empty() {
+            return;
+        }
+        let bytes = std::sync::Arc::new(frame.to_pgm(Some(t)));
+        let mut dropped = 0;
+        self.readers.retain(|tx| match tx.try_send(bytes.clone()) {
+            Ok(()) => true,
+            Err(std::sync::mpsc::TrySendError::Full(_)) => {
+                dropped += 1;
+                true
+            }
+            Err(std::sync::mpsc::TrySendError::Disconnected(_)) => false,
+        });
+        self.dropped += dropped;
+    }
+}
+
+impl Drop for FrameServer {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// The reading end of a frame stream: connects to a [`FrameServer`]'s socket (waiting for it to
+/// appear) and reads frames until the writer closes it.
+#[derive(Debug)]
+pub struct Socket {
+    path: PathBuf,
+    stream: Option<std::os::unix::net::UnixStream>,
+    buf: Vec<u8>,
+    /// Give up after this many seconds without a frame (or without the socket), s.
+    watch: f64,
+    index: u64,
+    idle_since: Instant,
+    ended: bool,
+}
+
+impl Socket {
+    /// A source reading the socket at `path`, ending after `watch` seconds without a frame.
+    pub fn new(path: &Path, watch: f64) -> Socket {
+        Socket {
+            path: path.to_path_buf(),
+            stream: None,
+            buf: Vec::new(),
+            watch,
+            index: 0,
+            idle_since: Instant::now(),
+            ended: false,
+        }
+    }
+
+    /// A whole frame at the front of the buffer, taken out of it.
+    fn take_frame(&mut self) -> Option<std::result::Result<(Gray, f64), String>> {
+        let hd = match super::gray::pgm_header(&self.buf) {
+            Ok(Some(h)) => h,
+            Ok(None) => return None,
+            Err(e) => return Some(Err(self.resync(e))),
+        };
+        let end = hd.raster + hd.width * hd.height;
+        if self.buf.len() < end {
+            return None;
+        }
+        let g = Gray {
+            width: hd.width,
+            height: hd.height,
+            data: self.buf[hd.raster..end].to_vec(),
+        };
+        self.buf.drain(..end);
+        // A frame without its capture time is timed as it arrives.
+        Some(Ok((g, hd.t.unwrap_or_else(crate::fixlink::now))))
+    }
+
+    /// Skips to the next `P5` after a bad header; returns the message for the bad frame.
+    fn resync(&mut self, why: String) -> String {
+        let next = self
+            .buf
+            .windows(2)
+            .skip(1)
+            .position(|w| w == b"P5")
+            .map_or(self.buf.len(), |p| p + 1);
+        self.buf.drain(..next);
+        format!("{why} (skipped {next} bytes of the stream)")
+    }
+}
+
+impl FrameSource for Socket {
+    fn next(&mut self, stop: &AtomicBool, idle: &mut dyn FnMut()) -> Result<Option<Frame>> {
+        use std::io::Read;
+        let mut chunk = vec![0u8; 1 << 16];
+        loop {
+            if let Some(image) = self.take_frame() {
+                self.idle_since = Instant::now();
+                let i = self.index;
+                self.index += 1;
+                return Ok(Some(Frame {
+                    name: format!("{} frame {i}", self.path.display()),
+                    image,
+                }));
+            }
+            if self.buf.len() > MAX_HEADER && super::gray::pgm_header(&self.buf).ok().flatten().is_none() {
+                let why = self.resync("no frame header in the first 4 KiB".into());
+                return Ok(Some(Frame {
+                    name: format!("{} frame {}", self.path.display(), self.index),
+                    image: Err(why),
+                }));
+            }
+            if self.ended
+                || stop.load(Ordering::Relaxed)
+                || self.idle_since.elapsed().as_secs_f64() > self.watch
+            {
+                return Ok(None);
+            }
+            let Some(stream) = self.stream.as_mut() else {
+                match std::os::unix::net::UnixStream::connect(&self.path) {
+                    Ok(s) => {
+                        s.set_read_timeout(Some(Duration::from_millis(5)))
+                            .map_err(|e| Error::Runtime(format!("{}: {e}", self.path.display())))?;
+                        self.stream = Some(s);
+                    }
+                    Err(e)
+                        if matches!(
+                            e.kind(),
+                            std::io::ErrorKind::NotFound | std::io::ErrorKind::ConnectionRefused
+                        ) =>
+                    {
+                        // Not there yet (the simulator or camera program still starting).
+                        idle();
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                    Err(e) => {
+                        return Err(Error::Usage(format!(
+                            "--frames-socket {}: cannot connect: {e}",
+                            self.path.display()
+                        )));
+                    }
+                }
+                continue;
+            };
+            match stream.read(&mut chunk) {
+                Ok(0) => self.ended = true,
+                Ok(n) => self.buf.extend_from_slice(&chunk[..n]),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::Interrupted
+                    ) =>
+                {
+                    idle()
+                }
+                Err(e) => {
+                    return Err(Error::Runtime(format!(
+                        "{}: reading frames: {e}",
+                        self.path.display()
+                    )));
+                }
+            }
         }
     }
 
@@ -533,6 +783,111 @@ mod tests {
             matches!(&e, Error::Usage(m) if m.contains("--device /dev/null")),
             "{e}"
         );
+    }
+
+    /// A frame whose pixels say which one it is.
+    fn numbered(i: u8) -> Gray {
+        Gray {
+            width: 5,
+            height: 3,
+            data: vec![i; 15],
+        }
+    }
+
+    #[test]
+    fn frames_cross_the_socket_whole_and_in_order_and_the_stream_end_ends_them() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("camera.sock");
+        let mut server = FrameServer::bind(&path).unwrap();
+        let stop = AtomicBool::new(false);
+        let mut src = Socket::new(&path, 2.0);
+        // The reader connects while the server waits for it (as track starts after sim).
+        let reader = std::thread::spawn(move || {
+            let mut got = Vec::new();
+            while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
+                let (g, t) = f.image.unwrap();
+                got.push((g.data[0], g.width, t));
+            }
+            got
+        });
+        let t0 = Instant::now();
+        while server.readers() == 0 && t0.elapsed() < Duration::from_secs(5) {
+            server.send(&numbered(0), 0.0);
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        assert_eq!(server.connected, 1);
+        let before = server.dropped;
+        for i in 1..=3u8 {
+            server.send(&numbered(i), 100.0 + f64::from(i));
+            // Within the queue: none of these is dropped.
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert_eq!(server.dropped, before);
+        drop(server);
+        assert!(!path.exists(), "the socket file goes with the server");
+        let got = reader.join().unwrap();
+        let tail: Vec<_> = got.iter().filter(|g| g.0 > 0).cloned().collect();
+        assert_eq!(tail, [(1, 5, 101.0), (2, 5, 102.0), (3, 5, 103.0)], "{got:?}");
+    }
+
+    #[test]
+    fn a_slow_reader_loses_frames_and_the_writer_does_not_wait() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("camera.sock");
+        let mut server = FrameServer::bind(&path).unwrap();
+        // Connected, never read: the kernel's buffer and the queue fill, then frames drop.
+        let _idle = std::os::unix::net::UnixStream::connect(&path).unwrap();
+        let big = Gray::new(1024, 1024);
+        let t = Instant::now();
+        for i in 0..40 {
+            server.send(&big, f64::from(i));
+        }
+        assert!(
+            t.elapsed() < Duration::from_secs(5),
+            "the writer waited for the reader"
+        );
+        assert_eq!(server.connected, 1);
+        assert!(server.dropped >= 30, "{} dropped", server.dropped);
+    }
+
+    #[test]
+    fn garbage_in_the_stream_is_a_bad_frame_and_the_next_frame_is_found() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("camera.sock");
+        let listener = std::os::unix::net::UnixListener::bind(&path).unwrap();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            let (mut s, _) = listener.accept().unwrap();
+            s.write_all(b"junk P7 not a frame\n").unwrap();
+            s.write_all(&numbered(9).to_pgm(Some(5.0))).unwrap();
+        });
+        let stop = AtomicBool::new(false);
+        let mut src = Socket::new(&path, 2.0);
+        let mut got = Vec::new();
+        while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
+            got.push(f.image.map(|(g, t)| (g.data[0], t)));
+        }
+        writer.join().unwrap();
+        assert_eq!(got.len(), 2, "{got:?}");
+        assert!(
+            got[0].as_ref().is_err_and(|e| e.contains("not a binary PGM")),
+            "{got:?}"
+        );
+        assert_eq!(got[1], Ok((9, 5.0)));
+    }
+
+    #[test]
+    fn a_socket_that_never_appears_ends_after_the_watch_time_and_a_file_is_not_replaced() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut src = Socket::new(&dir.path().join("none.sock"), 0.2);
+        let t = Instant::now();
+        assert!(src.next(&AtomicBool::new(false), &mut || {}).unwrap().is_none());
+        assert!(t.elapsed() >= Duration::from_millis(200) && !src.any());
+        let file = dir.path().join("frames.sock");
+        std::fs::write(&file, b"keep me").unwrap();
+        let e = FrameServer::bind(&file).unwrap_err();
+        assert!(e.to_string().contains("not a socket"), "{e}");
+        assert_eq!(std::fs::read(&file).unwrap(), b"keep me");
     }
 
     #[test]

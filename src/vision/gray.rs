@@ -115,7 +115,28 @@ impl Gray {
 }
 
 /// Parses a binary 8-bit PGM, returning the image and a `# t=SECONDS` comment's time.
-fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
+/// A binary PGM's header: the raster's size, the `# t=` capture time, where the raster starts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PgmHeader {
+    /// Width, pixels.
+    pub width: usize,
+    /// Height, pixels.
+    pub height: usize,
+    /// Capture time from a `# t=SECONDS` comment.
+    pub t: Option<f64>,
+    /// Offset of the raster's first byte.
+    pub raster: usize,
+}
+
+/// Parses the header at the start of `bytes` (a binary PGM, `P5`): `Ok(None)` when `bytes` end
+/// before it does (a stream reader waits for more), an error for one that is not a readable
+/// 8-bit PGM header.
+pub fn pgm_header(bytes: &[u8]) -> std::result::Result<Option<PgmHeader>, String> {
+    match bytes.get(..2) {
+        None => return Ok(None),
+        Some(m) if m != b"P5" => return Err("not a binary PGM (P5)".into()),
+        _ => {}
+    }
     let mut pos = 2;
     let mut fields = [0usize; 3];
     let mut t = None;
@@ -123,12 +144,13 @@ fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
         // Skip whitespace and comments.
         loop {
             match bytes.get(pos) {
+                None => return Ok(None),
                 Some(b) if b.is_ascii_whitespace() => pos += 1,
                 Some(b'#') => {
-                    let end = bytes[pos..]
-                        .iter()
-                        .position(|&b| b == b'\n')
-                        .map_or(bytes.len(), |e| pos + e);
+                    let Some(e) = bytes[pos..].iter().position(|&b| b == b'\n') else {
+                        return Ok(None);
+                    };
+                    let end = pos + e;
                     let comment = String::from_utf8_lossy(&bytes[pos + 1..end]);
                     if let Some(v) = comment.trim().strip_prefix("t=") {
                         t = v.trim().parse::<f64>().ok().filter(|v| v.is_finite());
@@ -141,6 +163,10 @@ fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
         let start = pos;
         while bytes.get(pos).is_some_and(u8::is_ascii_digit) {
             pos += 1;
+        }
+        if pos == bytes.len() {
+            // The number may go on.
+            return Ok(None);
         }
         *f = std::str::from_utf8(&bytes[start..pos])
             .ok()
@@ -156,21 +182,31 @@ fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
     if w == 0 || h == 0 || w > MAX_SIDE || h > MAX_SIDE {
         return Err(format!("PGM is {w}x{h} pixels (at most {MAX_SIDE} a side)"));
     }
-    pos += 1; // the single whitespace byte before the raster
-    let need = w * h;
-    let data = bytes.get(pos..pos + need).ok_or_else(|| {
+    Ok(Some(PgmHeader {
+        width: w,
+        height: h,
+        t,
+        // The single whitespace byte before the raster.
+        raster: pos + 1,
+    }))
+}
+
+fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
+    let hd = pgm_header(bytes)?.ok_or("PGM header: expected width, height and maximum value")?;
+    let need = hd.width * hd.height;
+    let data = bytes.get(hd.raster..hd.raster + need).ok_or_else(|| {
         format!(
             "PGM raster is truncated: {} of {need} bytes",
-            bytes.len().saturating_sub(pos)
+            bytes.len().saturating_sub(hd.raster)
         )
     })?;
     Ok((
         Gray {
-            width: w,
-            height: h,
+            width: hd.width,
+            height: hd.height,
             data: data.to_vec(),
         },
-        t,
+        hd.t,
     ))
 }
 

@@ -166,6 +166,79 @@ fn calibrate_track_and_the_lidar_work_on_what_the_simulated_sensors_give() {
 }
 
 #[test]
+fn track_reads_the_frames_sim_streams_on_its_socket() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("sensors");
+    let cam = camera_file(tmp.path());
+    let sim = Command::new(env!("CARGO_BIN_EXE_sim"))
+        .args([
+            "--listen",
+            "udpin:127.0.0.1:0",
+            "--uptime",
+            "60",
+            "--duration",
+            "5",
+        ])
+        .args(["--start", "1.5,0,1.8", "--sensors", "real", "--camera-socket"])
+        .arg("--sensors-dir")
+        .arg(&dir)
+        .arg("--camera")
+        .arg(&cam)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // track starts beside it and waits for the socket; the stream's end (sim done) ends it.
+    let track = Command::new(env!("CARGO_BIN_EXE_track"))
+        .args(["--camera", cam.to_str().unwrap()])
+        .arg("--frames-socket")
+        .arg(dir.join("camera.sock"))
+        .args(["--standoff", "1.8", "--led-offset", "0,0.1,0.25", "--watch", "30"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let sim_out = sim.wait_with_output().unwrap();
+    let sim_err = common::stderr(&sim_out);
+    assert!(sim_out.status.success(), "sim failed: {sim_err}");
+    let out = track.wait_with_output().unwrap();
+    let err = common::stderr(&out);
+    assert!(out.status.success(), "track failed: {err}");
+    assert!(
+        sim_err.contains("frames streamed") && sim_err.contains("to 1 reader(s)"),
+        "{sim_err}"
+    );
+    assert!(
+        !dir.join("camera.sock").exists(),
+        "the socket is removed at the end"
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.join("frames")).unwrap().count(),
+        0,
+        "nothing written to frames/"
+    );
+    let fixes: Vec<serde_json::Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    // 5 s at 60 Hz, less the camera's 2% dropouts and what came before track connected.
+    assert!(fixes.len() >= 150, "{} fixes: {err}", fixes.len());
+    let mut last_t = 0.0;
+    for f in &fixes {
+        let (t, x, y) = (
+            f["t"].as_f64().unwrap(),
+            f["x"].as_f64().unwrap(),
+            f["y"].as_f64().unwrap(),
+        );
+        assert!((x - 1.5).abs() < 0.005 && y.abs() < 0.005, "fix {x}, {y}");
+        assert!(t > 1.7e9 && t > last_t, "t {t}");
+        last_t = t;
+    }
+    assert!(err.contains("0 bad frames"), "{err}");
+}
+
+#[test]
 fn bad_sensor_settings_are_refused_before_anything_is_written() {
     let tmp = tempfile::tempdir().unwrap();
     let d = tmp.path().join("s");
