@@ -117,6 +117,10 @@ struct Args {
     /// Centre of mass to wall between paths, metres.
     #[arg(long, value_name = "M", default_value_t = d().transit_distance, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     transit_distance: f64,
+    /// Longest hop from the end of a pass to the next run-up flown along the wall at the
+    /// standoff instead of backing off to --transit-distance, metres (0: always back off).
+    #[arg(long, value_name = "M", default_value_t = d().hop_distance, value_parser = muralist::args::non_negative_metres, allow_negative_numbers = true)]
+    hop_distance: f64,
     /// Take-off height above the ground, metres.
     #[arg(long, value_name = "M", default_value_t = d().takeoff_height, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
     takeoff_height: f64,
@@ -247,6 +251,7 @@ fn options(a: &Args) -> Result<Options> {
         nozzle: a.nozzle,
         spray_distance: a.spray_distance,
         transit_distance: a.transit_distance,
+        hop_distance: a.hop_distance,
         takeoff_height: a.takeoff_height,
         min_height: a.min_height,
         travel_speed: a.travel_speed,

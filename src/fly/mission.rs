@@ -107,6 +107,9 @@ pub struct Options {
     pub spray_distance: f64,
     /// Centre of mass to wall while moving between paths, m.
     pub transit_distance: f64,
+    /// Longest hop from the end of a pass to the next run-up flown at the standoff without
+    /// backing off, m (0: always back off; [`super::timing::Profile::hops`]).
+    pub hop_distance: f64,
     /// Take-off height above the ground, m.
     pub takeoff_height: f64,
     /// Lowest height above the ground for any flown line, m.
@@ -177,6 +180,7 @@ impl Default for Options {
             nozzle: crate::rig::Rig::SEED.nozzle,
             spray_distance: crate::footprint::STANDOFF,
             transit_distance: super::timing::TRANSIT_DISTANCE,
+            hop_distance: super::timing::HOP_DISTANCE,
             takeoff_height: 1.5,
             min_height: 0.3,
             travel_speed: super::timing::TRAVEL_SPEED,
@@ -223,6 +227,7 @@ impl Options {
             transit_distance: self.transit_distance,
             travel_speed: self.travel_speed,
             approach_speed: self.approach_speed,
+            hop_distance: self.hop_distance,
             accel: self.gains.accel,
             tau: self.gains.tau,
         }
@@ -1236,7 +1241,10 @@ impl Executive {
             return Err(self.route.pop_front());
         }
         let towards = match &leg {
-            Leg::Move { to, .. } => to[2] < transit - 0.05 && to[2] < pos[2] - 0.02,
+            // An approach, or a hop along the wall at the standoff.
+            Leg::Move { to, .. } => {
+                to[2] < transit - 0.05 && (to[2] < pos[2] - 0.02 || pos[2] < transit - 0.1)
+            }
             Leg::Settle { .. } | Leg::Pass(_) => true,
             _ => false,
         };
@@ -2326,8 +2334,16 @@ impl Executive {
                 } else {
                     0.0
                 };
-                if d[2] < 0.0 && self.closing_on_wall(fix.vel, carrot_vd) {
-                    self.start_escape(now, "approaching it");
+                let near = to[2] < self.opts.transit_distance - 0.05;
+                if (d[2] < 0.0 || near) && self.closing_on_wall(fix.vel, carrot_vd) {
+                    self.start_escape(
+                        now,
+                        if d[2] < 0.0 {
+                            "approaching it"
+                        } else {
+                            "hopping along it"
+                        },
+                    );
                     return self.route.pop_front();
                 }
                 let k = if len > 1e-9 {
@@ -2532,12 +2548,30 @@ impl Executive {
             ),
         );
         let speed = self.opts.travel_speed;
+        // A pass just ended here at the standoff, and the next run-up is near: hop there along
+        // the wall at the standoff (the wind guard and the escape watch it as a pass).
+        let along = ((start[0] - pos[0]).powi(2) + (start[1] - pos[1]).powi(2)).sqrt();
+        if pos[2] < standoff + 0.1 && self.opts.profile().hops(along) {
+            self.route.push_back(Leg::Move {
+                to: [start[0], start[1], standoff],
+                speed: super::timing::HOP_SPEED,
+                start: None,
+                tol: super::timing::HOP_TOL,
+            });
+            self.route.push_back(Leg::Settle {
+                at: [start[0], start[1], standoff],
+                since: None,
+                still: None,
+            });
+            self.route.push_back(Leg::Pass(Box::new(pass)));
+            return;
+        }
         if pos[2] < transit - super::timing::BACK_OFF_TOL - 0.01 {
             self.route.push_back(Leg::Move {
                 to: [pos[0], pos[1], transit],
                 speed: super::timing::BACK_OFF_SPEED,
                 start: None,
-                tol: 0.1,
+                tol: super::timing::BACK_OFF_TOL,
             });
         }
         self.route.push_back(Leg::Move {
@@ -2730,10 +2764,12 @@ impl Executive {
         Some(p)
     }
 
+    /// After a pass: brake; after an interrupted one, back off to the transit distance too (a
+    /// finished one stays at the standoff, and the next path's route backs off or hops).
     fn after_pass(&mut self, _path: usize, interrupted: bool) {
         let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
         self.route.push_front(Leg::Brake { since: None });
-        if let Some(f) = self.src.position() {
+        if let Some(f) = self.src.position().filter(|_| interrupted) {
             let back = Leg::Move {
                 to: [f.pos[0], f.pos[1], transit],
                 speed: super::timing::BACK_OFF_SPEED,
@@ -2742,7 +2778,6 @@ impl Executive {
             };
             self.route.insert(1, back);
         }
-        let _ = interrupted;
     }
 
     fn interrupt_pass_with(&mut self, now: f64, p: &mut Pass, why: &str) {

@@ -696,17 +696,23 @@ mod tests {
         let (marks, end, _) = announced(&doc);
         let prof = Options::default().profile();
         let mut model = Vec::new();
+        let mut hops = 0;
         for (i, p) in doc.paths.iter().enumerate() {
-            let pass = prof.pass(&Pass::of(p)) + prof.off_wall();
+            let pass = prof.pass(&Pass::of(p));
             let hop = if i == 0 {
                 None
             } else {
                 let (a, b) = (Profile::pass_end(&doc.paths[i - 1]), prof.pass_start(p));
-                Some(prof.onto_wall(((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt()))
+                let d = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2)).sqrt();
+                hops += usize::from(prof.hops(d));
+                Some(prof.between(d))
             };
             model.push((hop, pass));
         }
-        // From path i's announcement to path i+1's: the hop to i's run-up, its pass, the way off.
+        // The plan has both: fill lines a hop apart, strokes farther.
+        assert!(hops >= 4 && hops < doc.paths.len() - 1, "{hops} hops");
+        // From path i's announcement (after the last pass's brake) to path i+1's: the way from
+        // the last pass to i's run-up (brake included), its pass, its brake.
         let mut measured_total = 0.0;
         let mut model_total = 0.0;
         for i in 1..doc.paths.len() {
@@ -734,6 +740,57 @@ mod tests {
         );
     }
 
+    /// Flies three fill lines 5 cm apart, back and forth, with `hop_distance`: how far the
+    /// centre of mass got from the wall between the first pass's start and the last pass's
+    /// end, the time that took, and the coverage.
+    fn fill_lines(hop_distance: f64) -> (f64, f64, f64) {
+        let doc = plan(vec![
+            path("a", vec![[1.0, 1.5], [2.0, 1.5]], 0.4, 0.15),
+            path("b", vec![[2.0, 1.55], [1.0, 1.55]], 0.4, 0.15),
+            path("c", vec![[1.0, 1.6], [2.0, 1.6]], 0.4, 0.15),
+        ]);
+        let opts = Options {
+            hop_distance,
+            ..Options::default()
+        };
+        let mut h = harness(doc.clone(), sim_config(), opts);
+        let mut track = Vec::new();
+        let out = h.run(600.0, |h| track.push((h.sim.t, h.sim.body.pos[2])));
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?}");
+        assert!(h.sim.crash.is_none());
+        let log = h.sim.paint_log();
+        let (first, last) = (log[0].t, log[log.len() - 1].t);
+        let farthest = track
+            .iter()
+            .filter(|(t, _)| (first..=last).contains(t))
+            .map(|&(_, d)| d)
+            .fold(0.0, f64::max);
+        let rep = crate::score::score(&doc, log, &crate::score::Options::default()).unwrap();
+        (farthest, last - first, rep.coverage)
+    }
+
+    #[test]
+    fn neighbouring_fill_lines_are_reached_by_a_hop_along_the_wall() {
+        let standoff = Options::default().standoff();
+        let (hop_far, hop_time, hop_cover) = fill_lines(crate::fly::timing::HOP_DISTANCE);
+        let (out_far, out_time, out_cover) = fill_lines(0.0);
+        eprintln!("hop: {hop_far:.3} m, {hop_time:.1} s; back off: {out_far:.3} m, {out_time:.1} s");
+        // Hopping, the drone never left the wall between the first line and the third.
+        assert!(
+            hop_far < standoff + 0.05,
+            "{hop_far} m from the wall while hopping"
+        );
+        // Without hops it backs off to the transit distance between them.
+        let transit = Options::default().transit_distance;
+        assert!(out_far > transit - 0.2, "{out_far} m");
+        // The same paint, seconds sooner for each of the two hops.
+        assert!(hop_cover > 0.95 && out_cover > 0.95, "{hop_cover} {out_cover}");
+        assert!(
+            out_time - hop_time > 2.0 * 5.0,
+            "{hop_time} s against {out_time} s"
+        );
+    }
+
     #[test]
     fn plan_spray_budgets_the_time_fly_takes() {
         use crate::plan::spray;
@@ -756,12 +813,12 @@ mod tests {
         fills.paths.truncate(f.paths[1]);
         fills.flights.truncate(1);
         let (_, end, airborne) = announced(&fills);
-        // From the hover after take-off to the last path's way off the wall: the plan's flight
-        // less its take-off, landing and the way home.
+        // From the hover after take-off to the last path's brake: the plan's flight less its
+        // take-off, landing and the way home.
         let last = &fills.paths[fills.paths.len() - 1];
         let h = spray::home(&fills, &opts);
         let planned_s = f.time_s - opts.takeoff_s - opts.landing_s - spray::return_time(last, h, &opts)
-            + opts.profile().off_wall();
+            + crate::fly::timing::BRAKE;
         let flown_s = end - airborne;
         eprintln!("planned {planned_s:.1} s, flown {flown_s:.1} s");
         assert!(

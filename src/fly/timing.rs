@@ -4,7 +4,10 @@
 //!
 //! Per path `fly` brakes at the end of the last pass, backs off from the painting standoff to
 //! the transit distance ([`BACK_OFF_SPEED`]), moves along the wall to the next run-up point at
-//! the travel speed, approaches the standoff at the approach speed, settles, and flies the pass:
+//! the travel speed, approaches the standoff at the approach speed, settles, and flies the pass;
+//! or, when the next run-up is at most the hop distance away ([`HOP_DISTANCE`]: the next fill
+//! line, the next stroke of a letter), hops there along the wall at the standoff
+//! ([`HOP_SPEED`]) and settles, without backing off. Then the pass:
 //! from rest up to the painting speed over the run-up, the speed held while painting, a brake
 //! to rest over the end of the lead-out. Every move is a trapezoidal target at [`MOVE_ACCEL`];
 //! the autopilot's position controller trails it, and a move ends only when the drone is within
@@ -27,6 +30,13 @@ pub const TRANSIT_DISTANCE: f64 = 1.2;
 pub const TRAVEL_SPEED: f64 = 1.0;
 /// Default speed of the last approach to the wall, m/s.
 pub const APPROACH_SPEED: f64 = 0.3;
+/// Default longest hop from the end of a pass to the next run-up flown at the standoff without
+/// backing off, m.
+pub const HOP_DISTANCE: f64 = 1.0;
+/// Speed of a hop along the wall at the standoff, m/s (no faster than a pass).
+pub const HOP_SPEED: f64 = 0.4;
+/// How close to the next run-up a hop must come before the settle, m.
+pub const HOP_TOL: f64 = 0.05;
 /// How close to the transit distance a back-off must come (and how far short of it a route
 /// still counts as backed off), m.
 pub const BACK_OFF_TOL: f64 = 0.15;
@@ -38,6 +48,12 @@ pub const TRAVEL_LAG: f64 = 0.6;
 /// The same for the approach to the standoff (within 3 cm, the controller's slowest
 /// convergence), s. Measured.
 pub const APPROACH_LAG: f64 = 3.2;
+/// The same for a hop to within [`HOP_TOL`], s. Measured: none beyond the target's own stop
+/// (the drone is already at the standoff, and the settle takes the rest).
+pub const HOP_LAG: f64 = 0.0;
+/// Time to settle at the standoff after a hop, s. Measured (shorter than [`SETTLE`] after an
+/// approach: nothing to converge on across the wall).
+pub const HOP_SETTLE: f64 = 1.85;
 /// Time to settle at the standoff before a pass (within 2 cm and still for 0.3 s), s. Measured.
 pub const SETTLE: f64 = 2.1;
 /// Time to come to rest after a pass (at least 0.3 s), s. Measured.
@@ -74,6 +90,8 @@ pub struct Profile {
     pub travel_speed: f64,
     /// Speed of the approach to the wall, m/s.
     pub approach_speed: f64,
+    /// Longest hop between passes flown at the standoff, m (0: always back off).
+    pub hop_distance: f64,
     /// The pass's run-up acceleration, m/s².
     pub accel: f64,
     /// The velocity loop's time constant the run-up allows for, s.
@@ -88,6 +106,7 @@ impl Default for Profile {
             transit_distance: TRANSIT_DISTANCE,
             travel_speed: TRAVEL_SPEED,
             approach_speed: APPROACH_SPEED,
+            hop_distance: HOP_DISTANCE,
             accel: g.accel,
             tau: g.tau,
         }
@@ -188,10 +207,21 @@ impl Profile {
         v / self.accel + cruise / v + brake + PASS_LAG
     }
 
+    /// Whether fly hops `d` metres along the wall from the end of a pass to the next run-up,
+    /// staying at the standoff.
+    pub fn hops(&self, d: f64) -> bool {
+        d <= self.hop_distance
+    }
+
     /// Time from the end of a pass (at rest at the standoff) to the start of the next one's
-    /// run-up `d` metres away along the wall (settled at the standoff), s.
+    /// run-up `d` metres away along the wall (settled at the standoff), s: a hop, or off the
+    /// wall and onto it again.
     pub fn between(&self, d: f64) -> f64 {
-        self.off_wall() + self.onto_wall(d)
+        if self.hops(d) {
+            BRAKE + move_time(d, HOP_SPEED, HOP_LAG) + HOP_SETTLE
+        } else {
+            self.off_wall() + self.onto_wall(d)
+        }
     }
 
     /// Time from a hover at the transit distance to the next run-up `d` metres away along the
@@ -252,8 +282,11 @@ mod tests {
     }
 
     #[test]
-    fn hops_cost_the_back_off_and_the_approach() {
-        let p = Profile::default();
+    fn moves_beyond_the_hop_distance_cost_the_back_off_and_the_approach() {
+        let p = Profile {
+            hop_distance: 0.5,
+            ..Profile::default()
+        };
         // Standoff 0.675 m, transit 1.2 m: 0.525 m out at 0.5 m/s and in at 0.3 m/s.
         let out = BRAKE + trapezoid(0.525, 0.5, 0.5) + BACK_OFF_LAG;
         let into = trapezoid(0.525, 0.3, 0.5) + APPROACH_LAG + SETTLE;
@@ -265,5 +298,26 @@ mod tests {
             ..p
         };
         assert!(far.between(1.0) > p.between(1.0) + 2.0);
+    }
+
+    #[test]
+    fn a_hop_stays_at_the_wall_and_saves_the_way_out_and_in() {
+        let p = Profile::default();
+        let hop = BRAKE + trapezoid(0.6, HOP_SPEED, MOVE_ACCEL) + HOP_LAG + HOP_SETTLE;
+        assert!((p.between(0.6) - hop).abs() < 1e-9);
+        assert!(p.hops(p.hop_distance) && !p.hops(p.hop_distance + 0.01));
+        // Just past the hop distance it backs off: several seconds more.
+        let d = p.hop_distance + 0.01;
+        assert!(
+            p.between(d) > p.between(p.hop_distance) + 5.0,
+            "{} {}",
+            p.between(d),
+            p.between(p.hop_distance)
+        );
+        let never = Profile {
+            hop_distance: 0.0,
+            ..p
+        };
+        assert!(never.between(0.05) > p.between(0.05) + 5.0);
     }
 }

@@ -149,6 +149,10 @@ pub struct Options {
     /// Speed of the last approach to the wall before each path, m/s (fly's --approach-speed).
     #[arg(long, default_value_t = timing::APPROACH_SPEED, value_name = "M/S", value_parser = args::positive)]
     pub approach_speed: f64,
+    /// Longest hop from the end of a path to the next one's run-up flown at the standoff
+    /// without backing off, metres (fly's --hop-distance; 0: every path backs off).
+    #[arg(long, default_value_t = timing::HOP_DISTANCE, value_name = "M", value_parser = args::non_negative_metres)]
+    pub hop_distance: f64,
     /// Fixed time to arm and take off to a hover, seconds.
     #[arg(long = "takeoff-s", default_value = "20", value_name = "S", value_parser = args::seconds)]
     pub takeoff_s: f64,
@@ -298,6 +302,7 @@ impl Options {
             transit_distance: self.transit_distance,
             travel_speed: self.travel_speed,
             approach_speed: self.approach_speed,
+            hop_distance: self.hop_distance,
             ..Profile::default()
         }
     }
@@ -451,8 +456,9 @@ pub fn arrive_time(h: Point, path: &Path, p: &Params) -> f64 {
     prof.onto_wall(dist(h, prof.pass_start(path)))
 }
 
-/// Time from the end of path `a`'s pass to the start of `b`'s: brake, back off, move along the
-/// wall, approach, settle, s.
+/// Time from the end of path `a`'s pass to the start of `b`'s: brake, then a hop along the wall
+/// at the standoff ([`timing::Profile::hops`]) or the back-off, the move along the wall, the
+/// approach; the settle, s.
 pub fn hop_time(a: &Path, b: &Path, p: &Params) -> f64 {
     let prof = p.profile();
     prof.between(dist(Profile::pass_end(a), prof.pass_start(b)))
