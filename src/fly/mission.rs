@@ -1833,7 +1833,7 @@ impl Executive {
             let v = p.speed.unwrap_or(0.5);
             let len: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
             metres += len;
-            let (t, end) = self.paint_seconds(i, &gaps, at);
+            let (t, end) = self.paint_seconds(i, &gaps, at.map(|a| (a, true)));
             secs += t;
             at = Some(end);
             grams += len / v
@@ -1855,7 +1855,8 @@ impl Executive {
             "will paint {n} path(s) of {} (indices {first}..{}), {metres:.1} m of {colour}, about {:.1} min and {grams:.0} g of paint; vehicle {}{}{}",
             self.picked.len(),
             last + 1,
-            (secs + 40.0) / 60.0,
+            // Off the wall after the last pass, take-off and landing.
+            (secs + self.opts.profile().off_wall() + 40.0) / 60.0,
             copter::name(mode),
             if armed { ", armed" } else { "" },
             if self.airborne_resume {
@@ -1870,7 +1871,11 @@ impl Executive {
     /// Flight time to paint `gaps` of path `i` the way fly flies them ([`super::timing`]): from
     /// a hover off the wall at `from` (wall frame x, y; `None`: already at the first run-up)
     /// onto the wall, each pass, off the wall again, s. Gives where it ends, too.
-    fn paint_seconds(&self, i: usize, gaps: &[[f64; 2]], from: Option<[f64; 2]>) -> (f64, [f64; 2]) {
+    /// Time to paint the gaps of path `i` (fly's timing model), from a drone at rest at `from`
+    /// (its place on the wall, and whether it is at the standoff after a pass, so that the way
+    /// to the first run-up may be a hop; `None`: not counted), to rest at the standoff after
+    /// the last pass; and where that is.
+    fn paint_seconds(&self, i: usize, gaps: &[[f64; 2]], from: Option<([f64; 2], bool)>) -> (f64, [f64; 2]) {
         let prof = self.opts.profile();
         let whole = super::timing::Pass::of(&self.doc.paths[i]);
         let line = &self.lines[&i];
@@ -1878,15 +1883,22 @@ impl Executive {
         let mut t = 0.0;
         for g in gaps {
             let s = line.at(line.paint_start + g[0]);
-            let hop = at.map_or(0.0, |a| ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2)).sqrt());
+            t += at.map_or(0.0, |(a, at_wall)| {
+                let d = ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2)).sqrt();
+                if at_wall {
+                    prof.between(d)
+                } else {
+                    prof.onto_wall(d)
+                }
+            });
             let pass = super::timing::Pass {
                 painted: g[1] - g[0],
                 ..whole
             };
-            t += prof.onto_wall(hop) + prof.pass(&pass) + prof.off_wall();
-            at = Some(line.at(line.len()));
+            t += prof.pass(&pass);
+            at = Some((line.at(line.len()), true));
         }
-        (t, at.unwrap_or_else(|| line.at(line.len())))
+        (t, at.map_or_else(|| line.at(line.len()), |(a, _)| a))
     }
 
     fn cost(&self, i: usize, from: Wall3) -> (f64, f64) {
@@ -1895,10 +1907,11 @@ impl Executive {
         let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
         let painted: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
         let home = self.home.unwrap_or(from);
-        let (work, end) = self.paint_seconds(i, &gaps, Some([from[0], from[1]]));
+        let at_wall = from[2] < self.opts.standoff() + 0.1;
+        let (work, end) = self.paint_seconds(i, &gaps, Some(([from[0], from[1]], at_wall)));
         let back = ((end[0] - home[0]).powi(2) + (end[1] - home[1]).powi(2)).sqrt();
-        // The pass's own off-wall leg is in `work`; the travel home after it.
-        let travel = self.opts.profile().travel(back);
+        // Off the wall after the last pass and home.
+        let travel = self.opts.profile().off_wall_to(back);
         let landing = (from[1] - self.ground_y).max(0.0) / 0.5 + 5.0;
         let secs = work + travel + landing + 10.0;
         let flow = if p.cap == Cap::Wide {

@@ -461,7 +461,7 @@ fn track_refuses_bad_input() {
         (
             vec!["--camera", s(&camfile)],
             2,
-            "--frames <DIR>|--device <DEVICE>",
+            "--frames <DIR>|--frames-socket <PATH>|--device <DEVICE>",
         ),
         (
             vec!["--camera", s(&camfile), "--frames", s(&empty), "--watch", "0.3"],
