@@ -190,7 +190,7 @@ fn main() -> ExitCode {
                     sock.display().to_string(),
                 ),
                 (None, None, Some(dev)) => {
-                    let cam = Camera::open(dev, Some((want_w, want_h)), Some(args.fps), live_watch)?;
+                    let cam = Camera::open(dev, (want_w, want_h), args.fps, live_watch)?;
                     for n in &cam.notes {
                         cli.warn(&Warning::new("", n.clone()));
                     }

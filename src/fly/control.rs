@@ -192,7 +192,6 @@ impl Tracker {
         let (v_ref, a_ref) = self.profile(proj.s, t);
         let v_along =
             (v_ref + g.tau * a_ref + g.k_speed * (v_ref - along)).clamp(-0.2, 1.6 * self.speed.max(0.1));
-        let look = tn;
         let e = proj.lateral;
         self.i_ct = (self.i_ct + e * dt).clamp(-0.05, 0.05);
         let raw_n = -g.kp * e - g.kd * lat_v - g.ki * self.i_ct;
@@ -201,11 +200,7 @@ impl Tracker {
         self.i_d = (self.i_d + d_err * dt).clamp(-0.1, 0.1);
         let raw_d = -g.kp_d * d_err - g.kd_d * vel[2] - g.ki_d * self.i_d;
         let v_d = raw_d.clamp(-g.max_correction, g.max_correction);
-        let cmd = [
-            v_along * look[0] + v_n * n[0],
-            v_along * look[1] + v_n * n[1],
-            v_d,
-        ];
+        let cmd = [v_along * tn[0] + v_n * n[0], v_along * tn[1] + v_n * n[1], v_d];
         // The path's own acceleration: v² κ towards the centre of the curve, κ the signed
         // curvature of the circle through the path's points [`CURVE_WINDOW`] before and after
         // the point `preview` s ahead (a polyline's tangent turns only at its vertices; the circle
@@ -217,7 +212,7 @@ impl Tracker {
             line.at(s_look),
             line.at(s_look + CURVE_WINDOW),
         );
-        let lk = [-look[1], look[0]];
+        let lk = [-tn[1], tn[0]];
         let a_path = [v_ref * v_ref * kappa * lk[0], v_ref * v_ref * kappa * lk[1]];
         // The corrections' rate of change (zero while a correction is at its limit).
         let rate_n = if raw_n.abs() < g.max_correction {

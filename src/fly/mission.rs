@@ -41,6 +41,19 @@ use crate::mav::{command_long, copter, gcs_heartbeat};
 use serde_json::json;
 use std::collections::{BTreeMap, VecDeque};
 
+/// Where a pass lies on its line: arc lengths, m ([`Executive::pass_span`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PassSpan {
+    /// Paint starts.
+    s_on: f64,
+    /// Paint stops.
+    s_off: f64,
+    /// The run-up begins (at rest).
+    s_begin: f64,
+    /// The pass ends (at rest).
+    s_stop: f64,
+}
+
 /// Valve latency assumed for a path without `spray`, seconds (fly refuses such plans on
 /// read; this only keeps the executive total).
 const DEFAULT_LATENCY: f64 = 0.15;
@@ -218,6 +231,18 @@ impl Options {
     /// Centre of mass to wall while painting, m.
     pub fn standoff(&self) -> f64 {
         self.nozzle[0] + self.spray_distance
+    }
+
+    /// Centre of mass to wall between paths, m: `--transit-distance`, at least 0.2 m beyond the
+    /// standoff.
+    pub fn transit(&self) -> f64 {
+        self.transit_distance.max(self.standoff() + 0.2)
+    }
+
+    /// Whether a centre of mass `d` metres from the wall is at the painting standoff (a pass
+    /// just ended there, not backed off).
+    pub fn at_wall(&self, d: f64) -> bool {
+        d < self.standoff() + 0.1
     }
 
     /// What these options make of a flight's time ([`super::timing`]).
@@ -1227,7 +1252,7 @@ impl Executive {
         if self.ending.is_some() {
             return Ok(leg);
         }
-        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        let transit = self.opts.transit();
         let limit = self.opts.max_wind_push;
         let push = self.wind_push_now();
         if push > 2.0 * limit && now - self.wind_since.unwrap_or(now) >= WIND_OBSERVE {
@@ -1867,10 +1892,6 @@ impl Executive {
         )
     }
 
-    /// Seconds and grams to paint what is left of path `i` from `from`, and to fly home after.
-    /// Flight time to paint `gaps` of path `i` the way fly flies them ([`super::timing`]): from
-    /// a hover off the wall at `from` (wall frame x, y; `None`: already at the first run-up)
-    /// onto the wall, each pass, off the wall again, s. Gives where it ends, too.
     /// Time to paint the gaps of path `i` (fly's timing model), from a drone at rest at `from`
     /// (its place on the wall, and whether it is at the standoff after a pass, so that the way
     /// to the first run-up may be a hop; `None`: not counted), to rest at the standoff after
@@ -1882,9 +1903,10 @@ impl Executive {
         let mut at = from;
         let mut t = 0.0;
         for g in gaps {
-            let s = line.at(line.paint_start + g[0]);
+            let span = self.pass_span(i, *g);
+            let start = line.at(span.s_begin);
             t += at.map_or(0.0, |(a, at_wall)| {
-                let d = ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2)).sqrt();
+                let d = crate::geom::dist(a, start);
                 if at_wall {
                     prof.between(d)
                 } else {
@@ -1896,20 +1918,21 @@ impl Executive {
                 ..whole
             };
             t += prof.pass(&pass);
-            at = Some((line.at(line.len()), true));
+            at = Some((line.at(span.s_stop), true));
         }
         (t, at.map_or_else(|| line.at(line.len()), |(a, _)| a))
     }
 
+    /// Seconds and grams to paint what is left of path `i` from `from`, and to fly home after.
     fn cost(&self, i: usize, from: Wall3) -> (f64, f64) {
         let p = &self.doc.paths[i];
         let v = p.speed.unwrap_or(0.5);
         let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
         let painted: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
         let home = self.home.unwrap_or(from);
-        let at_wall = from[2] < self.opts.standoff() + 0.1;
+        let at_wall = self.opts.at_wall(from[2]);
         let (work, end) = self.paint_seconds(i, &gaps, Some(([from[0], from[1]], at_wall)));
-        let back = ((end[0] - home[0]).powi(2) + (end[1] - home[1]).powi(2)).sqrt();
+        let back = crate::geom::dist(end, [home[0], home[1]]);
         // Off the wall after the last pass and home.
         let travel = self.opts.profile().off_wall_to(back);
         let landing = (from[1] - self.ground_y).max(0.0) / 0.5 + 5.0;
@@ -2160,7 +2183,7 @@ impl Executive {
         }
         self.route
             .retain(|l| !matches!(l, Leg::Brake { .. } | Leg::Escape { .. }));
-        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        let transit = self.opts.transit();
         // Straight off the wall next, unless the route already begins so.
         let backing_off = matches!(self.route.front(), Some(Leg::Move { to, .. }) if to[2] >= transit - 0.05);
         if !backing_off && let Some(f) = self.src.position() {
@@ -2347,7 +2370,7 @@ impl Executive {
                 } else {
                     0.0
                 };
-                let near = to[2] < self.opts.transit_distance - 0.05;
+                let near = to[2] < self.opts.transit() - 0.05;
                 if (d[2] < 0.0 || near) && self.closing_on_wall(fix.vel, carrot_vd) {
                     self.start_escape(
                         now,
@@ -2455,7 +2478,11 @@ impl Executive {
             let gaps = self.state.remaining(&self.doc, i, self.opts.min_gap);
             if skipped || gaps.is_empty() || self.marks.iter().any(|m| m.path == i) {
                 if self.marks.iter().any(|m| m.path == i) {
-                    // Wait for the paint's end to be measured first.
+                    // Wait for the paint's end to be measured first: braking (held, and the
+                    // escape watching) while still at the wall.
+                    if self.opts.at_wall(pos[2]) {
+                        self.route.push_back(Leg::Brake { since: None });
+                    }
                     return;
                 }
                 self.queue.pop_front();
@@ -2497,11 +2524,15 @@ impl Executive {
         self.go_home(now, msg);
     }
 
-    fn route_to(&mut self, now: f64, i: usize, gap: [f64; 2]) {
+    /// Where a pass over `gap` of path `i` begins, opens, closes and stops on its line (arc
+    /// length, m): the run-up back from the trigger point (kept inside the wall block), the
+    /// stop at the lead-out's end for the path's end, else a little past the close.
+    fn pass_span(&self, i: usize, gap: [f64; 2]) -> PassSpan {
         let p = &self.doc.paths[i];
         let v = p.speed.unwrap_or(0.5);
-        let spray = p.spray.clone().expect("selected paths have spray");
-        let (lat_on, lat_off) = (spray.latency, spray.close_latency());
+        let (lat_on, lat_off) = p.spray.as_ref().map_or((DEFAULT_LATENCY, DEFAULT_LATENCY), |s| {
+            (s.latency, s.close_latency())
+        });
         let line = &self.lines[&i];
         let s_on = line.paint_start + gap[0];
         let s_off = line.paint_start + gap[1];
@@ -2516,9 +2547,25 @@ impl Executive {
         } else {
             (s_off + v * lat_off + 0.25).min(line.len().max(s_off + 0.25))
         };
+        PassSpan {
+            s_on,
+            s_off,
+            s_begin,
+            s_stop,
+        }
+    }
+
+    fn route_to(&mut self, now: f64, i: usize, gap: [f64; 2]) {
+        let p = &self.doc.paths[i];
+        let v = p.speed.unwrap_or(0.5);
+        let spray = p.spray.clone().expect("selected paths have spray");
+        let (lat_on, lat_off) = (spray.latency, spray.close_latency());
+        let line = &self.lines[&i];
+        let span = self.pass_span(i, gap);
+        let (s_on, s_off, s_begin, s_stop) = (span.s_on, span.s_off, span.s_begin, span.s_stop);
         let s_brake = s_off + v * lat_off + 0.02;
         let standoff = self.opts.standoff();
-        let transit = self.opts.transit_distance.max(standoff + 0.2);
+        let transit = self.opts.transit();
         let start = line.at(s_begin);
         let pos = self
             .src
@@ -2563,8 +2610,8 @@ impl Executive {
         let speed = self.opts.travel_speed;
         // A pass just ended here at the standoff, and the next run-up is near: hop there along
         // the wall at the standoff (the wind guard and the escape watch it as a pass).
-        let along = ((start[0] - pos[0]).powi(2) + (start[1] - pos[1]).powi(2)).sqrt();
-        if pos[2] < standoff + 0.1 && self.opts.profile().hops(along) {
+        let along = crate::geom::dist([start[0], start[1]], [pos[0], pos[1]]);
+        if self.opts.at_wall(pos[2]) && self.opts.profile().hops(along) {
             self.route.push_back(Leg::Move {
                 to: [start[0], start[1], standoff],
                 speed: super::timing::HOP_SPEED,
@@ -2780,7 +2827,7 @@ impl Executive {
     /// After a pass: brake; after an interrupted one, back off to the transit distance too (a
     /// finished one stays at the standoff, and the next path's route backs off or hops).
     fn after_pass(&mut self, _path: usize, interrupted: bool) {
-        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        let transit = self.opts.transit();
         self.route.push_front(Leg::Brake { since: None });
         if let Some(f) = self.src.position().filter(|_| interrupted) {
             let back = Leg::Move {
@@ -2859,7 +2906,7 @@ impl Executive {
             return;
         };
         let home = self.home.unwrap_or(fix.pos);
-        let transit = self.opts.transit_distance.max(self.opts.standoff() + 0.2);
+        let transit = self.opts.transit();
         let y = self.ground_y + self.opts.takeoff_height;
         let out = transit.max(home[2]);
         if self.valve_open {

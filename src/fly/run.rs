@@ -494,11 +494,11 @@ pub mod accuracy {
     pub fn calibration_table() -> String {
         let (first, fit, second, refit) = calibration();
         let mut out = String::from(
-            "| valve in the plan | wind m/s (gust) | open s | close s | start mm | stop mm |\n|---|---|---|---|---|---|\n",
+            "| valve in the plan | wind m/s (gust sd) | open s | close s | start mm | stop mm |\n|---|---|---|---|---|---|\n",
         );
         let mut row = |what: &str, wind: f64, open: f64, close: f64, r: &Row| {
             out += &format!(
-                "| {what} | {wind:.0} ({:.0}) | {open:.3} | {close:.3} | {:.1} | {:.1} |\n",
+                "| {what} | {wind:.0} ({:.1}) | {open:.3} | {close:.3} | {:.1} | {:.1} |\n",
                 wind / 2.0,
                 r.start * 1000.0,
                 r.stop * 1000.0

@@ -459,7 +459,7 @@ pub fn arrive_time(h: Point, path: &Path, p: &Params) -> f64 {
 /// Time from the end of path `a`'s pass to the start of `b`'s: brake, then a hop along the wall
 /// at the standoff ([`timing::Profile::hops`]) or the back-off, the move along the wall, the
 /// approach; the settle, s.
-pub fn hop_time(a: &Path, b: &Path, p: &Params) -> f64 {
+pub fn between_time(a: &Path, b: &Path, p: &Params) -> f64 {
     let prof = p.profile();
     prof.between(dist(Profile::pass_end(a), prof.pass_start(b)))
 }
@@ -511,7 +511,7 @@ pub fn flight_time(doc: &Document, range: [usize; 2], p: &Params) -> f64 {
     let (Some(first), Some(last)) = (paths.first(), paths.last()) else {
         return p.takeoff_s + p.landing_s;
     };
-    let hops: f64 = paths.windows(2).map(|w| hop_time(&w[0], &w[1], p)).sum();
+    let hops: f64 = paths.windows(2).map(|w| between_time(&w[0], &w[1], p)).sum();
     let passes: f64 = paths.iter().map(|x| path_time(x, p)).sum();
     p.takeoff_s + arrive_time(h, first, p) + passes + hops + return_time(last, h, p) + p.landing_s
 }
@@ -1255,7 +1255,7 @@ fn split_flights(doc: &Document, p: &Params) -> Result<(Vec<Flight>, Vec<FlightI
             if next.cap != first.cap {
                 break Limit::Cap;
             }
-            let t_next = t + hop_time(prev, next, p) + times[j];
+            let t_next = t + between_time(prev, next, p) + times[j];
             if t_next + back(next) > budget {
                 break Limit::Battery;
             }

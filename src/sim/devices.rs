@@ -349,8 +349,6 @@ pub struct Stats {
     pub frames: u64,
     /// Frames dropped on purpose (the camera's dropouts).
     pub dropped: u64,
-    /// Frames a socket reader's full queue did not take (it read too slowly).
-    pub reader_dropped: u64,
     /// LiDAR revolutions sent.
     pub revolutions: u64,
     /// LiDAR bytes that found the pseudo-terminal full (nobody reading) and were lost.
@@ -524,7 +522,7 @@ impl Devices {
             "sensors: {} frames {}, {} dropped; {} LiDAR revolutions ({} bytes lost to a full pseudo-terminal)",
             st.frames,
             if self.server.is_some() {
-                "streamed"
+                "offered on the socket"
             } else {
                 "written"
             },
@@ -534,10 +532,10 @@ impl Devices {
         );
         if let Some(srv) = &self.server {
             s.push_str(&format!(
-                "; frames streamed on {} to {} reader(s), {} missed by a reader too slow for them",
+                "; {}: {} reader(s), {} frames missed by a reader too slow for them",
                 srv.path().display(),
                 srv.connected,
-                st.reader_dropped
+                srv.dropped
             ));
         }
         if let Some(e) = &st.first_error {
@@ -579,7 +577,6 @@ impl Devices {
         if let Some(server) = self.server.as_mut() {
             server.send(img, stamp);
             self.stats.frames += 1;
-            self.stats.reader_dropped = server.dropped;
             return;
         }
         let dir = self.opts.dir.join("frames");

@@ -136,7 +136,8 @@ fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 /// The summed-area table, `(w + 1) x (h + 1)`, in wrapping 32-bit arithmetic: its entries may
 /// wrap on a large bright image, but a window's sum (four entries added and subtracted, modulo
-/// 2^32) is exact for any window under 16.8 million pixels.
+/// 2^32) is exact for any window under 16.8 million pixels ([`MAX_RADIUS`] keeps the
+/// threshold's windows far below that).
 fn integral_image(img: &Gray) -> Vec<u32> {
     let (w, h) = (img.width, img.height);
     let stride = w + 1;
@@ -154,6 +155,10 @@ fn integral_image(img: &Gray) -> Vec<u32> {
     s
 }
 
+/// The largest threshold window's half-width, pixels: `511 (2r + 1)^2 < 2^32` (a window
+/// wider than 2897 pixels says nothing a smaller one does not).
+const MAX_RADIUS: usize = 1448;
+
 /// Runs `(y, x0, x1)` of dark pixels, row by row: a pixel is dark when it is below the mean of
 /// its (2r+1)^2 window (clipped at the edges) minus `c`, tested in integers as
 /// `(pixel + c) * n < sum`.
@@ -162,6 +167,8 @@ fn integral_image(img: &Gray) -> Vec<u32> {
 /// branch-free loop the compiler vectorises), then scanned for runs eight bytes at a time.
 fn dark_runs(img: &Gray, s: &[u32], r: usize, c: f64) -> Vec<(usize, usize, usize)> {
     let (w, h) = (img.width, img.height);
+    // `(p + c) * n` with p + c <= 511 stays in 32 bits for windows of up to 2897^2 pixels.
+    let r = r.min(MAX_RADIUS);
     // No pixel is 255 levels below its window's mean: a larger `c` finds nothing either way,
     // and keeps `(p + c) * n` inside 32 bits.
     let c = c.clamp(0.0, 256.0).round() as u32;

@@ -147,6 +147,9 @@ const MAX_HEADER: usize = 4096;
 /// Frames queued for one socket reader before new ones are dropped.
 const SOCKET_QUEUE: usize = 4;
 
+/// A socket reader that takes no byte for this long is dropped.
+const WRITE_TIMEOUT: Duration = Duration::from_secs(2);
+
 /// The writing end of a frame stream: a Unix stream socket listening at a path.
 #[derive(Debug)]
 pub struct FrameServer {
@@ -202,8 +205,11 @@ impl FrameServer {
     pub fn send(&mut self, frame: &Gray, t: f64) {
         while let Ok((stream, _)) = self.listener.accept() {
             let (tx, rx) = std::sync::mpsc::sync_channel::<std::sync::Arc<Vec<u8>>>(SOCKET_QUEUE);
-            // Accepted sockets may inherit the listener's non-blocking mode: the writer blocks.
-            if stream.set_nonblocking(false).is_err() {
+            // Accepted sockets may inherit the listener's non-blocking mode: the writer blocks,
+            // but not for ever on a reader that stopped reading (its thread then ends).
+            if stream.set_nonblocking(false).is_err()
+                || stream.set_write_timeout(Some(WRITE_TIMEOUT)).is_err()
+            {
                 continue;
             }
             std::thread::spawn(move || {
@@ -248,6 +254,7 @@ pub struct Socket {
     path: PathBuf,
     stream: Option<std::os::unix::net::UnixStream>,
     buf: Vec<u8>,
+    chunk: Vec<u8>,
     /// Give up after this many seconds without a frame (or without the socket), s.
     watch: f64,
     index: u64,
@@ -262,6 +269,7 @@ impl Socket {
             path: path.to_path_buf(),
             stream: None,
             buf: Vec::new(),
+            chunk: vec![0; 1 << 16],
             watch,
             index: 0,
             idle_since: Instant::now(),
@@ -269,10 +277,14 @@ impl Socket {
         }
     }
 
-    /// A whole frame at the front of the buffer, taken out of it.
+    /// A whole frame at the front of the buffer, taken out of it, or a stretch that is not one
+    /// (a bad header, or none in the first [`MAX_HEADER`] bytes); `None` until more arrives.
     fn take_frame(&mut self) -> Option<std::result::Result<(Gray, f64), String>> {
         let hd = match super::gray::pgm_header(&self.buf) {
             Ok(Some(h)) => h,
+            Ok(None) if self.buf.len() > MAX_HEADER => {
+                return Some(Err(self.resync("no frame header in the first 4 KiB".into())));
+            }
             Ok(None) => return None,
             Err(e) => return Some(Err(self.resync(e))),
         };
@@ -290,38 +302,42 @@ impl Socket {
         Some(Ok((g, hd.t.unwrap_or_else(crate::fixlink::now))))
     }
 
-    /// Skips to the next `P5` after a bad header; returns the message for the bad frame.
+    /// Skips to the next `P5` after a bad header (keeping a last `P` that may begin one);
+    /// returns the message for the bad frame.
     fn resync(&mut self, why: String) -> String {
-        let next = self
-            .buf
-            .windows(2)
-            .skip(1)
-            .position(|w| w == b"P5")
-            .map_or(self.buf.len(), |p| p + 1);
+        let next = match self.buf.windows(2).skip(1).position(|w| w == b"P5") {
+            Some(p) => p + 1,
+            None if self.buf.last() == Some(&b'P') => self.buf.len() - 1,
+            None => self.buf.len(),
+        };
         self.buf.drain(..next);
         format!("{why} (skipped {next} bytes of the stream)")
+    }
+
+    /// The next frame's name in messages.
+    fn name(&self) -> String {
+        format!("{} frame {}", self.path.display(), self.index)
     }
 }
 
 impl FrameSource for Socket {
     fn next(&mut self, stop: &AtomicBool, idle: &mut dyn FnMut()) -> Result<Option<Frame>> {
         use std::io::Read;
-        let mut chunk = vec![0u8; 1 << 16];
         loop {
             if let Some(image) = self.take_frame() {
                 self.idle_since = Instant::now();
-                let i = self.index;
+                let name = self.name();
+                self.index += 1;
+                return Ok(Some(Frame { name, image }));
+            }
+            if self.ended && !self.buf.is_empty() {
+                // The writer stopped inside a frame.
+                let n = std::mem::take(&mut self.buf).len();
+                let name = self.name();
                 self.index += 1;
                 return Ok(Some(Frame {
-                    name: format!("{} frame {i}", self.path.display()),
-                    image,
-                }));
-            }
-            if self.buf.len() > MAX_HEADER && super::gray::pgm_header(&self.buf).ok().flatten().is_none() {
-                let why = self.resync("no frame header in the first 4 KiB".into());
-                return Ok(Some(Frame {
-                    name: format!("{} frame {}", self.path.display(), self.index),
-                    image: Err(why),
+                    name,
+                    image: Err(format!("the stream ended {n} bytes into a frame")),
                 }));
             }
             if self.ended
@@ -356,9 +372,9 @@ impl FrameSource for Socket {
                 }
                 continue;
             };
-            match stream.read(&mut chunk) {
+            match stream.read(&mut self.chunk) {
                 Ok(0) => self.ended = true,
-                Ok(n) => self.buf.extend_from_slice(&chunk[..n]),
+                Ok(n) => self.buf.extend_from_slice(&self.chunk[..n]),
                 Err(e)
                     if matches!(
                         e.kind(),
@@ -489,12 +505,12 @@ impl std::fmt::Debug for Camera {
 }
 
 impl Camera {
-    /// Opens `path`, asks for `size` (width, height; the device's current size if `None`) in
-    /// the first grey-readable layout it offers, at `fps` if given, and starts streaming.
+    /// Opens `path`, asks for `size` (width, height: the calibrated camera's) in the first
+    /// grey-readable layout it offers, at `fps`, and starts streaming.
     /// Errors say what the device is or lacks: no such device (usage), not a V4L2 capture
     /// device (usage), no grey-readable format (usage), busy or failing (runtime).
-    pub fn open(path: &Path, size: Option<(u32, u32)>, fps: Option<f64>, watch: f64) -> Result<Camera> {
-        use linuxvideo::format::{Format, PixFormat, PixelFormat};
+    pub fn open(path: &Path, size: (u32, u32), fps: f64, watch: f64) -> Result<Camera> {
+        use linuxvideo::format::{PixFormat, PixelFormat};
         use linuxvideo::{BufType, CapabilityFlags, Device, Fract};
         let name = path.display().to_string();
         let not_v4l2 = |e: &std::io::Error| Error::Usage(format!("--device {name}: not a V4L2 device ({e})"));
@@ -535,13 +551,7 @@ impl Camera {
                 }
             )));
         };
-        let (w, h) = match size {
-            Some(s) => s,
-            None => match dev.format(BufType::VIDEO_CAPTURE) {
-                Ok(Format::VideoCapture(f)) => (f.width(), f.height()),
-                _ => (1280, 1024),
-            },
-        };
+        let (w, h) = size;
         let capture = dev
             .video_capture(PixFormat::new(w, h, PixelFormat::from_fourcc(fourcc)))
             .map_err(|e| Error::Runtime(format!("--device {name}: cannot set the format: {e}")))?;
@@ -553,7 +563,7 @@ impl Camera {
                 got.pixel_format()
             ))
         })?;
-        if size.is_some_and(|s| s != (got.width(), got.height())) {
+        if size != (got.width(), got.height()) {
             return Err(Error::Usage(format!(
                 "--device {name}: cannot deliver {w}x{h}; the driver offers {}x{} (the camera file's size must match the frames)",
                 got.width(),
@@ -561,24 +571,22 @@ impl Camera {
             )));
         }
         let mut notes = Vec::new();
-        if let Some(fps) = fps {
-            // Many drivers round the rate to one they have, and some cannot set it at all: a
-            // note, not a failure (track times each frame as it arrives either way).
-            let den = (fps * 1000.0).round().max(1.0) as u32;
-            match capture.set_frame_interval(Fract::new(1000, den)) {
-                Ok(f) if f.numerator() > 0 && f.denominator() > 0 => {
-                    let got = f64::from(f.denominator()) / f64::from(f.numerator());
-                    if (got - fps).abs() > 0.05 * fps {
-                        notes.push(format!(
-                            "{name}: asked for {fps} frames a second, the driver runs at {got:.1}"
-                        ));
-                    }
+        // Many drivers round the rate to one they have, and some cannot set it at all: a
+        // note, not a failure (track times each frame as it arrives either way).
+        let den = (fps * 1000.0).round().max(1.0) as u32;
+        match capture.set_frame_interval(Fract::new(1000, den)) {
+            Ok(f) if f.numerator() > 0 && f.denominator() > 0 => {
+                let got = f64::from(f.denominator()) / f64::from(f.numerator());
+                if (got - fps).abs() > 0.05 * fps {
+                    notes.push(format!(
+                        "{name}: asked for {fps} frames a second, the driver runs at {got:.1}"
+                    ));
                 }
-                Ok(_) => {}
-                Err(e) => notes.push(format!(
-                    "{name}: cannot set {fps} frames a second ({e}); running at the driver's rate"
-                )),
             }
+            Ok(_) => {}
+            Err(e) => notes.push(format!(
+                "{name}: cannot set {fps} frames a second ({e}); running at the driver's rate"
+            )),
         }
         let size = (
             got.width() as usize,
@@ -598,11 +606,6 @@ impl Camera {
             index: 0,
             idle_since: Instant::now(),
         })
-    }
-
-    /// The frames' width and height, pixels.
-    pub fn size(&self) -> (usize, usize) {
-        (self.size.0, self.size.1)
     }
 }
 
@@ -877,6 +880,49 @@ mod tests {
     }
 
     #[test]
+    fn a_stream_cut_inside_a_frame_ends_with_one_bad_frame() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("camera.sock");
+        let listener = std::os::unix::net::UnixListener::bind(&path).unwrap();
+        let writer = std::thread::spawn(move || {
+            use std::io::Write;
+            let (mut s, _) = listener.accept().unwrap();
+            s.write_all(&numbered(3).to_pgm(Some(1.0))).unwrap();
+            let second = numbered(4).to_pgm(Some(2.0));
+            s.write_all(&second[..second.len() - 5]).unwrap();
+        });
+        let stop = AtomicBool::new(false);
+        let mut src = Socket::new(&path, 2.0);
+        let mut got = Vec::new();
+        while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
+            got.push(f.image.map(|(g, t)| (g.data[0], t)));
+        }
+        writer.join().unwrap();
+        assert_eq!(got.len(), 2, "{got:?}");
+        assert_eq!(got[0], Ok((3, 1.0)));
+        assert!(
+            got[1]
+                .as_ref()
+                .is_err_and(|e| e.contains("ended") && e.contains("into a frame")),
+            "{got:?}"
+        );
+    }
+
+    #[test]
+    fn resynchronising_keeps_a_last_p_that_may_begin_the_next_frame() {
+        let mut src = Socket::new(Path::new("/nonexistent.sock"), 1.0);
+        src.buf = b"garbage P".to_vec();
+        let why = src.resync("bad".into());
+        assert_eq!(src.buf, b"P", "{why}");
+        src.buf = b"xx P5\n".to_vec();
+        src.resync("bad".into());
+        assert_eq!(src.buf, b"P5\n");
+        src.buf = b"nothing here".to_vec();
+        src.resync("bad".into());
+        assert!(src.buf.is_empty());
+    }
+
+    #[test]
     fn a_socket_that_never_appears_ends_after_the_watch_time_and_a_file_is_not_replaced() {
         let dir = tempfile::tempdir().unwrap();
         let mut src = Socket::new(&dir.path().join("none.sock"), 0.2);
@@ -892,13 +938,13 @@ mod tests {
 
     #[test]
     fn a_device_that_is_missing_or_not_a_camera_is_a_usage_error() {
-        let e = Camera::open(Path::new("/dev/video-none"), None, None, 5.0).unwrap_err();
+        let e = Camera::open(Path::new("/dev/video-none"), (640, 480), 60.0, 5.0).unwrap_err();
         assert!(
             matches!(&e, Error::Usage(m) if m.contains("no such device")),
             "{e}"
         );
         // /dev/null opens but answers no V4L2 query.
-        let e = Camera::open(Path::new("/dev/null"), None, None, 5.0).unwrap_err();
+        let e = Camera::open(Path::new("/dev/null"), (640, 480), 60.0, 5.0).unwrap_err();
         assert!(
             matches!(&e, Error::Usage(m) if m.contains("not a V4L2 device")),
             "{e}"

@@ -114,7 +114,6 @@ impl Gray {
     }
 }
 
-/// Parses a binary 8-bit PGM, returning the image and a `# t=SECONDS` comment's time.
 /// A binary PGM's header: the raster's size, the `# t=` capture time, where the raster starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PgmHeader {
@@ -191,6 +190,7 @@ pub fn pgm_header(bytes: &[u8]) -> std::result::Result<Option<PgmHeader>, String
     }))
 }
 
+/// Parses a binary 8-bit PGM, returning the image and a `# t=SECONDS` comment's time.
 fn read_pgm(bytes: &[u8]) -> std::result::Result<(Gray, Option<f64>), String> {
     let hd = pgm_header(bytes)?.ok_or("PGM header: expected width, height and maximum value")?;
     let need = hd.width * hd.height;

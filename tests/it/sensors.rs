@@ -205,7 +205,7 @@ fn track_reads_the_frames_sim_streams_on_its_socket() {
     let err = common::stderr(&out);
     assert!(out.status.success(), "track failed: {err}");
     assert!(
-        sim_err.contains("frames streamed") && sim_err.contains("to 1 reader(s)"),
+        sim_err.contains("frames offered on the socket") && sim_err.contains("camera.sock: 1 reader(s)"),
         "{sim_err}"
     );
     assert!(
