@@ -9,7 +9,7 @@ use muralist::error::{Error, Warning};
 use muralist::fixlink::{self, Key, Kind, Signer, Verifier};
 use muralist::mav::Address;
 use muralist::vision::calibrate::CameraFile;
-use muralist::vision::capture::{Camera, Folder, FrameSource, Socket};
+use muralist::vision::capture::{Camera, Folder, FrameSource, Stream};
 use muralist::vision::track::{Pattern, Tracker, TrackerConfig};
 use std::io::Write;
 use std::net::UdpSocket;
@@ -29,12 +29,13 @@ fn d() -> TrackerConfig {
     after_help = "Examples:\n  track --camera camera.json --frames rec/ --standoff 0.45 > fixes.jsonl\n  \
                   track --camera camera.json --device /dev/video0 --send 127.0.0.1:14600 --key fix.key\n  \
                   track --camera camera.json --frames-socket sensors/camera.sock\n  \
+                  ffmpeg -i ir.mp4 -f image2pipe -c:v pgm - | track --camera camera.json --frames-stream - --fps 60\n  \
                   track --camera camera.json --frames /run/cam --watch 5 --send 127.0.0.1:14600 --key fix.key\n\n\
                   Frames are PNG or PGM files named in time order; a PGM's `# t=SECONDS` comment is its \
                   capture time, otherwise frame i is at i / --fps. A V4L2 camera (--device) is read at the \
                   camera file's size in GREY, Y16, YUYV or UYVY, each frame timed as it arrives."
 )]
-#[command(group = clap::ArgGroup::new("source").required(true).args(["frames", "frames_socket", "device"]))]
+#[command(group = clap::ArgGroup::new("source").required(true).args(["frames", "frames_socket", "frames_stream", "device"]))]
 struct Args {
     /// The calibrated camera (camera.json from `calibrate`).
     #[arg(long, value_name = "FILE")]
@@ -45,6 +46,10 @@ struct Args {
     /// A Unix socket streaming PGM frames (`sim --camera-socket`: SENSORS_DIR/camera.sock).
     #[arg(long, value_name = "PATH")]
     frames_socket: Option<PathBuf>,
+    /// A recorded stream of PGM frames, a file or `-` for stdin (a video through `ffmpeg -i
+    /// VIDEO -f image2pipe -c:v pgm -`); frames without a `# t=` time at --fps.
+    #[arg(long, value_name = "FILE")]
+    frames_stream: Option<PathBuf>,
     /// A V4L2 camera to read live, e.g. /dev/video0.
     #[arg(long, value_name = "DEVICE")]
     device: Option<PathBuf>,
@@ -179,25 +184,43 @@ fn main() -> ExitCode {
         let mut tracker = Tracker::new(camera, cfg);
         let stop = cli.stop_flag();
         let live_watch = args.watch.unwrap_or(5.0);
-        let (mut source, what): (Box<dyn FrameSource>, String) =
-            match (&args.frames, &args.frames_socket, &args.device) {
-                (Some(dir), _, _) => (
-                    Box::new(Folder::open(dir, args.watch, args.fps)?),
-                    dir.display().to_string(),
-                ),
-                (None, Some(sock), _) => (
-                    Box::new(Socket::new(sock, live_watch)),
-                    sock.display().to_string(),
-                ),
-                (None, None, Some(dev)) => {
-                    let cam = Camera::open(dev, (want_w, want_h), args.fps, live_watch)?;
-                    for n in &cam.notes {
-                        cli.warn(&Warning::new("", n.clone()));
-                    }
-                    (Box::new(cam), dev.display().to_string())
+        let (mut source, what): (Box<dyn FrameSource>, String) = match (
+            &args.frames,
+            &args.frames_socket,
+            &args.frames_stream,
+            &args.device,
+        ) {
+            (Some(dir), ..) => (
+                Box::new(Folder::open(dir, args.watch, args.fps)?),
+                dir.display().to_string(),
+            ),
+            (None, Some(sock), ..) => (
+                Box::new(Stream::socket(sock, live_watch)),
+                sock.display().to_string(),
+            ),
+            (None, None, Some(file), _) => {
+                let stdin = file.as_os_str() == "-";
+                let input: Box<dyn std::io::Read + Send> = if stdin {
+                    Box::new(std::io::stdin())
+                } else {
+                    Box::new(std::fs::File::open(file).map_err(|e| Error::read(file, e))?)
+                };
+                let name = if stdin {
+                    "<stdin>".to_string()
+                } else {
+                    file.display().to_string()
+                };
+                (Box::new(Stream::reader(&name, input, args.fps)), name)
+            }
+            (None, None, None, Some(dev)) => {
+                let cam = Camera::open(dev, (want_w, want_h), args.fps, live_watch)?;
+                for n in &cam.notes {
+                    cli.warn(&Warning::new("", n.clone()));
                 }
-                (None, None, None) => unreachable!("clap requires --frames, --frames-socket or --device"),
-            };
+                (Box::new(cam), dev.display().to_string())
+            }
+            (None, None, None, None) => unreachable!("clap requires one frame source"),
+        };
         let mut out = std::io::stdout().lock();
         let mut bad = 0u64;
         while let Some(frame) = source.next(&stop, &mut || {
@@ -234,6 +257,8 @@ fn main() -> ExitCode {
         if !source.any() {
             return Err(if args.frames.is_some() && args.watch.is_none() {
                 Error::invalid("", "no PNG or PGM frames in the folder").in_file(&what)
+            } else if args.frames_stream.is_some() {
+                Error::invalid("", "no frames in the stream").in_file(&what)
             } else {
                 Error::Runtime(format!(
                     "{what}: no frames arrived in {live_watch} s (is the camera delivering?)"

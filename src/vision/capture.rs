@@ -1,11 +1,12 @@
 //! Where `track`'s frames come from: a folder of frame files (replayed, or followed as a capture
 //! program fills it), a local socket that streams them (`sim --camera-socket`), or a V4L2
-//! camera read live.
+//! camera read live; or a recorded stream of the same frames from a file or a pipe (a video
+//! through `ffmpeg -f image2pipe -c:v pgm`).
 //!
 //! The socket's stream is binary PGMs back to back, each with its `# t=SECONDS` capture time
 //! ([`Gray::to_pgm`]): self-delimiting, the same bytes a frame file holds. [`FrameServer`] writes
 //! it (each reader on its own thread behind a short queue, so a slow reader loses frames, as a
-//! camera would, instead of holding up the writer) and [`Socket`] reads it.
+//! camera would, instead of holding up the writer) and [`Stream`] reads it.
 //!
 //! Both are a [`FrameSource`]: each call gives the next frame with its capture time, a frame
 //! that could not be read (named, so `track` counts and skips it), or the end. A source waits
@@ -247,34 +248,72 @@ impl Drop for FrameServer {
     }
 }
 
-/// The reading end of a frame stream: connects to a [`FrameServer`]'s socket (waiting for it to
-/// appear) and reads frames until the writer closes it.
-#[derive(Debug)]
-pub struct Socket {
-    path: PathBuf,
-    stream: Option<std::os::unix::net::UnixStream>,
+/// Where a frame stream comes from.
+enum Input {
+    /// A [`FrameServer`]'s Unix socket, connected to once it appears.
+    Socket {
+        path: PathBuf,
+        conn: Option<std::os::unix::net::UnixStream>,
+    },
+    /// A file or a pipe (`ffmpeg -i video.mp4 -f image2pipe -c:v pgm -` turns a video into one).
+    Reader(Box<dyn std::io::Read + Send>),
+}
+
+/// The reading end of a frame stream (binary PGMs back to back): a [`FrameServer`]'s socket
+/// (waiting for it to appear), or a file or pipe; it ends where the stream does.
+pub struct Stream {
+    name: String,
+    input: Input,
     buf: Vec<u8>,
     chunk: Vec<u8>,
     /// Give up after this many seconds without a frame (or without the socket), s.
-    watch: f64,
+    watch: Option<f64>,
+    /// Frame rate for frames without a `# t=` time (frame `i` at `i / fps`); `None`: timed as
+    /// they arrive.
+    fps: Option<f64>,
     index: u64,
     idle_since: Instant,
     ended: bool,
 }
 
-impl Socket {
-    /// A source reading the socket at `path`, ending after `watch` seconds without a frame.
-    pub fn new(path: &Path, watch: f64) -> Socket {
-        Socket {
-            path: path.to_path_buf(),
-            stream: None,
+impl std::fmt::Debug for Stream {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Stream")
+            .field("name", &self.name)
+            .field("index", &self.index)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Stream {
+    fn new(name: String, input: Input, watch: Option<f64>, fps: Option<f64>) -> Stream {
+        Stream {
+            name,
+            input,
             buf: Vec::new(),
             chunk: vec![0; 1 << 16],
             watch,
+            fps,
             index: 0,
             idle_since: Instant::now(),
             ended: false,
         }
+    }
+
+    /// The socket at `path` (live: untimed frames timed as they arrive), ending after `watch`
+    /// seconds without a frame.
+    pub fn socket(path: &Path, watch: f64) -> Stream {
+        let input = Input::Socket {
+            path: path.to_path_buf(),
+            conn: None,
+        };
+        Stream::new(path.display().to_string(), input, Some(watch), None)
+    }
+
+    /// A recorded stream read from `input` (called `name` in messages), untimed frames at
+    /// `fps`; it ends at the stream's end.
+    pub fn reader(name: &str, input: Box<dyn std::io::Read + Send>, fps: f64) -> Stream {
+        Stream::new(name.to_string(), Input::Reader(input), None, Some(fps))
     }
 
     /// A whole frame at the front of the buffer, taken out of it, or a stretch that is not one
@@ -298,8 +337,11 @@ impl Socket {
             data: self.buf[hd.raster..end].to_vec(),
         };
         self.buf.drain(..end);
-        // A frame without its capture time is timed as it arrives.
-        Some(Ok((g, hd.t.unwrap_or_else(crate::fixlink::now))))
+        let untimed = match self.fps {
+            Some(fps) => self.index as f64 / fps,
+            None => crate::fixlink::now(),
+        };
+        Some(Ok((g, hd.t.unwrap_or(untimed))))
     }
 
     /// Skips to the next `P5` after a bad header (keeping a last `P` that may begin one);
@@ -315,64 +357,68 @@ impl Socket {
     }
 
     /// The next frame's name in messages.
-    fn name(&self) -> String {
-        format!("{} frame {}", self.path.display(), self.index)
+    fn frame_name(&self) -> String {
+        format!("{} frame {}", self.name, self.index)
     }
 }
 
-impl FrameSource for Socket {
+impl FrameSource for Stream {
     fn next(&mut self, stop: &AtomicBool, idle: &mut dyn FnMut()) -> Result<Option<Frame>> {
         use std::io::Read;
         loop {
             if let Some(image) = self.take_frame() {
                 self.idle_since = Instant::now();
-                let name = self.name();
+                let name = self.frame_name();
                 self.index += 1;
                 return Ok(Some(Frame { name, image }));
             }
             if self.ended && !self.buf.is_empty() {
                 // The writer stopped inside a frame.
                 let n = std::mem::take(&mut self.buf).len();
-                let name = self.name();
+                let name = self.frame_name();
                 self.index += 1;
                 return Ok(Some(Frame {
                     name,
                     image: Err(format!("the stream ended {n} bytes into a frame")),
                 }));
             }
-            if self.ended
-                || stop.load(Ordering::Relaxed)
-                || self.idle_since.elapsed().as_secs_f64() > self.watch
-            {
+            let waited = self
+                .watch
+                .is_some_and(|w| self.idle_since.elapsed().as_secs_f64() > w);
+            if self.ended || stop.load(Ordering::Relaxed) || waited {
                 return Ok(None);
             }
-            let Some(stream) = self.stream.as_mut() else {
-                match std::os::unix::net::UnixStream::connect(&self.path) {
-                    Ok(s) => {
-                        s.set_read_timeout(Some(Duration::from_millis(5)))
-                            .map_err(|e| Error::Runtime(format!("{}: {e}", self.path.display())))?;
-                        self.stream = Some(s);
+            let read = match &mut self.input {
+                Input::Reader(r) => r.read(&mut self.chunk),
+                Input::Socket { conn: Some(c), .. } => c.read(&mut self.chunk),
+                Input::Socket { path, conn } => {
+                    match std::os::unix::net::UnixStream::connect(&*path) {
+                        Ok(c) => {
+                            c.set_read_timeout(Some(Duration::from_millis(5)))
+                                .map_err(|e| Error::Runtime(format!("{}: {e}", path.display())))?;
+                            *conn = Some(c);
+                        }
+                        Err(e)
+                            if matches!(
+                                e.kind(),
+                                std::io::ErrorKind::NotFound | std::io::ErrorKind::ConnectionRefused
+                            ) =>
+                        {
+                            // Not there yet (the simulator or camera program still starting).
+                            idle();
+                            std::thread::sleep(Duration::from_millis(20));
+                        }
+                        Err(e) => {
+                            return Err(Error::Usage(format!(
+                                "--frames-socket {}: cannot connect: {e}",
+                                path.display()
+                            )));
+                        }
                     }
-                    Err(e)
-                        if matches!(
-                            e.kind(),
-                            std::io::ErrorKind::NotFound | std::io::ErrorKind::ConnectionRefused
-                        ) =>
-                    {
-                        // Not there yet (the simulator or camera program still starting).
-                        idle();
-                        std::thread::sleep(Duration::from_millis(20));
-                    }
-                    Err(e) => {
-                        return Err(Error::Usage(format!(
-                            "--frames-socket {}: cannot connect: {e}",
-                            self.path.display()
-                        )));
-                    }
+                    continue;
                 }
-                continue;
             };
-            match stream.read(&mut self.chunk) {
+            match read {
                 Ok(0) => self.ended = true,
                 Ok(n) => self.buf.extend_from_slice(&self.chunk[..n]),
                 Err(e)
@@ -385,12 +431,7 @@ impl FrameSource for Socket {
                 {
                     idle()
                 }
-                Err(e) => {
-                    return Err(Error::Runtime(format!(
-                        "{}: reading frames: {e}",
-                        self.path.display()
-                    )));
-                }
+                Err(e) => return Err(Error::Runtime(format!("{}: reading frames: {e}", self.name))),
             }
         }
     }
@@ -803,7 +844,7 @@ mod tests {
         let path = dir.path().join("camera.sock");
         let mut server = FrameServer::bind(&path).unwrap();
         let stop = AtomicBool::new(false);
-        let mut src = Socket::new(&path, 2.0);
+        let mut src = Stream::socket(&path, 2.0);
         // The reader connects while the server waits for it (as track starts after sim).
         let reader = std::thread::spawn(move || {
             let mut got = Vec::new();
@@ -865,7 +906,7 @@ mod tests {
             s.write_all(&numbered(9).to_pgm(Some(5.0))).unwrap();
         });
         let stop = AtomicBool::new(false);
-        let mut src = Socket::new(&path, 2.0);
+        let mut src = Stream::socket(&path, 2.0);
         let mut got = Vec::new();
         while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
             got.push(f.image.map(|(g, t)| (g.data[0], t)));
@@ -892,7 +933,7 @@ mod tests {
             s.write_all(&second[..second.len() - 5]).unwrap();
         });
         let stop = AtomicBool::new(false);
-        let mut src = Socket::new(&path, 2.0);
+        let mut src = Stream::socket(&path, 2.0);
         let mut got = Vec::new();
         while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
             got.push(f.image.map(|(g, t)| (g.data[0], t)));
@@ -909,8 +950,28 @@ mod tests {
     }
 
     #[test]
+    fn a_recorded_stream_replays_at_its_frame_rate_where_frames_have_no_time() {
+        // As `ffmpeg -f image2pipe -c:v pgm` writes a video: PGMs without a time.
+        let mut bytes = Vec::new();
+        for i in 1..=3u8 {
+            bytes.extend(numbered(i).to_pgm(None));
+        }
+        bytes.extend(numbered(9).to_pgm(Some(42.0)));
+        let mut src = Stream::reader("video.pgms", Box::new(std::io::Cursor::new(bytes)), 25.0);
+        let stop = AtomicBool::new(false);
+        let mut got = Vec::new();
+        while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
+            got.push((f.name.clone(), f.image.map(|(g, t)| (g.data[0], t)).unwrap()));
+        }
+        assert_eq!(got.len(), 4);
+        assert_eq!(got[0], ("video.pgms frame 0".to_string(), (1, 0.0)));
+        assert_eq!(got[2].1, (3, 2.0 / 25.0));
+        assert_eq!(got[3].1, (9, 42.0), "a frame's own time wins");
+    }
+
+    #[test]
     fn resynchronising_keeps_a_last_p_that_may_begin_the_next_frame() {
-        let mut src = Socket::new(Path::new("/nonexistent.sock"), 1.0);
+        let mut src = Stream::socket(Path::new("/nonexistent.sock"), 1.0);
         src.buf = b"garbage P".to_vec();
         let why = src.resync("bad".into());
         assert_eq!(src.buf, b"P", "{why}");
@@ -925,7 +986,7 @@ mod tests {
     #[test]
     fn a_socket_that_never_appears_ends_after_the_watch_time_and_a_file_is_not_replaced() {
         let dir = tempfile::tempdir().unwrap();
-        let mut src = Socket::new(&dir.path().join("none.sock"), 0.2);
+        let mut src = Stream::socket(&dir.path().join("none.sock"), 0.2);
         let t = Instant::now();
         assert!(src.next(&AtomicBool::new(false), &mut || {}).unwrap().is_none());
         assert!(t.elapsed() >= Duration::from_millis(200) && !src.any());

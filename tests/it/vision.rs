@@ -412,6 +412,70 @@ fn track_replays_a_folder_and_keeps_going_through_bad_frames() {
 }
 
 #[test]
+fn track_replays_a_recorded_stream_from_stdin_as_ffmpeg_pipes_a_video() {
+    let (cam, _dir, camfile) = tracking_camera();
+    // Five frames as `ffmpeg -f image2pipe -c:v pgm` writes them: PGMs back to back, no times.
+    let truth: Vec<[f64; 2]> = (0..5).map(|i| [2.0 + 0.03 * i as f64, 2.1]).collect();
+    let mut stream = Vec::new();
+    for (i, p) in truth.iter().enumerate() {
+        let scene = IrScene {
+            leds: vec![
+                [p[0] - 0.15, p[1], 0.5],
+                [p[0], p[1], 0.5],
+                [p[0] + 0.15, p[1], 0.5],
+            ],
+            ..IrScene::default()
+        };
+        let img = render::ir_frame(
+            &cam,
+            &scene,
+            Degrade {
+                blur: 0.5,
+                noise: 2.0,
+                seed: i as u64,
+            },
+        );
+        stream.extend(img.to_pgm(None));
+    }
+    // Cut inside a sixth frame: counted as bad, not a failure.
+    stream.extend_from_slice(b"P5\n800 600\n255\nshort");
+    let r = common::run(
+        env!("CARGO_BIN_EXE_track"),
+        &[
+            "--camera",
+            s(&camfile),
+            "--frames-stream",
+            "-",
+            "--fps",
+            "25",
+            "--standoff",
+            "0.5",
+        ],
+        &stream,
+    );
+    assert!(r.status.success(), "{}", common::stderr(&r));
+    let fixes: Vec<serde_json::Value> = String::from_utf8(r.stdout.clone())
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(fixes.len(), 5, "{}", common::stderr(&r));
+    for (i, (f, p)) in fixes.iter().zip(&truth).enumerate() {
+        let (x, y) = (f["x"].as_f64().unwrap(), f["y"].as_f64().unwrap());
+        assert!((x - p[0]).hypot(y - p[1]) < 0.003, "frame {i}: {f}");
+        assert!(
+            (f["t"].as_f64().unwrap() - i as f64 / 25.0).abs() < 1e-9,
+            "frame {i}: {f}"
+        );
+    }
+    let e = common::stderr(&r);
+    assert!(
+        e.contains("<stdin> frame 5") && e.contains("ended") && e.contains("1 bad frames"),
+        "{e}"
+    );
+}
+
+#[test]
 fn track_refuses_bad_input() {
     let (_, dir, camfile) = tracking_camera();
     let empty = dir.path().join("empty");
@@ -461,7 +525,17 @@ fn track_refuses_bad_input() {
         (
             vec!["--camera", s(&camfile)],
             2,
-            "--frames <DIR>|--frames-socket <PATH>|--device <DEVICE>",
+            "--frames <DIR>|--frames-socket <PATH>|--frames-stream <FILE>|--device <DEVICE>",
+        ),
+        (
+            vec![
+                "--camera",
+                s(&camfile),
+                "--frames-stream",
+                "/nonexistent-video.pgms",
+            ],
+            2,
+            "/nonexistent-video.pgms: No such file",
         ),
         (
             vec!["--camera", s(&camfile), "--frames", s(&empty), "--watch", "0.3"],
