@@ -750,6 +750,35 @@ fn battery_sag_drops_the_voltage_and_triggers_the_failsafe() {
 }
 
 #[test]
+fn the_battery_failsafe_follows_its_parameters() {
+    // The same sag under other thresholds and actions (as a crew sets them for its pack).
+    let after_sag = |params: &[&str]| {
+        let mut cfg = calm();
+        cfg.faults = vec![Fault::parse("battery-sag@16").unwrap()];
+        cfg.params = params.iter().map(|p| p.to_string()).collect();
+        let mut g = Gcs::new(cfg);
+        g.airborne(3.0);
+        g.run(28.0 - g.sim.t);
+        let said = g.texts().iter().any(|t| t.starts_with("Battery 1 is"));
+        (said, g.sim.ap.mode)
+    };
+    // Actions off: the autopilot says so but flies on in GUIDED.
+    let (said, mode) = after_sag(&["BATT_FS_LOW_ACT=0", "BATT_FS_CRT_ACT=0"]);
+    assert!(said && mode == copter::GUIDED, "{said} {mode}");
+    // Thresholds below the sagged voltage: nothing at all.
+    let (said, mode) = after_sag(&[
+        "BATT_LOW_VOLT=10",
+        "BATT_CRT_VOLT=9",
+        "BATT_LOW_MAH=0",
+        "BATT_CRT_MAH=0",
+    ]);
+    assert!(!said && mode == copter::GUIDED, "{said} {mode}");
+    // LAND instead of RTL for the low stage.
+    let (said, mode) = after_sag(&["BATT_FS_LOW_ACT=1", "BATT_FS_CRT_ACT=1"]);
+    assert!(said && mode == copter::LAND, "{said} {mode}");
+}
+
+#[test]
 fn paint_out_stops_the_paint_though_the_valve_stays_open() {
     let mut cfg = calm();
     cfg.faults = vec![Fault::parse("paint-out@15").unwrap()];
