@@ -29,7 +29,7 @@ fn d() -> TrackerConfig {
     after_help = "Examples:\n  track --camera camera.json --frames rec/ --standoff 0.45 > fixes.jsonl\n  \
                   track --camera camera.json --device /dev/video0 --send 127.0.0.1:14600 --key fix.key\n  \
                   track --camera camera.json --frames-socket sensors/camera.sock\n  \
-                  ffmpeg -i ir.mp4 -f image2pipe -c:v pgm - | track --camera camera.json --frames-stream - --fps 60\n  \
+                  ffmpeg -i ir.mp4 -f image2pipe -c:v pgm -pix_fmt gray - | track --camera camera.json --frames-stream - --fps 60\n  \
                   track --camera camera.json --frames /run/cam --watch 5 --send 127.0.0.1:14600 --key fix.key\n\n\
                   Frames are PNG or PGM files named in time order; a PGM's `# t=SECONDS` comment is its \
                   capture time, otherwise frame i is at i / --fps. A V4L2 camera (--device) is read at the \
@@ -47,7 +47,7 @@ struct Args {
     #[arg(long, value_name = "PATH")]
     frames_socket: Option<PathBuf>,
     /// A recorded stream of PGM frames, a file or `-` for stdin (a video through `ffmpeg -i
-    /// VIDEO -f image2pipe -c:v pgm -`); frames without a `# t=` time at --fps.
+    /// VIDEO -f image2pipe -c:v pgm -pix_fmt gray -`); frames without a `# t=` time at --fps.
     #[arg(long, value_name = "FILE")]
     frames_stream: Option<PathBuf>,
     /// A V4L2 camera to read live, e.g. /dev/video0.
@@ -79,7 +79,7 @@ struct Args {
     #[arg(long, value_name = "N", default_value_t = d().diff_threshold)]
     diff_threshold: u8,
     /// Follow the folder as frames arrive; stop after this many seconds without a new one, s
-    /// (a --device or --frames-socket: 5 unless given).
+    /// (a --device or --frames-socket: 5 unless given; a --frames-stream ends where it does).
     #[arg(long, value_name = "S", value_parser = muralist::args::seconds)]
     watch: Option<f64>,
     /// Send signed fixes to fly at this UDP address, HOST:PORT.
@@ -202,6 +202,11 @@ fn main() -> ExitCode {
                 let stdin = file.as_os_str() == "-";
                 let input: Box<dyn std::io::Read + Send> = if stdin {
                     Box::new(std::io::stdin())
+                } else if file.is_dir() {
+                    return Err(Error::Usage(format!(
+                        "--frames-stream {}: a folder (replay a folder with --frames)",
+                        file.display()
+                    )));
                 } else {
                     Box::new(std::fs::File::open(file).map_err(|e| Error::read(file, e))?)
                 };

@@ -52,6 +52,9 @@ struct PassSpan {
     s_begin: f64,
     /// The pass ends (at rest).
     s_stop: f64,
+    /// The valve's opening and closing latencies, s.
+    lat_on: f64,
+    lat_off: f64,
 }
 
 /// Valve latency assumed for a path without `spray`, seconds (fly refuses such plans on
@@ -236,7 +239,7 @@ impl Options {
     /// Centre of mass to wall between paths, m: `--transit-distance`, at least 0.2 m beyond the
     /// standoff.
     pub fn transit(&self) -> f64 {
-        self.transit_distance.max(self.standoff() + 0.2)
+        self.profile().transit()
     }
 
     /// Whether a centre of mass `d` metres from the wall is at the painting standoff (a pass
@@ -2138,7 +2141,7 @@ impl Executive {
         let d = self.src.wall().map(|w| w.distance);
         let vel = self.src.position().map_or([0.0; 3], |f| f.vel);
         let vd = d.map_or(0.0, |d| {
-            let want = self.opts.standoff().max(d.min(self.opts.transit_distance));
+            let want = self.opts.standoff().max(d.min(self.opts.transit()));
             (-1.5 * (d - want) - 0.3 * vel[2]).clamp(-0.3, 0.3)
         });
         self.velocity([0.0, 0.0, vd], now);
@@ -2552,17 +2555,18 @@ impl Executive {
             s_off,
             s_begin,
             s_stop,
+            lat_on,
+            lat_off,
         }
     }
 
     fn route_to(&mut self, now: f64, i: usize, gap: [f64; 2]) {
         let p = &self.doc.paths[i];
         let v = p.speed.unwrap_or(0.5);
-        let spray = p.spray.clone().expect("selected paths have spray");
-        let (lat_on, lat_off) = (spray.latency, spray.close_latency());
         let line = &self.lines[&i];
         let span = self.pass_span(i, gap);
         let (s_on, s_off, s_begin, s_stop) = (span.s_on, span.s_off, span.s_begin, span.s_stop);
+        let (lat_on, lat_off) = (span.lat_on, span.lat_off);
         let s_brake = s_off + v * lat_off + 0.02;
         let standoff = self.opts.standoff();
         let transit = self.opts.transit();

@@ -175,7 +175,13 @@ impl Profile {
 
     /// The distance fly backs off and approaches by, m.
     fn out(&self) -> f64 {
-        (self.transit_distance.max(self.standoff + 0.2) - self.standoff).max(0.0)
+        (self.transit() - self.standoff).max(0.0)
+    }
+
+    /// Centre of mass to wall between paths, m: the transit distance, at least 0.2 m beyond
+    /// the standoff.
+    pub fn transit(&self) -> f64 {
+        self.transit_distance.max(self.standoff + 0.2)
     }
 
     /// The run-up before the valve's open command, m (as fly's mission computes it).

@@ -8,10 +8,11 @@
 //! it (each reader on its own thread behind a short queue, so a slow reader loses frames, as a
 //! camera would, instead of holding up the writer) and [`Stream`] reads it.
 //!
-//! Both are a [`FrameSource`]: each call gives the next frame with its capture time, a frame
+//! Each is a [`FrameSource`]: each call gives the next frame with its capture time, a frame
 //! that could not be read (named, so `track` counts and skips it), or the end. A source waits
 //! for frames in short slices, calling back between them so that `track` can take in what `fly`
-//! sends meanwhile, and gives up after its `watch` seconds without one.
+//! sends meanwhile; a live one (a followed folder, the socket, a camera) gives up after its
+//! `watch` seconds without a frame, a recording ends where it does.
 
 use super::gray::Gray;
 use crate::error::{Error, Result};
@@ -255,8 +256,10 @@ enum Input {
         path: PathBuf,
         conn: Option<std::os::unix::net::UnixStream>,
     },
-    /// A file or a pipe (`ffmpeg -i video.mp4 -f image2pipe -c:v pgm -` turns a video into one).
-    Reader(Box<dyn std::io::Read + Send>),
+    /// A file or a pipe (`ffmpeg -i video.mp4 -f image2pipe -c:v pgm -` turns a video into one),
+    /// read on its own thread so that a stalled pipe does not keep `track` from stopping: its
+    /// chunks, then the read's end (an empty chunk) or error.
+    Reader(std::sync::mpsc::Receiver<std::io::Result<Vec<u8>>>),
 }
 
 /// The reading end of a frame stream (binary PGMs back to back): a [`FrameServer`]'s socket
@@ -272,6 +275,8 @@ pub struct Stream {
     /// they arrive.
     fps: Option<f64>,
     index: u64,
+    /// Whole frames read (what `i / fps` counts: not the bad stretches).
+    frames: u64,
     idle_since: Instant,
     ended: bool,
 }
@@ -295,6 +300,7 @@ impl Stream {
             watch,
             fps,
             index: 0,
+            frames: 0,
             idle_since: Instant::now(),
             ended: false,
         }
@@ -312,8 +318,23 @@ impl Stream {
 
     /// A recorded stream read from `input` (called `name` in messages), untimed frames at
     /// `fps`; it ends at the stream's end.
-    pub fn reader(name: &str, input: Box<dyn std::io::Read + Send>, fps: f64) -> Stream {
-        Stream::new(name.to_string(), Input::Reader(input), None, Some(fps))
+    pub fn reader(name: &str, mut input: Box<dyn std::io::Read + Send>, fps: f64) -> Stream {
+        let (tx, rx) = std::sync::mpsc::sync_channel(4);
+        std::thread::spawn(move || {
+            let mut chunk = vec![0u8; 1 << 16];
+            loop {
+                let r = match input.read(&mut chunk) {
+                    Ok(n) => Ok(chunk[..n].to_vec()),
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(e) => Err(e),
+                };
+                let last = !matches!(&r, Ok(v) if !v.is_empty());
+                if tx.send(r).is_err() || last {
+                    break;
+                }
+            }
+        });
+        Stream::new(name.to_string(), Input::Reader(rx), None, Some(fps))
     }
 
     /// A whole frame at the front of the buffer, taken out of it, or a stretch that is not one
@@ -338,9 +359,10 @@ impl Stream {
         };
         self.buf.drain(..end);
         let untimed = match self.fps {
-            Some(fps) => self.index as f64 / fps,
+            Some(fps) => self.frames as f64 / fps,
             None => crate::fixlink::now(),
         };
+        self.frames += 1;
         Some(Ok((g, hd.t.unwrap_or(untimed))))
     }
 
@@ -389,7 +411,19 @@ impl FrameSource for Stream {
                 return Ok(None);
             }
             let read = match &mut self.input {
-                Input::Reader(r) => r.read(&mut self.chunk),
+                Input::Reader(rx) => match rx.recv_timeout(Duration::from_millis(5)) {
+                    Ok(Ok(bytes)) => {
+                        self.ended = bytes.is_empty();
+                        self.buf.extend_from_slice(&bytes);
+                        continue;
+                    }
+                    Ok(Err(e)) => Err(e),
+                    Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {
+                        idle();
+                        continue;
+                    }
+                    Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => Ok(0),
+                },
                 Input::Socket { conn: Some(c), .. } => c.read(&mut self.chunk),
                 Input::Socket { path, conn } => {
                     match std::os::unix::net::UnixStream::connect(&*path) {
@@ -397,6 +431,12 @@ impl FrameSource for Stream {
                             c.set_read_timeout(Some(Duration::from_millis(5)))
                                 .map_err(|e| Error::Runtime(format!("{}: {e}", path.display())))?;
                             *conn = Some(c);
+                        }
+                        Err(e) if is_not_socket(path) => {
+                            return Err(Error::Usage(format!(
+                                "--frames-socket {}: not a socket ({e})",
+                                path.display()
+                            )));
                         }
                         Err(e)
                             if matches!(
@@ -439,6 +479,12 @@ impl FrameSource for Stream {
     fn any(&self) -> bool {
         self.index > 0
     }
+}
+
+/// Whether something other than a socket is at `path`.
+fn is_not_socket(path: &Path) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    std::fs::symlink_metadata(path).is_ok_and(|m| !m.file_type().is_socket())
 }
 
 /// A camera's pixel layout that `track` can read as grey levels.
@@ -967,6 +1013,51 @@ mod tests {
         assert_eq!(got[0], ("video.pgms frame 0".to_string(), (1, 0.0)));
         assert_eq!(got[2].1, (3, 2.0 / 25.0));
         assert_eq!(got[3].1, (9, 42.0), "a frame's own time wins");
+        // A stretch of junk between frames is a bad frame, and does not move the times after it.
+        let mut bytes = numbered(1).to_pgm(None);
+        bytes.extend_from_slice(b"junk");
+        bytes.extend(numbered(2).to_pgm(None));
+        let mut src = Stream::reader("v", Box::new(std::io::Cursor::new(bytes)), 25.0);
+        let mut times = Vec::new();
+        while let Some(f) = src.next(&stop, &mut || {}).unwrap() {
+            times.push(f.image.map(|(_, t)| t).ok());
+        }
+        assert_eq!(times, [Some(0.0), None, Some(1.0 / 25.0)]);
+    }
+
+    #[test]
+    fn a_stalled_pipe_does_not_keep_the_stream_from_stopping() {
+        // A reader that never returns (a camera program that hangs).
+        struct Stalled;
+        impl std::io::Read for Stalled {
+            fn read(&mut self, _: &mut [u8]) -> std::io::Result<usize> {
+                std::thread::sleep(Duration::from_secs(3600));
+                Ok(0)
+            }
+        }
+        let mut src = Stream::reader("stalled", Box::new(Stalled), 25.0);
+        let stop = AtomicBool::new(false);
+        let mut idles = 0;
+        let t = Instant::now();
+        let got = src
+            .next(&stop, &mut || {
+                idles += 1;
+                if idles == 10 {
+                    stop.store(true, Ordering::Relaxed);
+                }
+            })
+            .unwrap();
+        assert!(got.is_none() && t.elapsed() < Duration::from_secs(5));
+    }
+
+    #[test]
+    fn a_file_where_the_socket_should_be_is_a_usage_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("camera.sock");
+        std::fs::write(&path, b"a file").unwrap();
+        let mut src = Stream::socket(&path, 1.0);
+        let e = src.next(&AtomicBool::new(false), &mut || {}).unwrap_err();
+        assert!(matches!(&e, Error::Usage(m) if m.contains("not a socket")), "{e}");
     }
 
     #[test]
