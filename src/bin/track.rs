@@ -277,9 +277,23 @@ fn main() -> ExitCode {
             ));
         }
         let s = tracker.stats;
+        // The tracker counts the frames it took; `bad` also those it refused (`s.bad_frames`).
+        let total = s.frames + bad;
+        if total == bad {
+            // Something arrived, but not one frame could be used: a recording of something else,
+            // or a camera delivering garbage.
+            let why = format!("none of its {total} frames could be read (see the warnings)");
+            return Err(
+                if args.device.is_some() || args.frames_socket.is_some() || args.watch.is_some() {
+                    Error::Runtime(format!("{what}: {why}"))
+                } else {
+                    Error::invalid("", why).in_file(&what)
+                },
+            );
+        }
         cli.note(format_args!(
             "{} frames: {} fixes ({} in the region of interest), {} without the pattern, {} bad frames, {} full-frame searches",
-            s.frames + bad - s.bad_frames,
+            total,
             s.fixes,
             s.roi_fixes,
             s.no_fix,

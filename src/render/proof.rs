@@ -4,9 +4,9 @@
 //! colour over what they cover; no travel, leads, labels or legend. An optional metre grid and
 //! the minimum-height line help measure it against the wall.
 //!
-//! Every path is painted by one call, [`paint_path`], the cap's footprint swept along the path:
-//! the one place to switch to the shared cap-footprint model (thin: a round cone; wide: a flat
-//! vertical fan) when it lands, so the proof, `render::raster` and `score` agree with the sim.
+//! Every path is painted by one call, [`paint_path`], the cap's footprint swept along the path
+//! (the shared model of `crate::footprint`: thin, a round cone; wide, a flat vertical fan), so
+//! the proof, `render::raster` and `score` agree with the sim.
 //!
 //! ```
 //! use muralist::doc::{Cap, Color, Document, Path, Role};
@@ -71,9 +71,8 @@ pub struct Proof {
     pub warnings: Vec<Warning>,
 }
 
-/// Paints one path as the drone paints it: its cap's footprint swept along its painted points,
-/// in `paint`. Today the thin and the wide cap both sweep a disc of the path's width (the model
-/// of [`raster::stroke_path`]); the shared cap-footprint model replaces this one call.
+/// Paints one path as the drone paints it: its cap's footprint ([`crate::footprint`]) swept
+/// along its painted points, in `paint`, as [`raster::stroke_path`] does for `score`.
 pub fn paint_path(pixmap: &mut Pixmap, frame: &Frame, path: &Path, paint: &Paint) {
     raster::stroke_path(pixmap, frame, path, paint);
 }
@@ -319,6 +318,36 @@ mod tests {
         let (x, y) = p.frame.to_px([-0.05, 1.0]);
         let c = p.pixmap.pixel(x as u32, y as u32).unwrap();
         assert_eq!([c.red(), c.green(), c.blue()], SURROUND.0);
+    }
+
+    #[test]
+    fn the_wide_cap_paints_a_band_sideways_and_a_thin_line_upwards() {
+        let mut d = wall_doc();
+        let wide = |id: &str, a: Point, b: Point| Path::new(id, Role::Fill, RED, Cap::Wide, 0.1, vec![a, b]);
+        d.paths.push(wide("across", [0.5, 1.0], [1.5, 1.0]));
+        d.paths.push(wide("up", [3.0, 0.5], [3.0, 1.5]));
+        // A millimetre a pixel, for the fan's edge-on line.
+        let opts = Options {
+            px_per_m: 1000.0,
+            ..Options::default()
+        };
+        let p = render(&d, &[], &opts).unwrap();
+        let red = [200, 0, 0];
+        let bg = [0xf2, 0xef, 0xe9];
+        // Sideways: the fan's 10 cm band, its ends straight (a disc's round end would reach
+        // 5 cm past the path's).
+        assert_eq!(at(&p, 1.0, 1.045), red);
+        assert_eq!(at(&p, 1.0, 1.06), bg);
+        assert_eq!(at(&p, 1.52, 1.0), bg, "no round end past the path");
+        // Upwards: the fan edge-on, a line millimetres thick, as wide as the fan along it.
+        let t = crate::footprint::Footprint::of(Cap::Wide, 0.1);
+        let crate::footprint::Footprint::Bar { thickness, .. } = t else {
+            panic!("the wide cap is a bar")
+        };
+        assert!(thickness < 0.02, "thickness {thickness}");
+        assert_eq!(at(&p, 3.0, 1.0), red);
+        assert_eq!(at(&p, 3.0 + thickness / 2.0 + 0.01, 1.0), bg);
+        assert_eq!(at(&p, 3.0, 1.54), red, "the fan reaches 5 cm past the end");
     }
 
     #[test]

@@ -422,17 +422,23 @@ fn markers_text(markers: &[WallMarker]) -> String {
 
 impl Devices {
     /// Prepares the folder: the calibration photo, the markers and intrinsics files, the true
-    /// camera, an empty `frames/`, and (with `opts.lidar`) the X4's pseudo-terminal linked at
-    /// `lidar`.
+    /// camera, an empty `frames/` (unless the frames go to the socket), and (with `opts.lidar`)
+    /// the X4's pseudo-terminal linked at `lidar`.
     pub fn new(opts: Options, clock: Clock, t: f64) -> Result<Devices> {
         opts.check()?;
         let dir = &opts.dir;
-        std::fs::create_dir_all(dir.join("frames")).map_err(|e| Error::io(dir, e))?;
-        // Frames of an earlier run would confuse `track`.
+        std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+        // Frames of an earlier run would confuse `track` (and, in socket mode, a reader of
+        // the folder that would see no new frame).
         if let Ok(rd) = std::fs::read_dir(dir.join("frames")) {
             for e in rd.flatten() {
                 let _ = std::fs::remove_file(e.path());
             }
+        }
+        if opts.socket {
+            let _ = std::fs::remove_dir(dir.join("frames"));
+        } else {
+            std::fs::create_dir_all(dir.join("frames")).map_err(|e| Error::io(dir, e))?;
         }
         let photo = marker_photo(
             &opts.camera,

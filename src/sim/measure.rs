@@ -231,6 +231,116 @@ pub fn timing(cfg: &Config) -> Timing {
 mod tests {
     use super::*;
 
+    /// Asks for message `id` (MAV_CMD_REQUEST_MESSAGE) and returns it.
+    fn request(sim: &mut Sim, id: u32) -> MavMessage {
+        sim.take_outbox();
+        cmd(
+            sim,
+            MavCmd::MAV_CMD_REQUEST_MESSAGE,
+            [id as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        sim.step();
+        sim.take_outbox()
+            .into_iter()
+            .find(|m| mavlink::Message::message_id(m) == id)
+            .unwrap_or_else(|| panic!("message {id} answers"))
+    }
+
+    fn landed_state(sim: &mut Sim) -> dialect::MavLandedState {
+        let MavMessage::EXTENDED_SYS_STATE(e) = request(sim, 245) else {
+            unreachable!()
+        };
+        e.landed_state
+    }
+
+    #[test]
+    #[allow(deprecated)] // MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES: superseded, still answered
+    fn the_messages_a_client_may_use_say_what_the_vehicle_does() {
+        use dialect::MavLandedState as L;
+        let cfg = Config {
+            boot_time: 2.0,
+            start: [0.0, 0.0, 3.0],
+            ..Config::default()
+        };
+        let mut ground = Sim::new(cfg.clone());
+        ground.run_until(3.0);
+        assert_eq!(landed_state(&mut ground), L::MAV_LANDED_STATE_ON_GROUND);
+        let MavMessage::GLOBAL_POSITION_INT(g0) = request(&mut ground, 33) else {
+            unreachable!()
+        };
+        // The local origin at SITL's default location (CMAC), the drone a few metres from it.
+        assert!((f64::from(g0.lat) * 1e-7 - cfg.origin[0]).abs() < 1e-4, "{g0:?}");
+        assert!((f64::from(g0.lon) * 1e-7 - cfg.origin[1]).abs() < 1e-4, "{g0:?}");
+        assert!(g0.relative_alt.abs() < 50, "{g0:?}");
+        // AUTOPILOT_VERSION also answers the capabilities request, after its ack.
+        ground.take_outbox();
+        cmd(
+            &mut ground,
+            MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        ground.step();
+        let out = ground.take_outbox();
+        let ack = out.iter().position(|m| {
+            matches!(m, MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
+                && a.result == dialect::MavResult::MAV_RESULT_ACCEPTED)
+        });
+        let version = out.iter().position(|m| matches!(m, MavMessage::AUTOPILOT_VERSION(v)
+            if v.flight_sw_version >> 16 == (4 << 8) | 7
+                && v.capabilities.contains(dialect::MavProtocolCapability::MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED)));
+        assert!(matches!((ack, version), (Some(a), Some(v)) if a < v), "{out:?}");
+
+        let mut sim = hovering(cfg.clone(), 3.0);
+        assert_eq!(landed_state(&mut sim), L::MAV_LANDED_STATE_IN_AIR);
+        let MavMessage::GLOBAL_POSITION_INT(g) = request(&mut sim, 33) else {
+            unreachable!()
+        };
+        assert!((g.relative_alt - 3000).abs() < 100, "3 m up: {g:?}");
+        assert!(
+            g.vx.abs() < 10 && g.vy.abs() < 10 && g.vz.abs() < 10,
+            "hovering: {g:?}"
+        );
+        let hdg = (cfg.frame.facing_yaw().to_degrees().rem_euclid(360.0) * 100.0).round();
+        let off = (f64::from(g.hdg) - hdg + 18000.0).rem_euclid(36000.0) - 18000.0;
+        assert!(off.abs() < 100.0, "heading {} against {hdg}", g.hdg);
+        // The target the autopilot flies to, as it was given.
+        let yaw = cfg.frame.facing_yaw() as f32;
+        sim.handle(
+            &GCS,
+            &target(typemask::VELOCITY_YAW, [0.0; 3], [0.3, -0.2, 0.1], yaw),
+        );
+        sim.step();
+        let MavMessage::POSITION_TARGET_LOCAL_NED(v) = request(&mut sim, 85) else {
+            unreachable!()
+        };
+        assert_eq!((v.vx, v.vy, v.vz), (0.3, -0.2, 0.1), "{v:?}");
+        assert!(
+            v.type_mask
+                .contains(dialect::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_X_IGNORE)
+        );
+        sim.handle(&GCS, &target(typemask::POSITION, [1.0, 2.0, -3.5], [0.0; 3], 0.0));
+        sim.step();
+        let MavMessage::POSITION_TARGET_LOCAL_NED(p) = request(&mut sim, 85) else {
+            unreachable!()
+        };
+        assert_eq!((p.x, p.y, p.z), (1.0, 2.0, -3.5), "{p:?}");
+        assert!(
+            p.type_mask
+                .contains(dialect::PositionTargetTypemask::POSITION_TARGET_TYPEMASK_VX_IGNORE)
+        );
+        // Landing, then on the ground again.
+        cmd(
+            &mut sim,
+            MavCmd::MAV_CMD_DO_SET_MODE,
+            [1.0, copter::LAND as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        sim.step();
+        assert_eq!(landed_state(&mut sim), L::MAV_LANDED_STATE_LANDING);
+        let t = sim.t;
+        sim.run_until(t + 12.0);
+        assert_eq!(landed_state(&mut sim), L::MAV_LANDED_STATE_ON_GROUND);
+    }
+
     #[test]
     fn the_responses_match_ardupilot_sitl() {
         let t = timing(&Config {

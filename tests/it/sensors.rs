@@ -212,10 +212,9 @@ fn track_reads_the_frames_sim_streams_on_its_socket() {
         !dir.join("camera.sock").exists(),
         "the socket is removed at the end"
     );
-    assert_eq!(
-        std::fs::read_dir(dir.join("frames")).unwrap().count(),
-        0,
-        "nothing written to frames/"
+    assert!(
+        !dir.join("frames").exists(),
+        "no frames/ folder for a reader to wait on"
     );
     let fixes: Vec<serde_json::Value> = String::from_utf8(out.stdout)
         .unwrap()

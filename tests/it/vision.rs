@@ -406,7 +406,7 @@ fn track_replays_a_folder_and_keeps_going_through_bad_frames() {
         "{e}"
     );
     assert!(
-        e.contains("5 fixes (4 in the region of interest)") && e.contains("1 bad frames"),
+        e.contains("6 frames: 5 fixes (4 in the region of interest)") && e.contains("1 bad frames"),
         "{e}"
     );
 }
@@ -482,7 +482,22 @@ fn track_refuses_bad_input() {
     std::fs::create_dir(&empty).unwrap();
     let key = dir.path().join("short.key");
     std::fs::write(&key, b"too short").unwrap();
+    // A recording of something else: not one frame in it can be used.
+    let junk = dir.path().join("junk.pgms");
+    std::fs::write(&junk, b"this is not a frame stream\n".repeat(400)).unwrap();
+    let small = dir.path().join("small.pgms");
+    std::fs::write(&small, b"P5\n4 4\n255\n0123456789abcdef".repeat(3)).unwrap();
     for (args, code, want) in [
+        (
+            vec!["--camera", s(&camfile), "--frames-stream", s(&junk)],
+            2,
+            "junk.pgms: none of its 1 frames could be read",
+        ),
+        (
+            vec!["--camera", s(&camfile), "--frames-stream", s(&small)],
+            2,
+            "small.pgms: none of its 3 frames could be read",
+        ),
         (
             vec!["--camera", s(&camfile), "--frames", s(&empty)],
             2,
