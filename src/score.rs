@@ -377,7 +377,7 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
             None => {
                 over.samples += 1;
                 if let Some(q) = prev_unmatched
-                    && s.t - q.t <= opts.max_gap
+                    && (0.0..=opts.max_gap).contains(&(s.t - q.t))
                 {
                     over.length += crate::geom::dist([q.x, q.y], p);
                 }

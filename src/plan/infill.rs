@@ -71,10 +71,13 @@
 //! column is flown bottom to top, alternating direction line by line; the next column is the one
 //! whose first line starts nearest to where the last one ended (an `rstar` nearest-neighbour
 //! query). Lines of region `r3` get ids `r3.0`, `r3.1`, ... in that order, role `fill`, cap
-//! `wide`, width the cap width. Unless `--no-outline`, each region also gets thin-cap closed
-//! strokes `r3.o0`, `r3.o1`, ... along its boundary, the thin cap's width at the standoff (4 cm)
-//! and offset inward by half of it, so that they paint up to the boundary and not past it (the
-//! boundary is first normalised by its fill rule with `i_overlay`), painted after the fill.
+//! `wide`, width the cap width. Unless `--no-outline`, each region also gets thin-cap strokes
+//! along its boundary, the thin cap's width at the standoff (4 cm) and offset inward by half of
+//! it, so that they paint up to the boundary and not past it (the boundary is first normalised
+//! by its fill rule with `i_overlay`), painted after the fill: one closed stroke `r3.o0`, `r3.o1`,
+//! ... per ring, or, where a ring has sharp corners, the pieces `split-corners` (at its
+//! defaults) would cut it into, `r3.o0.1`, `r3.o0.2`, ..., since the drone cannot turn a corner
+//! at its constant speed.
 //!
 //! All fill and outline paths are placed before the document's existing paths (fills go under
 //! strokes); the regions are removed. Existing `flights` refer to path indices that move, so they
@@ -88,13 +91,15 @@
 //! doc.regions.push(Region::new("r0", Color::BLACK, FillRule::Nonzero,
 //!     vec![vec![[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]]));
 //! let (out, stats) = run(doc, &Options::default(), &mut Collect::new()).unwrap();
-//! assert_eq!(stats.paths, 20);
+//! assert_eq!(stats.paths, 23);
 //! assert!(out.regions.is_empty());
 //! // 1 m tall, 0.1 m fan, 0.05 m spacing: 19 lines from y = 0.05 to 0.95, their straight ends
-//! // half the fan's thickness (3 mm) inside; then the outline, 2 cm inside the edge.
-//! assert_eq!(out.paths.len(), 20);
+//! // half the fan's thickness (3 mm) inside; then the outline, 2 cm inside the edge, in four
+//! // pieces, one a side (cut at the corners).
+//! assert_eq!(out.paths.len(), 23);
 //! assert_eq!(out.paths[0].id, "r0.0");
-//! assert_eq!(out.paths[19].id, "r0.o0");
+//! assert_eq!(out.paths[19].id, "r0.o0.1");
+//! assert_eq!(out.paths[22].id, "r0.o0.4");
 //! let [a, b] = [out.paths[0].points[0], out.paths[0].points[1]];
 //! assert!((a[0] - 0.003).abs() < 1e-4 && (b[0] - 0.997).abs() < 1e-4 && a[1] == 0.05);
 //! ```
@@ -579,20 +584,25 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
         ));
     }
     if opts.outline {
+        // The drone cannot turn a sharp corner at its constant speed: a ring is cut where
+        // `split-corners` (at its defaults) would cut it, each piece flown with its own run-up.
+        let corners = crate::plan::corners::Options::default();
         for (n, ring) in outline_rings(region, opts.outline_width / 2.0)
             .into_iter()
             .enumerate()
         {
-            let mut p = region_path(
-                region,
-                format!("{}.o{n}", region.id),
-                Role::Stroke,
-                Cap::Thin,
-                opts.outline_width,
-                ring,
-            );
-            p.closed = true;
-            out.push(p);
+            let cut = crate::plan::corners::cut_path(&ring, true, &corners);
+            let whole = cut.parts.len() == 1;
+            for (k, (points, closed)) in cut.parts.into_iter().enumerate() {
+                let id = if whole {
+                    format!("{}.o{n}", region.id)
+                } else {
+                    format!("{}.o{n}.{}", region.id, k + 1)
+                };
+                let mut p = region_path(region, id, Role::Stroke, Cap::Thin, opts.outline_width, points);
+                p.closed = closed;
+                out.push(p);
+            }
         }
     }
     Ok((out, warnings))
@@ -1547,11 +1557,11 @@ mod tests {
         let r = region(FillRule::Nonzero, comb);
         let (all, w) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
         assert!(w.is_empty());
-        // The fill lines, then the outline (one closed stroke round the comb).
+        // The fill lines, then the outline (round the comb, cut at its 12 corners).
         let paths: Vec<&Path> = all.iter().filter(|p| p.role == Role::Fill).collect();
         let outline: Vec<&Path> = all.iter().filter(|p| p.role == Role::Stroke).collect();
-        assert_eq!(outline.len(), 1);
-        assert_eq!((outline[0].id.as_str(), outline[0].cap), ("r3.o0", Cap::Thin));
+        assert_eq!(outline.len(), 12);
+        assert_eq!((outline[0].id.as_str(), outline[0].cap), ("r3.o0.1", Cap::Thin));
         assert!(
             all[..paths.len()].iter().all(|p| p.role == Role::Fill),
             "outline after the fill"
@@ -1665,7 +1675,7 @@ mod tests {
         assert!((opts.band_width() - band).abs() < 1e-12);
         assert!((opts.spacing() - band / 2.0).abs() < 1e-12);
         let (paths, _) = fill_region(&r, &opts, "regions[0]").unwrap();
-        for p in &paths {
+        for p in paths.iter().filter(|p| p.role == Role::Fill) {
             let d = [p.end()[0] - p.start()[0], p.end()[1] - p.start()[1]];
             assert!(
                 (d[0].abs() - d[1].abs()).abs() < 1e-3,
@@ -1693,9 +1703,9 @@ mod tests {
         let line = vec![[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]];
         let r = region(FillRule::Nonzero, vec![line.clone(), square(0.0, 0.0, 1.0, 1.0)]);
         let (paths, w) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
-        // 19 fill lines and the square's outline.
+        // 19 fill lines and the square's outline, a piece a side.
         assert_eq!(paths.iter().filter(|p| p.role == Role::Fill).count(), 19);
-        assert_eq!(paths.iter().filter(|p| p.role == Role::Stroke).count(), 1);
+        assert_eq!(paths.iter().filter(|p| p.role == Role::Stroke).count(), 4);
         assert_eq!(w.len(), 1);
         assert!(w[0].what.starts_with("ring 0 has no area"), "{}", w[0].what);
         let r = region(FillRule::Nonzero, vec![line]);
@@ -1704,6 +1714,46 @@ mod tests {
             e.to_string(),
             "regions[0].rings: region r3 has no area: the points of each ring are on one line"
         );
+    }
+
+    #[test]
+    fn an_outline_is_cut_at_its_sharp_corners_and_a_round_one_stays_whole() {
+        let corners = crate::plan::corners::Options::default();
+        let r = region(FillRule::Nonzero, vec![square(0.0, 0.0, 1.0, 0.6)]);
+        let (paths, _) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
+        let outline: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Stroke).collect();
+        let ids: Vec<&str> = outline.iter().map(|p| p.id.as_str()).collect();
+        assert_eq!(ids, ["r3.o0.1", "r3.o0.2", "r3.o0.3", "r3.o0.4"]);
+        for (k, p) in outline.iter().enumerate() {
+            // A side each, 2 cm inside the edge, meeting the next at the corner.
+            assert!(!p.closed && p.cap == Cap::Thin && p.width == 0.04);
+            let next = outline[(k + 1) % 4];
+            assert!(crate::geom::dist(p.end(), next.start()) < 1e-9, "{:?}", p.points);
+            let cut = crate::plan::corners::cut_path(&p.points, false, &corners);
+            assert_eq!(cut.parts.len(), 1, "no corner left in {}", p.id);
+            for q in &p.points {
+                let edge = q[0].min(1.0 - q[0]).min(q[1]).min(0.6 - q[1]);
+                assert!((edge - 0.02).abs() < 1e-6, "{q:?}");
+            }
+        }
+        let total: f64 = outline.iter().map(|p| p.length()).sum();
+        assert!((total - 2.0 * (0.96 + 0.56)).abs() < 1e-6, "{total}");
+        // A disc's outline turns smoothly: one closed stroke.
+        let disc: Vec<Point> = (0..200)
+            .map(|i| {
+                let a = i as f64 / 200.0 * std::f64::consts::TAU;
+                [1.0 + 0.5 * a.cos(), 1.0 + 0.5 * a.sin()]
+            })
+            .collect();
+        let (paths, _) = fill_region(
+            &region(FillRule::Nonzero, vec![disc]),
+            &Options::default(),
+            "regions[0]",
+        )
+        .unwrap();
+        let outline: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Stroke).collect();
+        assert_eq!(outline.len(), 1);
+        assert!(outline[0].closed && outline[0].id == "r3.o0");
     }
 
     #[test]
@@ -1982,7 +2032,7 @@ mod tests {
     }
 
     #[test]
-    fn outline_is_closed_and_inside() {
+    fn outline_goes_round_each_ring_inside() {
         let r = region(
             FillRule::Evenodd,
             vec![square(0.0, 0.0, 1.0, 1.0), square(0.4, 0.4, 0.6, 0.6)],
@@ -1993,9 +2043,13 @@ mod tests {
         };
         let (paths, _) = fill_region(&r, &opts, "regions[0]").unwrap();
         let outlines: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Stroke).collect();
-        assert_eq!(outlines.len(), 2);
-        for o in outlines {
-            assert!(o.closed && o.start() == o.end());
+        // Both rings, each cut at its four corners into sides that chain round it.
+        assert_eq!(outlines.len(), 8);
+        for (k, o) in outlines.iter().enumerate() {
+            let ring = k / 4;
+            assert_eq!(o.id, format!("r3.o{ring}.{}", k % 4 + 1));
+            let next = outlines[ring * 4 + (k + 1) % 4];
+            assert!(crate::geom::dist(o.end(), next.start()) < 1e-9);
             for q in &o.points {
                 let inner = q[0] > 0.39 && q[0] < 0.61 && q[1] > 0.39 && q[1] < 0.61;
                 let outer_ok = q[0] > 0.0 && q[0] < 1.0 && q[1] > 0.0 && q[1] < 1.0;

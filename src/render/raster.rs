@@ -151,7 +151,7 @@ pub fn paint_footprint(pixmap: &mut Pixmap, frame: &Frame, points: &[Point], fp:
     let Footprint::Disc { diameter } = *fp else {
         return;
     };
-    let Some(sk) = polyline(frame, points, false) else {
+    let Some(&first) = points.first() else {
         return;
     };
     let stroke = Stroke {
@@ -160,15 +160,19 @@ pub fn paint_footprint(pixmap: &mut Pixmap, frame: &Frame, points: &[Point], fp:
         line_join: LineJoin::Round,
         ..Stroke::default()
     };
-    if sk.bounds().width() == 0.0 && sk.bounds().height() == 0.0 {
-        // A dot: tiny-skia does not cap zero-length lines; paint the round cap as a circle.
-        let (x, y) = frame.to_px(points[0]);
-        if let Some(c) = PathBuilder::from_circle(x, y, stroke.width / 2.0) {
-            pixmap.fill_path(&c, paint, SkFillRule::Winding, Transform::identity(), None);
+    match polyline(frame, points, false) {
+        Some(sk) if sk.bounds().width() > 0.0 || sk.bounds().height() > 0.0 => {
+            pixmap.stroke_path(&sk, paint, &stroke, Transform::identity(), None);
         }
-        return;
+        _ => {
+            // A dot (a lone sample, or points on one spot): tiny-skia does not cap zero-length
+            // lines; paint the round cap as a circle.
+            let (x, y) = frame.to_px(first);
+            if let Some(c) = PathBuilder::from_circle(x, y, stroke.width / 2.0) {
+                pixmap.fill_path(&c, paint, SkFillRule::Winding, Transform::identity(), None);
+            }
+        }
     }
-    pixmap.stroke_path(&sk, paint, &stroke, Transform::identity(), None);
 }
 
 /// Fills one polygon (wall metres).
@@ -223,8 +227,9 @@ pub fn mask_with(frame: &Frame, draw: impl FnOnce(&mut Pixmap, &Paint)) -> Mask 
     Mask::from_alpha(&pm)
 }
 
-/// Paints a paint log: consecutive samples of one burst (at most `max_gap` seconds apart) as the
-/// area their footprints sweep between them, lone samples as their footprint.
+/// Paints a paint log: consecutive samples of one burst (at most `max_gap` seconds apart, time
+/// going forward: logs of two flights appended restart the clock) as the area their footprints
+/// sweep between them, lone samples as their footprint.
 pub fn paint_samples(
     pixmap: &mut Pixmap,
     frame: &Frame,
@@ -237,7 +242,7 @@ pub fn paint_samples(
         let fp = s.footprint();
         let next = samples
             .get(k + 1)
-            .filter(|n| n.t - s.t <= max_gap && n.color == s.color);
+            .filter(|n| (0.0..=max_gap).contains(&(n.t - s.t)) && n.color == s.color);
         let p = paint(s.color);
         match next {
             Some(n) => match (fp, n.footprint()) {
@@ -314,6 +319,45 @@ mod tests {
         // 1 m x 5 cm plus two round caps of radius 2.5 cm.
         let expected = (0.05 + std::f64::consts::PI * 0.025 * 0.025) * 200.0 * 200.0;
         assert!((area_px / expected - 1.0).abs() < 0.03, "{area_px} vs {expected}");
+    }
+
+    #[test]
+    fn a_burst_is_samples_close_in_time_and_in_order() {
+        use crate::doc::paint_log::PaintSample;
+        let frame = Frame::around([0.0, 0.0, 1.0, 1.0], 200.0, 0.1);
+        let at = |t: f64, x: f64| PaintSample {
+            t,
+            x,
+            y: 0.5,
+            width: 0.04,
+            color: Color::BLACK,
+            cap: Cap::Thin,
+            thickness: None,
+            angle: None,
+            flow: None,
+        };
+        let black = |_| {
+            let mut p = Paint::default();
+            p.set_color_rgba8(0, 0, 0, 255);
+            p
+        };
+        let area = |samples: &[PaintSample]| {
+            mask_with(&frame, |pm, _| paint_samples(pm, &frame, samples, 0.1, &black)).count() as f64
+                / (200.0 * 200.0)
+        };
+        // 5 cm apart, 0.05 s: one stroke, 5 cm x 4 cm plus its round ends.
+        let swept = area(&[at(1.0, 0.2), at(1.05, 0.25)]);
+        assert!(
+            (swept - (0.002 + std::f64::consts::PI * 0.0004)).abs() < 3e-4,
+            "{swept}"
+        );
+        // A log of a second flight appended (its clock starts again): two dots, not a stroke
+        // back across the wall.
+        let dots = area(&[at(9.0, 0.2), at(8.95, 0.9)]);
+        assert!(
+            (dots - 2.0 * std::f64::consts::PI * 0.0004).abs() < 3e-4,
+            "{dots}"
+        );
     }
 
     #[test]

@@ -976,3 +976,111 @@ fn bad_input_exits_2_and_flies_nothing() {
         assert_eq!(std::fs::read(&st).ok().as_deref(), state, "{args:?}: state file");
     }
 }
+
+/// The issue's whole chain on one shape: an SVG rectangle planned by every tool at its defaults
+/// (its fill lines with the wide cap, its outline with the thin one: two flights, one cap each),
+/// each flight flown by fly in a sim carrying that flight's cap, as the crew swaps caps on the
+/// ground. What the drone painted covers the rectangle (>= 98%, the goal the plan meets under the
+/// fan's footprint, docs/benchmarks.md), straying past its edge by no more than the tracking
+/// error.
+#[test]
+fn a_filled_shape_flown_in_its_two_caps_covers_the_art() {
+    let dir = tempfile::tempdir().unwrap();
+    let svg = dir.path().join("art.svg");
+    std::fs::write(
+        &svg,
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="80" height="30" viewBox="0 0 80 30"><rect width="80" height="30" fill="#d03020"/></svg>"##,
+    )
+    .unwrap();
+    let stage = |exe: &str, args: &[&str], stdin: &[u8]| {
+        let out = common::run(exe, args, stdin);
+        assert!(out.status.success(), "{exe}: {}", common::stderr(&out));
+        out.stdout
+    };
+    // 0.8 x 0.3 m, its lower left corner 1.6 m along the wall and 1.2 m up.
+    let mut d = stage(
+        env!("CARGO_BIN_EXE_svg2paths"),
+        &["--width", "0.8", "--origin", "1.6,1.2", svg.to_str().unwrap()],
+        b"",
+    );
+    for exe in [
+        env!("CARGO_BIN_EXE_split-corners"),
+        env!("CARGO_BIN_EXE_infill"),
+        env!("CARGO_BIN_EXE_sort-paths"),
+        env!("CARGO_BIN_EXE_extend-paths"),
+        env!("CARGO_BIN_EXE_plan-spray"),
+    ] {
+        d = stage(exe, &[], &d);
+    }
+    let planned = doc::read_str(std::str::from_utf8(&d).unwrap()).unwrap();
+    let plan = dir.path().join("plan.json");
+    std::fs::write(&plan, &d).unwrap();
+    let caps: Vec<doc::Cap> = planned
+        .flights
+        .iter()
+        .map(|f| planned.paths[f.paths[0]].cap)
+        .collect();
+    assert_eq!(caps.len(), 2, "one flight a cap: {:?}", planned.flights);
+    assert!(caps.contains(&doc::Cap::Thin) && caps.contains(&doc::Cap::Wide));
+    let mut paint = Vec::new();
+    for (n, cap) in caps.iter().enumerate() {
+        let here = dir.path().join(format!("flight-{}", n + 1));
+        std::fs::create_dir(&here).unwrap();
+        let sim = Sim::start(
+            &here,
+            &["--cap", &cap.to_string(), "--valve-latency", "0.15,0.15"],
+        );
+        let flight = (n + 1).to_string();
+        let out = fly(&here, &sim, &plan, &["--flight", &flight], 300);
+        assert_eq!(out.code, Some(0), "flight {flight}: {}", out.stderr);
+        let (p, trace) = sim.finish();
+        assert!(last_disarm_at_home(&trace), "{:?}", trace.last());
+        // The next flight comes later (each sim's clock starts at its boot).
+        let later = paint.last().map_or(0.0, |s: &PaintSample| s.t + 600.0);
+        paint.extend(p.into_iter().map(|s| PaintSample { t: s.t + later, ..s }));
+    }
+    // The rectangle against the paint, 2 mm pixels.
+    use muralist::render::raster::{Frame, fill_polygon, mask_with, paint_samples};
+    let rect = [[1.6, 1.2], [2.4, 1.2], [2.4, 1.5], [1.6, 1.5]];
+    let frame = Frame::around([1.6, 1.2, 2.4, 1.5], 500.0, 0.2);
+    let art = mask_with(&frame, |pm, p| fill_polygon(pm, &frame, &rect, p));
+    let black = |_| {
+        let mut p = resvg::tiny_skia::Paint::default();
+        p.set_color_rgba8(0, 0, 0, 255);
+        p.anti_alias = false;
+        p
+    };
+    let painted = mask_with(&frame, |pm, _| paint_samples(pm, &frame, &paint, 0.1, &black));
+    let area = art.count() as f64;
+    let covered = art.and_count(&painted) as f64 / area;
+    let outside = painted.and_not_count(&art) as f64 / area;
+    eprintln!(
+        "flown: {:.2}% covered, {:.2}% outside (a mean {:.1} mm band)",
+        covered * 100.0,
+        outside * 100.0,
+        outside * 0.8 * 0.3 / 2.2 * 1000.0
+    );
+    // The plan itself, under the same footprints: the whole rectangle and nothing outside.
+    let refs: Vec<&doc::Path> = planned.paths.iter().collect();
+    let plan_mask = muralist::render::raster::paths_mask(&frame, &refs);
+    assert!(art.and_count(&plan_mask) as f64 / area > 0.999);
+    assert!((plan_mask.and_not_count(&art) as f64 / area) < 0.001);
+    assert!(covered >= 0.98, "{:.2}% covered", covered * 100.0);
+    // Flown, the paint's edge strays by the tracking error (a few millimetres RMS in calm air)
+    // around the rectangle's 2.2 m: a mean band of at most 5 mm, and nothing 2 cm out.
+    let spill = outside * 0.8 * 0.3 / 2.2;
+    assert!(
+        spill < 0.005,
+        "{:.1} mm of paint outside the edge",
+        spill * 1000.0
+    );
+    let r = 0.02;
+    let wider = [
+        [1.6 - r, 1.2 - r],
+        [2.4 + r, 1.2 - r],
+        [2.4 + r, 1.5 + r],
+        [1.6 - r, 1.5 + r],
+    ];
+    let near = mask_with(&frame, |pm, p| fill_polygon(pm, &frame, &wider, p));
+    assert_eq!(painted.and_not_count(&near), 0, "paint 2 cm off the art");
+}

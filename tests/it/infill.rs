@@ -169,13 +169,18 @@ fn a_concave_comb_is_covered_and_each_tooth_is_one_run() {
             (Role::Fill, Cap::Wide, 0.1, r.color)
         );
     }
-    // Then the outline: one closed thin-cap stroke round the comb, after the fill.
+    // Then the outline round the comb, after the fill: thin-cap strokes cut at its corners, one
+    // after another round the ring.
     let outline: Vec<&Path> = out.paths.iter().filter(|p| p.role == Role::Stroke).collect();
-    assert_eq!(outline.len(), 1);
-    assert_eq!(
-        (outline[0].id.as_str(), outline[0].cap, outline[0].width),
-        ("r5.o0", Cap::Thin, 0.04)
-    );
+    assert!(outline.len() > 4, "{}", outline.len());
+    for (k, o) in outline.iter().enumerate() {
+        assert_eq!(
+            (o.id.clone(), o.cap, o.width),
+            (format!("r5.o0.{}", k + 1), Cap::Thin, 0.04)
+        );
+        let next = outline[(k + 1) % outline.len()];
+        assert!(muralist::geom::dist(o.end(), next.start()) < 1e-4, "{}", o.id);
+    }
 }
 
 /// A 2 m square turned by 0.4 rad about (3, 3).
@@ -269,7 +274,7 @@ fn angle_hatches_in_that_direction_and_still_covers() {
 }
 
 #[test]
-fn outline_adds_closed_thin_strokes_inside_the_region() {
+fn outline_adds_thin_strokes_inside_the_region_cut_at_its_corners() {
     let r = region(
         "r0",
         FillRule::Evenodd,
@@ -280,13 +285,19 @@ fn outline_adds_closed_thin_strokes_inside_the_region() {
         &["--outline", "--outline-width", "0.03"],
     );
     let outlines: Vec<&Path> = out.paths.iter().filter(|p| p.role == Role::Stroke).collect();
-    assert_eq!(outlines.len(), 2);
+    // Two square rings, a side a stroke.
+    assert_eq!(outlines.len(), 8);
     let frame = Frame::around([0.0, 0.0, 2.0, 2.0], 200.0, 0.2);
     let inside = region_mask(&frame, &r);
     let painted = paths_mask(&frame, &outlines);
-    for o in &outlines {
-        assert!(o.closed && o.cap == Cap::Thin && o.width == 0.03);
-        assert!(o.id.starts_with("r0.o"));
+    for (k, o) in outlines.iter().enumerate() {
+        assert!(!o.closed && o.cap == Cap::Thin && o.width == 0.03);
+        assert_eq!(o.id, format!("r0.o{}.{}", k / 4, k % 4 + 1));
+        // A side (the hole's corners bevelled by the offset: a few millimetres of turn kept at
+        // an end, which the drone rounds off), with no corner left in it.
+        let cut = muralist::plan::corners::cut_path(&o.points, false, &Default::default());
+        assert_eq!(cut.parts.len(), 1, "{:?}", o.points);
+        assert!(o.length() > 1.0, "{}: {:?}", o.id, o.points);
     }
     // Offset inward by half their width: (almost) no paint outside.
     assert!(painted.and_not_count(&inside) as f64 <= 0.02 * painted.count() as f64);
