@@ -140,29 +140,32 @@ fn calibrate_track_and_the_lidar_work_on_what_the_simulated_sensors_give() {
         b"",
     );
     assert!(out.status.success(), "{}", common::stderr(&out));
-    let fixes: Vec<serde_json::Value> = String::from_utf8(out.stdout.clone())
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
     assert_eq!(
-        fixes.len(),
+        fixes_where_it_stands(&out.stdout),
         frames.len(),
         "a fix from every frame: {}",
         common::stderr(&out)
     );
+}
+
+/// Checks each fix `track` printed: the drone where it stands (1.5 m along, on the ground),
+/// stamped on the ground station's clock (Unix time), in capture order. Returns their number.
+fn fixes_where_it_stands(stdout: &[u8]) -> usize {
     let mut last_t = 0.0;
-    for f in &fixes {
+    let mut n = 0;
+    for line in std::str::from_utf8(stdout).unwrap().lines() {
+        let f: serde_json::Value = serde_json::from_str(line).unwrap();
         let (t, x, y) = (
             f["t"].as_f64().unwrap(),
             f["x"].as_f64().unwrap(),
             f["y"].as_f64().unwrap(),
         );
         assert!((x - 1.5).abs() < 0.005 && y.abs() < 0.005, "fix {x}, {y}");
-        // Stamped on the ground station's clock (Unix time), in capture order.
         assert!(t > 1.7e9 && t > last_t, "t {t}");
         last_t = t;
+        n += 1;
     }
+    n
 }
 
 #[test]
@@ -216,24 +219,9 @@ fn track_reads_the_frames_sim_streams_on_its_socket() {
         !dir.join("frames").exists(),
         "no frames/ folder for a reader to wait on"
     );
-    let fixes: Vec<serde_json::Value> = String::from_utf8(out.stdout)
-        .unwrap()
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
     // 5 s at 60 Hz, less the camera's 2% dropouts and what came before track connected.
-    assert!(fixes.len() >= 150, "{} fixes: {err}", fixes.len());
-    let mut last_t = 0.0;
-    for f in &fixes {
-        let (t, x, y) = (
-            f["t"].as_f64().unwrap(),
-            f["x"].as_f64().unwrap(),
-            f["y"].as_f64().unwrap(),
-        );
-        assert!((x - 1.5).abs() < 0.005 && y.abs() < 0.005, "fix {x}, {y}");
-        assert!(t > 1.7e9 && t > last_t, "t {t}");
-        last_t = t;
-    }
+    let n = fixes_where_it_stands(&out.stdout);
+    assert!(n >= 150, "{n} fixes: {err}");
     assert!(err.contains("0 bad frames"), "{err}");
 }
 

@@ -6,6 +6,7 @@ use crate::common;
 
 use muralist::vision::calibrate::{self, CameraFile};
 use muralist::vision::camera::{Camera, Intrinsics, Pose};
+use muralist::vision::gray::Gray;
 use muralist::vision::render::{self, Degrade, IrScene, WallMarker};
 use std::path::{Path, PathBuf};
 
@@ -328,6 +329,24 @@ fn tracking_camera() -> (Camera, tempfile::TempDir, PathBuf) {
     (cam, dir, file)
 }
 
+/// An IR frame of the drone's three LEDs (0.15 m apart) centred at `at` on the wall, `d` in front
+/// of it, over `scene`'s glints and reflections, blurred, with sensor noise `noise` and `seed`.
+fn led_frame(cam: &Camera, at: [f64; 2], d: f64, scene: IrScene, noise: f64, seed: u64) -> Gray {
+    let scene = IrScene {
+        leds: [-0.15, 0.0, 0.15].map(|dx| [at[0] + dx, at[1], d]).to_vec(),
+        ..scene
+    };
+    render::ir_frame(
+        cam,
+        &scene,
+        Degrade {
+            blur: 0.5,
+            noise,
+            seed,
+        },
+    )
+}
+
 #[test]
 fn track_replays_a_folder_and_keeps_going_through_bad_frames() {
     let (cam, dir, camfile) = tracking_camera();
@@ -338,24 +357,11 @@ fn track_replays_a_folder_and_keeps_going_through_bad_frames() {
         .collect();
     for (i, p) in truth.iter().enumerate() {
         let scene = IrScene {
-            leds: vec![
-                [p[0] - 0.15, p[1], 0.5],
-                [p[0], p[1], 0.5],
-                [p[0] + 0.15, p[1], 0.5],
-            ],
             glints: 20,
             reflection: Some(0.4),
             ..IrScene::default()
         };
-        let img = render::ir_frame(
-            &cam,
-            &scene,
-            Degrade {
-                blur: 0.5,
-                noise: 2.0,
-                seed: i as u64,
-            },
-        );
+        let img = led_frame(&cam, *p, 0.5, scene, 2.0, i as u64);
         let t = 100.0 + i as f64 / 60.0;
         let name = frames.join(format!("f{i:04}.pgm"));
         if i == 3 {
@@ -418,23 +424,7 @@ fn track_replays_a_recorded_stream_from_stdin_as_ffmpeg_pipes_a_video() {
     let truth: Vec<[f64; 2]> = (0..5).map(|i| [2.0 + 0.03 * i as f64, 2.1]).collect();
     let mut stream = Vec::new();
     for (i, p) in truth.iter().enumerate() {
-        let scene = IrScene {
-            leds: vec![
-                [p[0] - 0.15, p[1], 0.5],
-                [p[0], p[1], 0.5],
-                [p[0] + 0.15, p[1], 0.5],
-            ],
-            ..IrScene::default()
-        };
-        let img = render::ir_frame(
-            &cam,
-            &scene,
-            Degrade {
-                blur: 0.5,
-                noise: 2.0,
-                seed: i as u64,
-            },
-        );
+        let img = led_frame(&cam, *p, 0.5, IrScene::default(), 2.0, i as u64);
         stream.extend(img.to_pgm(None));
     }
     // Cut inside a sixth frame: counted as bad, not a failure.
@@ -644,19 +634,7 @@ fn track_sends_signed_fixes_that_a_verifier_accepts() {
     std::fs::create_dir(&frames).unwrap();
     let now = muralist::fixlink::now();
     for i in 0..3 {
-        let scene = IrScene {
-            leds: vec![[2.35, 2.1, 0.4], [2.5, 2.1, 0.4], [2.65, 2.1, 0.4]],
-            ..IrScene::default()
-        };
-        let img = render::ir_frame(
-            &cam,
-            &scene,
-            Degrade {
-                blur: 0.5,
-                noise: 1.0,
-                seed: i,
-            },
-        );
+        let img = led_frame(&cam, [2.5, 2.1], 0.4, IrScene::default(), 1.0, i);
         std::fs::write(
             frames.join(format!("{i:03}.pgm")),
             img.to_pgm(Some(now + i as f64 / 60.0)),
