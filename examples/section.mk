@@ -128,7 +128,7 @@ sim-fly: $(OUT)/$(PLAN) $(BIN)/fly $(BIN)/sim $(BIN)/score
 	$(BIN)/fly $< --connect udpout:127.0.0.1:$(SIM_PORT) --flight $(FLIGHT) --yes \
 	  --state $(FLOWN)/state.json --log $(FLOWN)/flight.mcap $(FLY_ARGS) || { kill $$sim; exit 1; }; \
 	wait $$sim; \
-	$(BIN)/score $< --paint-log $(FLOWN)/paint.jsonl -o $(FLOWN)/score.json
+	$(BIN)/score $< --flight $(FLIGHT) --paint-log $(FLOWN)/paint.jsonl -o $(FLOWN)/score.json
 
 clean:
 	rm -rf $(OUT)

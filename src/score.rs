@@ -438,6 +438,27 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
     })
 }
 
+/// Scores `samples` against the paths `picked` of `plan` alone (indices, as
+/// [`crate::fly::select::pick`] gives them): one flight's paint against that flight, the rest
+/// of the plan left out (paint on it is overspray). The report's path indices are the plan's.
+pub fn score_paths(
+    plan: &Document,
+    picked: &[usize],
+    samples: &[PaintSample],
+    opts: &Options,
+) -> Result<Report> {
+    let mut sub = Document {
+        wall: plan.wall.clone(),
+        ..Document::default()
+    };
+    sub.paths = picked.iter().map(|&i| plan.paths[i].clone()).collect();
+    let mut report = score(&sub, samples, opts)?;
+    for ps in &mut report.paths {
+        ps.index = picked[ps.index];
+    }
+    Ok(report)
+}
+
 /// Rasterised areas: painted, planned, covered and outside the plan, every sample and path with
 /// its cap's footprint ([`crate::footprint`], as the simulator paints).
 fn areas(plan: &Document, samples: &[PaintSample], opts: &Options, over: &mut Overspray) {

@@ -6,13 +6,12 @@ use muralist::fly::log::FlightLog;
 use muralist::fly::operator::{Keys, Voice};
 use muralist::fly::run::{RunIo, run};
 use muralist::fly::safety::BatteryLimits;
-use muralist::fly::select::{Selection, parse_range, select};
+use muralist::fly::select::{Choice, select};
 use muralist::fly::source::{AutopilotPose, WallDistance};
 use muralist::fly::state::State;
 use muralist::fly::{Controller, Executive, Options, Outcome};
 use muralist::mav::frame::WallFrame;
 use muralist::mav::{Address, Link};
-use muralist::plan::select::flight_number;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
@@ -57,15 +56,9 @@ struct Args {
     /// Allow a network address that is not loopback.
     #[arg(long)]
     allow_remote: bool,
-    /// Paths to paint: a half-open range of indices A..B (or A.., or N).
-    #[arg(long, value_name = "A..B", conflicts_with_all = ["flight", "ids"])]
-    paths: Option<String>,
-    /// The N-th flight of plan-spray's summary (1-based).
-    #[arg(long, value_name = "N", conflicts_with = "ids", value_parser = flight_number)]
-    flight: Option<usize>,
-    /// Paths to paint by id, comma-separated.
-    #[arg(long, value_name = "ID,..", value_delimiter = ',')]
-    ids: Option<Vec<String>>,
+    /// What to paint (without any: the whole plan, when it is one flight).
+    #[command(flatten)]
+    choice: Choice,
     /// The state file (default: beside the plan, PLAN.fly-state.json; fly-state.json for stdin).
     #[arg(long, value_name = "FILE")]
     state: Option<PathBuf>,
@@ -322,15 +315,7 @@ fn main() -> ExitCode {
         let args: Args = cli.parse()?;
         let opts = options(&args)?;
         let doc = cli.read_document_at(&args.plan)?;
-        let sel = match (&args.paths, args.flight, &args.ids) {
-            (Some(p), _, _) => {
-                let (a, b) = parse_range(p)?;
-                Selection::Range(a, b.unwrap_or(doc.paths.len()))
-            }
-            (_, Some(f), _) => Selection::Flight(f),
-            (_, _, Some(ids)) => Selection::Ids(ids.clone()),
-            _ => Selection::All,
-        };
+        let sel = args.choice.selection(doc.paths.len())?;
         let picked = select(&doc, &sel).map_err(|e| e.in_file(&muralist::cli::input_name(&args.plan)))?;
         let state_path = args
             .state

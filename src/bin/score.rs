@@ -3,7 +3,8 @@
 use clap::Parser;
 use muralist::cli::InOut;
 use muralist::error::Error;
-use muralist::score::{Options, score};
+use muralist::fly::select::{Choice, Selection, pick};
+use muralist::score::{Options, score, score_paths};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -23,6 +24,10 @@ struct Args {
     /// The paint log: JSON Lines with t, x, y, width, color (as `sim --paint-log` writes).
     #[arg(long, value_name = "FILE")]
     paint_log: PathBuf,
+    /// Which paths to score, as fly chose them (one flight's paint against that flight; paint
+    /// elsewhere is overspray); without any, the whole plan.
+    #[command(flatten)]
+    choice: Choice,
     #[command(flatten)]
     opts: Options,
 }
@@ -39,7 +44,14 @@ fn main() -> ExitCode {
             .map_err(|_| Error::invalid("", "not UTF-8 text").in_file(&name))?;
         let log = muralist::doc::paint_log::read_log(&text).map_err(|e| e.in_file(&name))?;
         let opts = args.opts.clone();
-        let report = score(&plan, &log, &opts)?;
+        let report = match args.choice.selection(plan.paths.len())? {
+            Selection::All => score(&plan, &log, &opts)?,
+            sel => {
+                let name = muralist::cli::input_name(&args.io.input);
+                let picked = pick(&plan, &sel).map_err(|e| e.in_file(&name))?;
+                score_paths(&plan, &picked, &log, &opts)?
+            }
+        };
         if report.overspray.area_px_per_m > 0.0 && report.overspray.area_px_per_m < opts.px_per_m {
             cli.warn(&muralist::error::Warning::new(
                 "overspray",

@@ -26,6 +26,35 @@ pub enum Selection {
     Ids(Vec<String>),
 }
 
+/// The selection flags, shared by `fly` (what to paint) and `score` (what a flight painted).
+#[derive(Debug, Clone, Default, PartialEq, Eq, clap::Args)]
+pub struct Choice {
+    /// Paths: a half-open range of indices A..B (or A.., or N).
+    #[arg(long, value_name = "A..B", conflicts_with_all = ["flight", "ids"])]
+    pub paths: Option<String>,
+    /// The N-th flight of plan-spray's summary (1-based).
+    #[arg(long, value_name = "N", conflicts_with = "ids", value_parser = crate::plan::select::flight_number)]
+    pub flight: Option<usize>,
+    /// Paths by id, comma-separated.
+    #[arg(long, value_name = "ID,..", value_delimiter = ',')]
+    pub ids: Option<Vec<String>>,
+}
+
+impl Choice {
+    /// The selection the flags make for a plan of `n` paths ([`Selection::All`] without any).
+    pub fn selection(&self, n: usize) -> Result<Selection> {
+        Ok(match (&self.paths, self.flight, &self.ids) {
+            (Some(p), _, _) => {
+                let (a, b) = parse_range(p)?;
+                Selection::Range(a, b.unwrap_or(n))
+            }
+            (_, Some(f), _) => Selection::Flight(f),
+            (_, _, Some(ids)) => Selection::Ids(ids.clone()),
+            _ => Selection::All,
+        })
+    }
+}
+
 /// Parses `A..B`, `A..`, `A..=B` or `N` (path indices; `A..B` is half-open), with the shared
 /// range parser ([`crate::args::range`]); `A..` runs to the end (`None`).
 pub fn parse_range(s: &str) -> Result<(usize, Option<usize>)> {
@@ -35,6 +64,41 @@ pub fn parse_range(s: &str) -> Result<(usize, Option<usize>)> {
 
 /// The indices a selection picks, in drawing order, after checking that each can be flown.
 pub fn select(doc: &Document, sel: &Selection) -> Result<Vec<usize>> {
+    let picked = pick(doc, sel)?;
+    if picked.is_empty() {
+        return Err(Error::Usage("nothing to fly: the selection has no paths".into()));
+    }
+    for &i in &picked {
+        let p = &doc.paths[i];
+        if p.speed.is_none_or(|v| !(v > 0.0 && v.is_finite())) {
+            return Err(Error::invalid(
+                format!("paths[{i}]"),
+                format!("path {} has no speed: run plan-spray before fly", p.id),
+            ));
+        }
+        if p.spray.is_none() {
+            return Err(Error::invalid(
+                format!("paths[{i}]"),
+                format!(
+                    "path {} has no spray trigger points: run plan-spray before fly",
+                    p.id
+                ),
+            ));
+        }
+    }
+    let first = doc.paths[picked[0]].color;
+    if let Some(&i) = picked.iter().find(|&&i| doc.paths[i].color != first) {
+        return Err(Error::Usage(format!(
+            "the selection mixes colours ({} and {} at path {i}, {}): the drone carries one can; fly one flight at a time",
+            first, doc.paths[i].color, doc.paths[i].id
+        )));
+    }
+    Ok(picked)
+}
+
+/// The indices a selection picks, in drawing order (each in the document; a plan of several
+/// flights must be given a selection), whatever the paths are.
+pub fn pick(doc: &Document, sel: &Selection) -> Result<Vec<usize>> {
     let n = doc.paths.len();
     let picked: Vec<usize> = match sel {
         Selection::All => {
@@ -86,34 +150,6 @@ pub fn select(doc: &Document, sel: &Selection) -> Result<Vec<usize>> {
             v
         }
     };
-    if picked.is_empty() {
-        return Err(Error::Usage("nothing to fly: the selection has no paths".into()));
-    }
-    for &i in &picked {
-        let p = &doc.paths[i];
-        if p.speed.is_none_or(|v| !(v > 0.0 && v.is_finite())) {
-            return Err(Error::invalid(
-                format!("paths[{i}]"),
-                format!("path {} has no speed: run plan-spray before fly", p.id),
-            ));
-        }
-        if p.spray.is_none() {
-            return Err(Error::invalid(
-                format!("paths[{i}]"),
-                format!(
-                    "path {} has no spray trigger points: run plan-spray before fly",
-                    p.id
-                ),
-            ));
-        }
-    }
-    let first = doc.paths[picked[0]].color;
-    if let Some(&i) = picked.iter().find(|&&i| doc.paths[i].color != first) {
-        return Err(Error::Usage(format!(
-            "the selection mixes colours ({} and {} at path {i}, {}): the drone carries one can; fly one flight at a time",
-            first, doc.paths[i].color, doc.paths[i].id
-        )));
-    }
     Ok(picked)
 }
 

@@ -260,3 +260,74 @@ fn the_stderr_table_of_a_big_plan_shows_the_least_covered_paths_and_counts_the_r
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(r["paths"].as_array().unwrap().len(), 60);
 }
+
+/// A crew scores one flight's paint against that flight: with `--flight`, `--paths` or `--ids`
+/// (fly's selection flags) the paths of other flights are left out, so paint is not taken for a
+/// neighbouring line that flight never flew; the report keeps the plan's indices.
+#[test]
+fn score_of_one_flight_leaves_the_other_flights_paths_out() {
+    let mut d = plan();
+    // The next flight's line 5 cm above "h": the paint, 3 cm off "h", is nearer to it.
+    let mut above = d.paths[0].clone();
+    above.id = "h2".into();
+    above.points = vec![[0.0, 1.05], [3.0, 1.05]];
+    d.paths.insert(1, above);
+    let mut v: serde_json::Value = serde_json::from_str(&doc::write_string(&d)).unwrap();
+    v["flights"] = serde_json::json!([
+        {"paths": [0, 1], "color": "#d03020", "paint_g": 1.0, "time_s": 10.0},
+        {"paths": [1, 3], "color": "#d03020", "paint_g": 2.0, "time_s": 20.0},
+    ]);
+    let (_d, plan_file) = common::temp_file("plan.json", v.to_string().as_bytes());
+    let log = paint([0.0, 1.0], [3.0, 1.0], 0.03, 0.0, 0.0, 0.0);
+    let (_d2, log_file) = common::temp_file("paint.jsonl", write_log(&log).as_bytes());
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            plan_file.to_str().unwrap(),
+            "--paint-log",
+            log_file.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        common::run(env!("CARGO_BIN_EXE_score"), &args, b"")
+    };
+    let f = |v: &serde_json::Value| v.as_f64().unwrap();
+    // The whole plan: the paint is taken for h2's.
+    let out = run(&[]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        f(&r["paths"][0]["coverage"]) < 0.01 && f(&r["paths"][1]["coverage"]) > 0.99,
+        "{r}"
+    );
+    for extra in [&["--flight", "1"][..], &["--paths", "0..1"], &["--ids", "h"]] {
+        let out = run(extra);
+        assert!(out.status.success(), "{extra:?}: {}", common::stderr(&out));
+        let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let paths = r["paths"].as_array().unwrap();
+        assert_eq!(paths.len(), 1, "{extra:?}");
+        let h = &paths[0];
+        assert_eq!((h["index"].as_u64(), h["id"].as_str()), (Some(0), Some("h")));
+        assert!(f(&h["coverage"]) > 0.99, "{extra:?}: {h}");
+        assert!((f(&h["cross_track"]["mean"]) - 0.03).abs() < 1e-4, "{h}");
+    }
+    // The second flight's paths keep the plan's indices.
+    let out = run(&["--flight", "2"]);
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let idx: Vec<u64> = r["paths"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["index"].as_u64().unwrap())
+        .collect();
+    assert_eq!(idx, [1, 2]);
+    for (extra, want) in [
+        (&["--flight", "3"][..], "--flight 3: the plan has flights 1..2"),
+        (&["--paths", "2..9"], "--paths 2..9: the plan has paths 0..3"),
+        (&["--ids", "nope"], "--ids: no path has the id `nope`"),
+        (&["--flight", "1", "--ids", "h"], "cannot be used with"),
+    ] {
+        let out = run(extra);
+        assert_eq!(out.status.code(), Some(2), "{extra:?}");
+        let e = common::stderr(&out);
+        assert!(e.starts_with("score: ") && e.contains(want), "{extra:?}: {e}");
+    }
+}
