@@ -2611,47 +2611,38 @@ impl Executive {
                 }
             ),
         );
-        let speed = self.opts.travel_speed;
+        let at_run_up = [start[0], start[1], standoff];
         // A pass just ended here at the standoff, and the next run-up is near: hop there along
-        // the wall at the standoff (the wind guard and the escape watch it as a pass).
+        // the wall at the standoff (the wind guard and the escape watch it as a pass). Else off
+        // the wall to the transit distance, across, and in again.
         let along = crate::geom::dist([start[0], start[1]], [pos[0], pos[1]]);
-        if self.opts.at_wall(pos[2]) && self.opts.profile().hops(along) {
+        let (speed, tol) = if self.opts.at_wall(pos[2]) && self.opts.profile().hops(along) {
+            (super::timing::HOP_SPEED, super::timing::HOP_TOL)
+        } else {
+            if pos[2] < transit - super::timing::BACK_OFF_TOL - 0.01 {
+                self.route.push_back(Leg::Move {
+                    to: [pos[0], pos[1], transit],
+                    speed: super::timing::BACK_OFF_SPEED,
+                    start: None,
+                    tol: super::timing::BACK_OFF_TOL,
+                });
+            }
             self.route.push_back(Leg::Move {
-                to: [start[0], start[1], standoff],
-                speed: super::timing::HOP_SPEED,
+                to: [start[0], start[1], transit],
+                speed: self.opts.travel_speed,
                 start: None,
-                tol: super::timing::HOP_TOL,
+                tol: 0.1,
             });
-            self.route.push_back(Leg::Settle {
-                at: [start[0], start[1], standoff],
-                since: None,
-                still: None,
-            });
-            self.route.push_back(Leg::Pass(Box::new(pass)));
-            return;
-        }
-        if pos[2] < transit - super::timing::BACK_OFF_TOL - 0.01 {
-            self.route.push_back(Leg::Move {
-                to: [pos[0], pos[1], transit],
-                speed: super::timing::BACK_OFF_SPEED,
-                start: None,
-                tol: super::timing::BACK_OFF_TOL,
-            });
-        }
+            (self.opts.approach_speed, 0.03)
+        };
         self.route.push_back(Leg::Move {
-            to: [start[0], start[1], transit],
+            to: at_run_up,
             speed,
             start: None,
-            tol: 0.1,
-        });
-        self.route.push_back(Leg::Move {
-            to: [start[0], start[1], standoff],
-            speed: self.opts.approach_speed,
-            start: None,
-            tol: 0.03,
+            tol,
         });
         self.route.push_back(Leg::Settle {
-            at: [start[0], start[1], standoff],
+            at: at_run_up,
             since: None,
             still: None,
         });

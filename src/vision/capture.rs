@@ -39,19 +39,56 @@ pub trait FrameSource {
     fn any(&self) -> bool;
 }
 
+/// A source's count of frames given and its watch: how long it waits for the next one.
+#[derive(Debug)]
+struct Pace {
+    /// Frames given so far (the next one's number).
+    index: u64,
+    /// When the last frame came (or the source opened).
+    idle_since: Instant,
+    /// Give up after this many seconds without a frame; `None`: never (a recording ends where
+    /// it does).
+    watch: Option<f64>,
+}
+
+impl Pace {
+    fn new(watch: Option<f64>) -> Pace {
+        Pace {
+            index: 0,
+            idle_since: Instant::now(),
+            watch,
+        }
+    }
+
+    /// A frame came: its number.
+    fn took(&mut self) -> u64 {
+        self.idle_since = Instant::now();
+        self.index += 1;
+        self.index - 1
+    }
+
+    /// Whether the watch has run out.
+    fn waited(&self) -> bool {
+        self.watch
+            .is_some_and(|w| self.idle_since.elapsed().as_secs_f64() > w)
+    }
+
+    fn any(&self) -> bool {
+        self.index > 0
+    }
+}
+
 /// A folder of PNG or PGM frames named in time order.
 #[derive(Debug)]
 pub struct Folder {
     dir: PathBuf,
-    /// Follow the folder, ending after this many seconds without a new frame; `None`: replay
-    /// what is there.
-    watch: Option<f64>,
+    /// Follows the folder with a watch (ending after that many seconds without a new frame);
+    /// without one, replays what is there.
+    pace: Pace,
     /// Frame rate for frames without a capture time, Hz.
     fps: f64,
     last: Option<PathBuf>,
     pending: VecDeque<PathBuf>,
-    index: u64,
-    idle_since: Instant,
 }
 
 impl Folder {
@@ -59,12 +96,10 @@ impl Folder {
     pub fn open(dir: &Path, watch: Option<f64>, fps: f64) -> Result<Folder> {
         let mut f = Folder {
             dir: dir.to_path_buf(),
-            watch,
+            pace: Pace::new(watch),
             fps,
             last: None,
             pending: VecDeque::new(),
-            index: 0,
-            idle_since: Instant::now(),
         };
         f.pending = f.list()?.into();
         Ok(f)
@@ -113,10 +148,8 @@ impl FrameSource for Folder {
                 return Ok(None);
             }
             if let Some(p) = self.pending.pop_front() {
-                self.idle_since = Instant::now();
                 self.last = Some(p.clone());
-                let i = self.index;
-                self.index += 1;
+                let i = self.pace.took();
                 let image = Gray::read(&p)
                     .map(|(g, t)| (g, t.unwrap_or(i as f64 / self.fps)))
                     .map_err(|e| e.to_string());
@@ -125,10 +158,7 @@ impl FrameSource for Folder {
                     image,
                 }));
             }
-            let Some(w) = self.watch else {
-                return Ok(None);
-            };
-            if self.idle_since.elapsed().as_secs_f64() > w {
+            if self.pace.watch.is_none() || self.pace.waited() {
                 return Ok(None);
             }
             idle();
@@ -138,7 +168,7 @@ impl FrameSource for Folder {
     }
 
     fn any(&self) -> bool {
-        self.index > 0
+        self.pace.any()
     }
 }
 
@@ -269,15 +299,14 @@ pub struct Stream {
     input: Input,
     buf: Vec<u8>,
     chunk: Vec<u8>,
-    /// Give up after this many seconds without a frame (or without the socket), s.
-    watch: Option<f64>,
+    /// Frames given (bad stretches too), and the watch: giving up after that many seconds
+    /// without a frame (or without the socket).
+    pace: Pace,
     /// Frame rate for frames without a `# t=` time (frame `i` at `i / fps`); `None`: timed as
     /// they arrive.
     fps: Option<f64>,
-    index: u64,
     /// Whole frames read (what `i / fps` counts: not the bad stretches).
     frames: u64,
-    idle_since: Instant,
     ended: bool,
 }
 
@@ -285,7 +314,7 @@ impl std::fmt::Debug for Stream {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Stream")
             .field("name", &self.name)
-            .field("index", &self.index)
+            .field("index", &self.pace.index)
             .finish_non_exhaustive()
     }
 }
@@ -297,11 +326,9 @@ impl Stream {
             input,
             buf: Vec::new(),
             chunk: vec![0; 1 << 16],
-            watch,
+            pace: Pace::new(watch),
             fps,
-            index: 0,
             frames: 0,
-            idle_since: Instant::now(),
             ended: false,
         }
     }
@@ -378,9 +405,9 @@ impl Stream {
         format!("{why} (skipped {next} bytes of the stream)")
     }
 
-    /// The next frame's name in messages.
-    fn frame_name(&self) -> String {
-        format!("{} frame {}", self.name, self.index)
+    /// A frame (or a stretch that is not one) came: its name in messages.
+    fn took(&mut self) -> String {
+        format!("{} frame {}", self.name, self.pace.took())
     }
 }
 
@@ -389,25 +416,20 @@ impl FrameSource for Stream {
         use std::io::Read;
         loop {
             if let Some(image) = self.take_frame() {
-                self.idle_since = Instant::now();
-                let name = self.frame_name();
-                self.index += 1;
-                return Ok(Some(Frame { name, image }));
+                return Ok(Some(Frame {
+                    name: self.took(),
+                    image,
+                }));
             }
             if self.ended && !self.buf.is_empty() {
                 // The writer stopped inside a frame.
                 let n = std::mem::take(&mut self.buf).len();
-                let name = self.frame_name();
-                self.index += 1;
                 return Ok(Some(Frame {
-                    name,
+                    name: self.took(),
                     image: Err(format!("the stream ended {n} bytes into a frame")),
                 }));
             }
-            let waited = self
-                .watch
-                .is_some_and(|w| self.idle_since.elapsed().as_secs_f64() > w);
-            if self.ended || stop.load(Ordering::Relaxed) || waited {
+            if self.ended || stop.load(Ordering::Relaxed) || self.pace.waited() {
                 return Ok(None);
             }
             let read = match &mut self.input {
@@ -477,7 +499,7 @@ impl FrameSource for Stream {
     }
 
     fn any(&self) -> bool {
-        self.index > 0
+        self.pace.any()
     }
 }
 
@@ -575,10 +597,8 @@ pub struct Camera {
     stream: linuxvideo::stream::ReadStream,
     layout: Layout,
     size: (usize, usize, usize),
-    /// End after this many seconds without a frame.
-    watch: f64,
-    index: u64,
-    idle_since: Instant,
+    /// Frames given, and the watch: ending after that many seconds without a frame.
+    pace: Pace,
 }
 
 impl std::fmt::Debug for Camera {
@@ -689,9 +709,7 @@ impl Camera {
             stream,
             layout,
             size,
-            watch,
-            index: 0,
-            idle_since: Instant::now(),
+            pace: Pace::new(Some(watch)),
         })
     }
 }
@@ -703,7 +721,7 @@ impl FrameSource for Camera {
             if stop.load(Ordering::Relaxed) {
                 return Ok(None);
             }
-            if self.idle_since.elapsed().as_secs_f64() > self.watch {
+            if self.pace.waited() {
                 return Ok(None);
             }
             let mut fds = [PollFd::new(&self.stream, PollFlags::IN)];
@@ -735,9 +753,7 @@ impl FrameSource for Camera {
                     })
                 })
                 .map_err(|e| Error::Runtime(format!("{}: reading a frame: {e}", self.path.display())))?;
-            self.idle_since = Instant::now();
-            let i = self.index;
-            self.index += 1;
+            let i = self.pace.took();
             return Ok(Some(Frame {
                 name: format!("{} frame {i}", self.path.display()),
                 image,
@@ -746,7 +762,7 @@ impl FrameSource for Camera {
     }
 
     fn any(&self) -> bool {
-        self.index > 0
+        self.pace.any()
     }
 }
 
