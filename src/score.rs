@@ -31,7 +31,7 @@
 use crate::doc::paint_log::PaintSample;
 use crate::doc::{Cap, Color, Document, Path};
 use crate::error::{Error, Result};
-use crate::render::raster::{Frame, mask_with, paint_samples, paths_mask};
+use crate::render::raster::{Frame, mask_paint, mask_with, paint_samples, paths_mask};
 use rstar::primitives::{GeomWithData, Line};
 use rstar::{PointDistance, RTree};
 use serde::Serialize;
@@ -377,7 +377,7 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
             None => {
                 over.samples += 1;
                 if let Some(q) = prev_unmatched
-                    && (0.0..=opts.max_gap).contains(&(s.t - q.t))
+                    && q.burst_continues(s, opts.max_gap)
                 {
                     over.length += crate::geom::dist([q.x, q.y], p);
                 }
@@ -480,14 +480,8 @@ fn areas(plan: &Document, samples: &[PaintSample], opts: &Options, over: &mut Ov
     let px = 1.0 / (frame.px_per_m * frame.px_per_m);
     let plan_refs: Vec<&Path> = plan.paths.iter().filter(|p| p.points.len() >= 2).collect();
     let plan_mask = paths_mask(&frame, &plan_refs);
-    let black = |_| {
-        let mut p = resvg::tiny_skia::Paint::default();
-        p.set_color_rgba8(0, 0, 0, 255);
-        p.anti_alias = false;
-        p
-    };
     let paint_mask = mask_with(&frame, |pm, _| {
-        paint_samples(pm, &frame, samples, opts.max_gap, &black)
+        paint_samples(pm, &frame, samples, opts.max_gap, &|_| mask_paint())
     });
     over.area_m2 = paint_mask.and_not_count(&plan_mask) as f64 * px;
     over.painted_area_m2 = paint_mask.count() as f64 * px;

@@ -56,7 +56,7 @@ struct Args {
     /// Allow a network address that is not loopback.
     #[arg(long)]
     allow_remote: bool,
-    /// What to paint (without any: the whole plan, when it is one flight).
+    // What to paint (without any: the whole plan, when it is one flight).
     #[command(flatten)]
     choice: Choice,
     /// The state file (default: beside the plan, PLAN.fly-state.json; fly-state.json for stdin).

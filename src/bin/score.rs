@@ -13,7 +13,8 @@ use std::process::ExitCode;
     name = "score",
     version,
     about = "Compare a paint log (JSON Lines) with the plan it was painting",
-    after_help = "Example:\n  score plan.json --paint-log paint.jsonl > score.json\n\n\
+    after_help = "Example:\n  score plan.json --paint-log paint.jsonl > score.json\n  \
+                  score plan.json --flight 2 --paint-log flown-2/paint.jsonl   # that flight's paths only\n\n\
                   JSON on stdout (or -o FILE): per path painted length, coverage, cross-track error\n\
                   (rms, p95, max, mean; positive = left of the drawing direction, metres), start and end\n\
                   offsets (metres along the path), spot speed (mean, std, cv); overspray. A table on stderr."
@@ -24,8 +25,8 @@ struct Args {
     /// The paint log: JSON Lines with t, x, y, width, color (as `sim --paint-log` writes).
     #[arg(long, value_name = "FILE")]
     paint_log: PathBuf,
-    /// Which paths to score, as fly chose them (one flight's paint against that flight; paint
-    /// elsewhere is overspray); without any, the whole plan.
+    // Which paths to score, as fly chose them (one flight's paint against that flight; paint
+    // elsewhere is overspray); without any, the whole plan (the example below says so).
     #[command(flatten)]
     choice: Choice,
     #[command(flatten)]

@@ -279,10 +279,14 @@ fn main() -> ExitCode {
         let s = tracker.stats;
         // The tracker counts the frames it took; `bad` also those it refused (`s.bad_frames`).
         let total = s.frames + bad;
-        if total == bad {
+        if s.frames == 0 {
             // Something arrived, but not one frame could be used: a recording of something else,
             // or a camera delivering garbage.
-            let why = format!("none of its {total} frames could be read (see the warnings)");
+            let why = if total == 1 {
+                "its one frame could not be read (see the warning)".to_string()
+            } else {
+                format!("none of its {total} frames could be read (see the warnings)")
+            };
             return Err(
                 if args.device.is_some() || args.frames_socket.is_some() || args.watch.is_some() {
                     Error::Runtime(format!("{what}: {why}"))

@@ -69,6 +69,13 @@ impl Default for PaintSample {
 }
 
 impl PaintSample {
+    /// Whether `next` (the sample after this one in a log) continues this one's spray burst:
+    /// at most `max_gap` seconds later, time going forward (logs of two flights appended
+    /// restart the clock).
+    pub fn burst_continues(&self, next: &PaintSample, max_gap: f64) -> bool {
+        (0.0..=max_gap).contains(&(next.t - self.t))
+    }
+
     /// What this sample paints around its point.
     pub fn footprint(&self) -> Footprint {
         match (self.cap, Footprint::of(self.cap, self.width)) {

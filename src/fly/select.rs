@@ -1,4 +1,6 @@
-//! Which paths of a plan one `fly` run paints, and whether the plan can be flown at all.
+//! Which paths of a plan one `fly` run paints, and whether the plan can be flown at all; the
+//! same flags ([`Choice`]) tell `score` which flight's paths to score ([`pick`]: the indices
+//! only, without fly's checks of speed, spray and colour).
 //!
 //! `--paths A..B` is a half-open range of path indices (as `flights[].paths` and plan-spray's
 //! summary write them; `A..` runs to the end, a single `N` is one path), `--flight N` is the
@@ -29,13 +31,13 @@ pub enum Selection {
 /// The selection flags, shared by `fly` (what to paint) and `score` (what a flight painted).
 #[derive(Debug, Clone, Default, PartialEq, Eq, clap::Args)]
 pub struct Choice {
-    /// Paths: a half-open range of indices A..B (or A.., or N).
+    /// Paths to fly (or score): a half-open range of indices A..B (or A.., or N).
     #[arg(long, value_name = "A..B", conflicts_with_all = ["flight", "ids"])]
     pub paths: Option<String>,
     /// The N-th flight of plan-spray's summary (1-based).
     #[arg(long, value_name = "N", conflicts_with = "ids", value_parser = crate::plan::select::flight_number)]
     pub flight: Option<usize>,
-    /// Paths by id, comma-separated.
+    /// Paths to fly (or score) by id, comma-separated.
     #[arg(long, value_name = "ID,..", value_delimiter = ',')]
     pub ids: Option<Vec<String>>,
 }

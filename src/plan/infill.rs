@@ -586,13 +586,16 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
     if opts.outline {
         // The drone cannot turn a sharp corner at its constant speed: a ring is cut where
         // `split-corners` (at its defaults) would cut it, each piece flown with its own run-up.
-        let corners = crate::plan::corners::Options::default();
+        static CORNERS: std::sync::LazyLock<crate::plan::corners::Options> =
+            std::sync::LazyLock::new(Default::default);
+        let mut sharp = false;
         for (n, ring) in outline_rings(region, opts.outline_width / 2.0)
             .into_iter()
             .enumerate()
         {
-            let cut = crate::plan::corners::cut_path(&ring, true, &corners);
-            let whole = cut.parts.len() == 1;
+            let cut = crate::plan::corners::cut_path(&ring, true, &CORNERS);
+            sharp |= cut.sharp_kept;
+            let whole = cut.cuts == 0;
             for (k, (points, closed)) in cut.parts.into_iter().enumerate() {
                 let id = if whole {
                     format!("{}.o{n}", region.id)
@@ -603,6 +606,12 @@ pub fn fill_region(region: &Region, opts: &Options, at: &str) -> Result<(Vec<Pat
                 p.closed = closed;
                 out.push(p);
             }
+        }
+        if sharp {
+            warnings.push(Warning::new(
+                &region.id,
+                "its outline keeps a turn sharper than split-corners cuts (corners closer than its spacing, or a curve tighter than its radius): the drone rounds it off",
+            ));
         }
     }
     Ok((out, warnings))
@@ -1720,7 +1729,8 @@ mod tests {
     fn an_outline_is_cut_at_its_sharp_corners_and_a_round_one_stays_whole() {
         let corners = crate::plan::corners::Options::default();
         let r = region(FillRule::Nonzero, vec![square(0.0, 0.0, 1.0, 0.6)]);
-        let (paths, _) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
+        let (paths, w) = fill_region(&r, &Options::default(), "regions[0]").unwrap();
+        assert!(w.is_empty(), "{w:?}");
         let outline: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Stroke).collect();
         let ids: Vec<&str> = outline.iter().map(|p| p.id.as_str()).collect();
         assert_eq!(ids, ["r3.o0.1", "r3.o0.2", "r3.o0.3", "r3.o0.4"]);
@@ -1754,6 +1764,16 @@ mod tests {
         let outline: Vec<&Path> = paths.iter().filter(|p| p.role == Role::Stroke).collect();
         assert_eq!(outline.len(), 1);
         assert!(outline[0].closed && outline[0].id == "r3.o0");
+        // A strip 7 cm tall: its outline's short sides, 3 cm, are closer than split-corners cuts
+        // corners apart; the turn kept in a piece is said.
+        let strip = region(FillRule::Nonzero, vec![square(0.0, 0.0, 1.0, 0.07)]);
+        let (paths, w) = fill_region(&strip, &Options::default(), "regions[0]").unwrap();
+        assert!(paths.iter().any(|p| p.role == Role::Stroke));
+        assert_eq!(w.len(), 1, "{w:?}");
+        assert!(
+            w[0].what.contains("keeps a turn sharper than split-corners cuts"),
+            "{w:?}"
+        );
     }
 
     #[test]

@@ -203,7 +203,8 @@ pub fn fill_region(pixmap: &mut Pixmap, frame: &Frame, region: &Region, paint: &
     pixmap.fill_path(&sk, paint, rule, Transform::identity(), None);
 }
 
-fn mask_paint() -> Paint<'static> {
+/// The paint masks are drawn with: opaque black, aliased (a pixel is in or out).
+pub fn mask_paint() -> Paint<'static> {
     let mut paint = Paint::default();
     paint.set_color_rgba8(0, 0, 0, 255);
     paint.anti_alias = false;
@@ -242,7 +243,7 @@ pub fn paint_samples(
         let fp = s.footprint();
         let next = samples
             .get(k + 1)
-            .filter(|n| (0.0..=max_gap).contains(&(n.t - s.t)) && n.color == s.color);
+            .filter(|n| s.burst_continues(n, max_gap) && n.color == s.color);
         let p = paint(s.color);
         match next {
             Some(n) => match (fp, n.footprint()) {
@@ -336,13 +337,11 @@ mod tests {
             angle: None,
             flow: None,
         };
-        let black = |_| {
-            let mut p = Paint::default();
-            p.set_color_rgba8(0, 0, 0, 255);
-            p
-        };
         let area = |samples: &[PaintSample]| {
-            mask_with(&frame, |pm, _| paint_samples(pm, &frame, samples, 0.1, &black)).count() as f64
+            mask_with(&frame, |pm, _| {
+                paint_samples(pm, &frame, samples, 0.1, &|_| mask_paint())
+            })
+            .count() as f64
                 / (200.0 * 200.0)
         };
         // 5 cm apart, 0.05 s: one stroke, 5 cm x 4 cm plus its round ends.

@@ -309,8 +309,9 @@ fn score_of_one_flight_leaves_the_other_flights_paths_out() {
         assert!(f(&h["coverage"]) > 0.99, "{extra:?}: {h}");
         assert!((f(&h["cross_track"]["mean"]) - 0.03).abs() < 1e-4, "{h}");
     }
-    // The second flight's paths keep the plan's indices.
+    // The second flight's paths keep the plan's indices; paint off them is overspray.
     let out = run(&["--flight", "2"]);
+    assert!(out.status.success(), "{}", common::stderr(&out));
     let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let idx: Vec<u64> = r["paths"]
         .as_array()
@@ -319,15 +320,30 @@ fn score_of_one_flight_leaves_the_other_flights_paths_out() {
         .map(|p| p["index"].as_u64().unwrap())
         .collect();
     assert_eq!(idx, [1, 2]);
+    // A log of the second flight's "v", and paint beside "h" (not the second flight's): the
+    // latter is overspray when the second flight is scored.
+    let mut log2 = paint([4.0, 0.0], [4.0, 2.0], 0.0, 0.0, 0.0, 0.0);
+    log2.extend(paint([0.0, 0.9], [1.0, 0.9], 0.0, 0.0, 0.0, 50.0));
+    let (_d3, log2_file) = common::temp_file("paint2.jsonl", write_log(&log2).as_bytes());
+    let plan_arg = plan_file.to_str().unwrap();
+    let log2_arg = log2_file.to_str().unwrap();
+    let out = common::run(
+        env!("CARGO_BIN_EXE_score"),
+        &[plan_arg, "--paint-log", log2_arg, "--flight", "2"],
+        b"",
+    );
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(f(&r["paths"][1]["coverage"]) > 0.99, "{r}");
+    assert_eq!(r["overspray"]["samples"].as_u64(), Some(101), "{r}");
     for (extra, want) in [
         (&["--flight", "3"][..], "--flight 3: the plan has flights 1..2"),
         (&["--paths", "2..9"], "--paths 2..9: the plan has paths 0..3"),
         (&["--ids", "nope"], "--ids: no path has the id `nope`"),
         (&["--flight", "1", "--ids", "h"], "cannot be used with"),
     ] {
-        let out = run(extra);
-        assert_eq!(out.status.code(), Some(2), "{extra:?}");
-        let e = common::stderr(&out);
-        assert!(e.starts_with("score: ") && e.contains(want), "{extra:?}: {e}");
+        let mut args = vec![plan_arg, "--paint-log", log2_arg];
+        args.extend_from_slice(extra);
+        common::refuses("score", env!("CARGO_BIN_EXE_score"), &args, b"", 2, want);
     }
 }

@@ -481,7 +481,7 @@ fn track_refuses_bad_input() {
         (
             vec!["--camera", s(&camfile), "--frames-stream", s(&junk)],
             2,
-            "junk.pgms: none of its 1 frames could be read",
+            "junk.pgms: its one frame could not be read",
         ),
         (
             vec!["--camera", s(&camfile), "--frames-stream", s(&small)],
