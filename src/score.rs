@@ -389,8 +389,9 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
     let (mut len_sum, mut painted_sum) = (0.0, 0.0);
     for (i, path) in plan.paths.iter().enumerate() {
         let length = cums[i][cums[i].len() - 1];
-        let mut m = std::mem::take(&mut matched[i]);
-        m.sort_by(|a, b| a.t.total_cmp(&b.t));
+        // In the log's order (time order within a flight's log; appended flights' logs follow
+        // one another, their clocks restarting: a pair across them is no burst).
+        let m = std::mem::take(&mut matched[i]);
         let mut iv = Vec::new();
         let mut vs = Vec::new();
         for w in m.windows(2) {
@@ -596,6 +597,34 @@ impl Report {
 mod tests {
     use super::*;
     use crate::doc::{Cap, Role};
+
+    #[test]
+    fn two_flights_logs_appended_are_not_joined_into_one_burst() {
+        let doc = plan(vec![Path::new(
+            "a",
+            Role::Stroke,
+            Color([0, 0, 0]),
+            Cap::Thin,
+            0.02,
+            vec![[0.0, 0.0], [3.0, 0.0]],
+        )]);
+        // The first flight paints 0..1 m, the second (its clock starting again) 2..3 m.
+        let burst = |from: f64| {
+            (0..=100).map(move |i| PaintSample {
+                t: i as f64 * 0.02,
+                x: from + i as f64 * 0.01,
+                y: 0.0,
+                width: 0.02,
+                color: Color([0, 0, 0]),
+                ..PaintSample::default()
+            })
+        };
+        let log: Vec<PaintSample> = burst(0.0).chain(burst(2.0)).collect();
+        let r = score(&doc, &log, &Options::default()).unwrap();
+        let p = &r.paths[0];
+        assert!((p.painted_length - 2.0).abs() < 1e-9, "{p:?}");
+        assert_eq!((p.start_offset, p.end_offset), (Some(0.0), Some(0.0)));
+    }
 
     #[test]
     fn the_valve_fit_reads_the_units_latency_from_where_paint_started_and_stopped() {
