@@ -554,10 +554,11 @@ fn a_battery_sagging_under_the_floor_closes_the_valve_and_fly_lands_at_home() {
     assert_eq!(b[0].len(), 1, "{:?}", b[0]);
     // Painted from where paint started (the real-time run's start may differ from the dry
     // run's by up to the timeline's slack) to the sag at 0.5 m/s, and at most 2 s beyond it
-    // while the valve closes.
+    // while fly closes the valve, plus the valve's own 0.15 s (the trace shows the command).
     let at_sag = 0.5 * (t - paint[0].t);
+    let latest = at_sag + 0.5 * (2.0 + 0.15) + 0.02;
     assert!(
-        b[0][0][1] > at_sag - 0.1 && b[0][0][1] < at_sag + 1.0 && b[0][0][1] < 4.0 - SLACK,
+        b[0][0][1] > at_sag - 0.1 && b[0][0][1] < latest && b[0][0][1] < 4.0 - SLACK,
         "partly painted: {:?}, {at_sag:.2} m at the sag",
         b[0]
     );
