@@ -620,6 +620,46 @@ mod tests {
         assert!(after[0] < 0.01 && after[1] < 0.01, "{after:?}");
     }
 
+    /// Closed circles of radius 0.15-0.5 m (thin cap, a 0.3 m straight lead-in) at 0.4 and
+    /// 0.6 m/s in calm air: what fly paints as the lateral acceleration v²/R grows (`cargo test
+    /// --release --lib circle_table -- --ignored --nocapture`; docs/benchmarks.md).
+    #[test]
+    #[ignore]
+    fn circle_table() {
+        println!("| radius m | speed m/s | v²/R m/s² | xt rms mm | xt p95 mm | coverage | fly said |");
+        println!("|---|---|---|---|---|---|---|");
+        for r in [0.15, 0.23, 0.35, 0.5] {
+            for v in [0.4, 0.6] {
+                let pts: Vec<[f64; 2]> = (0..=120)
+                    .map(|i| {
+                        let a = -std::f64::consts::FRAC_PI_2 + i as f64 / 120.0 * std::f64::consts::TAU;
+                        [2.0 + r * a.cos(), 2.0 + r + r * a.sin()]
+                    })
+                    .collect();
+                let mut p = path("c", pts, v, 0.15);
+                p.closed = true;
+                let doc = plan(vec![p]);
+                let mut h = harness(doc.clone(), sim_config(), Options::default());
+                h.run(600.0, |_| {});
+                let rep = crate::score::score(&doc, h.sim.paint_log(), &crate::score::Options::default())
+                    .expect("the plan scores");
+                let said = h
+                    .said
+                    .iter()
+                    .map(|(_, _, s)| s.as_str())
+                    .find(|s| s.contains("skipped:") || s.contains("interrupted"))
+                    .unwrap_or("");
+                println!(
+                    "| {r} | {v} | {:.2} | {:.1} | {:.1} | {:.0}% | {said} |",
+                    v * v / r,
+                    rep.cross_track.rms * 1000.0,
+                    rep.cross_track.p95 * 1000.0,
+                    rep.coverage * 100.0
+                );
+            }
+        }
+    }
+
     #[test]
     #[ignore]
     fn peak_gust_table() {

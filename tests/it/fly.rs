@@ -978,32 +978,20 @@ fn bad_input_exits_2_and_flies_nothing() {
     }
 }
 
-/// The issue's whole chain on one shape: an SVG rectangle planned by every tool at its defaults
-/// (its fill lines with the wide cap, its outline with the thin one: two flights, one cap each),
-/// each flight flown by fly in a sim carrying that flight's cap, as the crew swaps caps on the
-/// ground. What the drone painted covers the rectangle (>= 98%, the goal the plan meets under the
-/// fan's footprint, docs/benchmarks.md), straying past its edge by no more than the tracking
-/// error.
-#[test]
-fn a_filled_shape_flown_in_its_two_caps_covers_the_art() {
-    let dir = tempfile::tempdir().unwrap();
-    let svg = dir.path().join("art.svg");
-    std::fs::write(
-        &svg,
-        r##"<svg xmlns="http://www.w3.org/2000/svg" width="80" height="30" viewBox="0 0 80 30"><rect width="80" height="30" fill="#d03020"/></svg>"##,
-    )
-    .unwrap();
+/// An SVG planned by every tool at its defaults (`svg2paths` with `svg_args`), each of its
+/// flights (one cap each) flown by fly in a sim carrying that flight's cap, as the crew swaps caps
+/// on the ground: the plan, and what the drone painted (the flights' logs one after another).
+fn plan_and_fly(dir: &Path, svg: &str, svg_args: &[&str]) -> (Document, Vec<PaintSample>) {
+    let file = dir.join("art.svg");
+    std::fs::write(&file, svg).unwrap();
     let stage = |exe: &str, args: &[&str], stdin: &[u8]| {
         let out = common::run(exe, args, stdin);
         assert!(out.status.success(), "{exe}: {}", common::stderr(&out));
         out.stdout
     };
-    // 0.8 x 0.3 m, its lower left corner 1.6 m along the wall and 1.2 m up.
-    let mut d = stage(
-        env!("CARGO_BIN_EXE_svg2paths"),
-        &["--width", "0.8", "--origin", "1.6,1.2", svg.to_str().unwrap()],
-        b"",
-    );
+    let mut args = svg_args.to_vec();
+    args.push(file.to_str().unwrap());
+    let mut d = stage(env!("CARGO_BIN_EXE_svg2paths"), &args, b"");
     for exe in [
         env!("CARGO_BIN_EXE_split-corners"),
         env!("CARGO_BIN_EXE_infill"),
@@ -1014,7 +1002,7 @@ fn a_filled_shape_flown_in_its_two_caps_covers_the_art() {
         d = stage(exe, &[], &d);
     }
     let planned = doc::read_str(std::str::from_utf8(&d).unwrap()).unwrap();
-    let plan = dir.path().join("plan.json");
+    let plan = dir.join("plan.json");
     std::fs::write(&plan, &d).unwrap();
     let caps: Vec<doc::Cap> = planned
         .flights
@@ -1025,7 +1013,7 @@ fn a_filled_shape_flown_in_its_two_caps_covers_the_art() {
     assert!(caps.contains(&doc::Cap::Thin) && caps.contains(&doc::Cap::Wide));
     let mut paint = Vec::new();
     for (n, cap) in caps.iter().enumerate() {
-        let here = dir.path().join(format!("flight-{}", n + 1));
+        let here = dir.join(format!("flight-{}", n + 1));
         std::fs::create_dir(&here).unwrap();
         let sim = Sim::start(
             &here,
@@ -1040,47 +1028,118 @@ fn a_filled_shape_flown_in_its_two_caps_covers_the_art() {
         let later = paint.last().map_or(0.0, |s: &PaintSample| s.t + 600.0);
         paint.extend(p.into_iter().map(|s| PaintSample { t: s.t + later, ..s }));
     }
-    // The rectangle against the paint, 2 mm pixels.
-    use muralist::render::raster::{Frame, fill_polygon, mask_paint, mask_with, paint_samples};
-    let rect = [[1.6, 1.2], [2.4, 1.2], [2.4, 1.5], [1.6, 1.5]];
-    let frame = Frame::around([1.6, 1.2, 2.4, 1.5], 500.0, 0.2);
-    let art = mask_with(&frame, |pm, p| fill_polygon(pm, &frame, &rect, p));
-    let painted = mask_with(&frame, |pm, _| {
-        paint_samples(pm, &frame, &paint, 0.1, &|_| mask_paint())
-    });
-    let area = art.count() as f64;
-    let covered = art.and_count(&painted) as f64 / area;
-    let outside = painted.and_not_count(&art) as f64 / area;
-    // What lies outside, as a band round the rectangle's 2.2 m edge, m.
-    let spill = outside * 0.8 * 0.3 / 2.2;
+    (planned, paint)
+}
+
+/// The paint against the art, the polygon `art` (`perimeter` m round): first the plan, under
+/// the same footprints, meets the goal (>= 98% covered, <= 2% outside, docs/benchmarks.md);
+/// then the paint covers >= 98% of the art too and strays past its
+/// edge by the tracking error (a few millimetres RMS in calm air): a mean band under 5 mm, and
+/// nothing beyond `near` (the art 2 cm larger; a few stray pixels aside: 40 are 0.16 cm²).
+fn covers_the_art(
+    what: &str,
+    planned: &Document,
+    paint: &[PaintSample],
+    art: &[[f64; 2]],
+    near: &[[f64; 2]],
+    perimeter: f64,
+) {
+    use muralist::render::raster::{Frame, fill_polygon, mask_paint, mask_with, paint_samples, paths_mask};
+    let b = muralist::doc::bounds_of(art.iter()).unwrap();
+    // 2 mm pixels.
+    let frame = Frame::around(b, 500.0, 0.2);
+    let px = 1.0 / (500.0 * 500.0);
+    let art_mask = mask_with(&frame, |pm, p| fill_polygon(pm, &frame, art, p));
+    let area = art_mask.count() as f64;
+    let refs: Vec<&doc::Path> = planned.paths.iter().collect();
+    let plan_mask = paths_mask(&frame, &refs);
+    let plan_covered = art_mask.and_count(&plan_mask) as f64 / area;
+    let plan_outside = plan_mask.and_not_count(&art_mask) as f64 / area;
     eprintln!(
-        "flown: {:.2}% covered, {:.2}% outside (a mean {:.1} mm band)",
+        "{what} planned: {:.2}% covered, {:.2}% outside",
+        plan_covered * 100.0,
+        plan_outside * 100.0
+    );
+    assert!(
+        plan_covered >= 0.98 && plan_outside <= 0.02,
+        "{what}: planned {plan_covered} / {plan_outside}"
+    );
+    let painted = mask_with(&frame, |pm, _| {
+        paint_samples(pm, &frame, paint, 0.1, &|_| mask_paint())
+    });
+    let covered = art_mask.and_count(&painted) as f64 / area;
+    let outside = painted.and_not_count(&art_mask) as f64 / area;
+    let spill = outside * area * px / perimeter;
+    eprintln!(
+        "{what} flown: {:.2}% covered, {:.2}% outside (a mean {:.1} mm band)",
         covered * 100.0,
         outside * 100.0,
         spill * 1000.0
     );
-    // The plan itself, under the same footprints: the whole rectangle and nothing outside.
-    let refs: Vec<&doc::Path> = planned.paths.iter().collect();
-    let plan_mask = muralist::render::raster::paths_mask(&frame, &refs);
-    assert!(art.and_count(&plan_mask) as f64 / area > 0.999);
-    assert!((plan_mask.and_not_count(&art) as f64 / area) < 0.001);
-    assert!(covered >= 0.98, "{:.2}% covered", covered * 100.0);
-    // Flown, the paint's edge strays by the tracking error (a few millimetres RMS in calm air)
-    // around the rectangle: a mean band of at most 5 mm, and nothing 2 cm out (a few stray
-    // pixels aside: 40 are 0.16 cm²).
+    assert!(covered >= 0.98, "{what}: {:.2}% covered", covered * 100.0);
     assert!(
         spill < 0.005,
-        "{:.1} mm of paint outside the edge",
+        "{what}: {:.1} mm of paint outside the edge",
         spill * 1000.0
     );
-    let r = 0.02;
-    let wider = [
-        [1.6 - r, 1.2 - r],
-        [2.4 + r, 1.2 - r],
-        [2.4 + r, 1.5 + r],
-        [1.6 - r, 1.5 + r],
-    ];
-    let near = mask_with(&frame, |pm, p| fill_polygon(pm, &frame, &wider, p));
-    let far = painted.and_not_count(&near);
-    assert!(far <= 40, "paint 2 cm off the art: {far} pixels of 2 mm");
+    let near_mask = mask_with(&frame, |pm, p| fill_polygon(pm, &frame, near, p));
+    let far = painted.and_not_count(&near_mask);
+    assert!(far <= 40, "{what}: paint 2 cm off the art: {far} pixels of 2 mm");
+}
+
+/// The issue's whole chain on a rectangle: its fill lines with the wide cap, its outline (cut at
+/// the corners) with the thin one.
+#[test]
+fn a_filled_rectangle_flown_in_its_two_caps_covers_the_art() {
+    let dir = tempfile::tempdir().unwrap();
+    // 0.8 x 0.3 m, its lower left corner 1.6 m along the wall and 1.2 m up.
+    let (planned, paint) = plan_and_fly(
+        dir.path(),
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="80" height="30" viewBox="0 0 80 30"><rect width="80" height="30" fill="#d03020"/></svg>"##,
+        &["--width", "0.8", "--origin", "1.6,1.2"],
+    );
+    let box_of = |r: f64| {
+        [
+            [1.6 - r, 1.2 - r],
+            [2.4 + r, 1.2 - r],
+            [2.4 + r, 1.5 + r],
+            [1.6 - r, 1.5 + r],
+        ]
+    };
+    covers_the_art("rectangle", &planned, &paint, &box_of(0.0), &box_of(0.02), 2.2);
+}
+
+/// The same on a disc 0.5 m across: fill lines ending on a curved edge, a round outline flown
+/// whole. Fails today: fly cannot follow the outline's 0.23 m radius at the thin lines' 0.6 m/s
+/// (3-4 cm off at the trigger, skipped after its retries; 88% of the disc covered):
+/// `fly::run::tests::circle_table` and docs/benchmarks.md.
+#[test]
+#[ignore = "fly cannot yet follow a 0.23 m radius at 0.6 m/s (docs/benchmarks.md, circles)"]
+fn a_filled_disc_flown_in_its_two_caps_covers_the_art() {
+    let dir = tempfile::tempdir().unwrap();
+    let (planned, paint) = plan_and_fly(
+        dir.path(),
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="50" height="50" viewBox="0 0 50 50"><circle cx="25" cy="25" r="25" fill="#d03020"/></svg>"##,
+        &["--width", "0.5", "--origin", "1.75,1.1"],
+    );
+    assert!(
+        planned.paths.iter().any(|p| p.cap == doc::Cap::Thin && p.closed),
+        "the round outline is one loop"
+    );
+    let circle = |r: f64| -> Vec<[f64; 2]> {
+        (0..360)
+            .map(|i| {
+                let a = i as f64 / 360.0 * std::f64::consts::TAU;
+                [2.0 + r * a.cos(), 1.35 + r * a.sin()]
+            })
+            .collect()
+    };
+    covers_the_art(
+        "disc",
+        &planned,
+        &paint,
+        &circle(0.25),
+        &circle(0.27),
+        std::f64::consts::TAU * 0.25,
+    );
 }
