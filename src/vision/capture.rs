@@ -188,6 +188,8 @@ pub struct FrameServer {
     path: PathBuf,
     listener: std::os::unix::net::UnixListener,
     readers: Vec<std::sync::mpsc::SyncSender<std::sync::Arc<Vec<u8>>>>,
+    /// The readers' writing threads, joined at the end so that no frame is cut.
+    writers: Vec<std::thread::JoinHandle<()>>,
     /// Frames a reader's full queue did not take (counted once per reader and frame).
     pub dropped: u64,
     /// Readers that connected.
@@ -217,6 +219,7 @@ impl FrameServer {
             path: path.to_path_buf(),
             listener,
             readers: Vec::new(),
+            writers: Vec::new(),
             dropped: 0,
             connected: 0,
         })
@@ -244,7 +247,7 @@ impl FrameServer {
             {
                 continue;
             }
-            std::thread::spawn(move || {
+            self.writers.push(std::thread::spawn(move || {
                 use std::io::Write;
                 let mut stream = stream;
                 while let Ok(bytes) = rx.recv() {
@@ -252,7 +255,7 @@ impl FrameServer {
                         break;
                     }
                 }
-            });
+            }));
             self.readers.push(tx);
             self.connected += 1;
         }
@@ -276,6 +279,12 @@ impl FrameServer {
 impl Drop for FrameServer {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
+        // The queues end; each writer finishes the frames it holds (a stalled reader within
+        // its write timeout), so the stream ends between frames, not inside one.
+        self.readers.clear();
+        for w in self.writers.drain(..) {
+            let _ = w.join();
+        }
     }
 }
 
