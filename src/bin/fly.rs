@@ -165,6 +165,11 @@ struct Args {
     /// A link lost longer than this ends the flight (home and land) once it returns, seconds.
     #[arg(long, value_name = "S", default_value_t = d().link_land_after, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     link_land_after: f64,
+    /// GUID_TIMEOUT for the flight, seconds: how long the drone flies on along the last
+    /// velocity setpoint should fly stop (killed, the companion computer down), in 0.1-5 (the
+    /// autopilot's range); 0 leaves the vehicle's own. Its own value is given back at the end.
+    #[arg(long, value_name = "S", default_value_t = d().guided_timeout, value_parser = guided_timeout, allow_negative_numbers = true)]
+    guided_timeout: f64,
     /// How long to wait for the position estimate and for arming, seconds.
     #[arg(long, value_name = "S", default_value_t = d().ekf_timeout, value_parser = muralist::args::positive_seconds, allow_negative_numbers = true)]
     ekf_timeout: f64,
@@ -257,6 +262,7 @@ fn options(a: &Args) -> Result<Options> {
         max_speed_error: a.max_speed_error,
         max_wind_push: a.max_wind_push,
         wind_wait: a.wind_wait,
+        guided_timeout: a.guided_timeout,
         stale_after: a.stale_after,
         stale_land_after: a.stale_land_after,
         link_timeout: a.link_timeout,
@@ -300,6 +306,16 @@ fn beside(plan: &Path, suffix: &str) -> PathBuf {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_else(|| "plan".into());
         plan.with_file_name(format!("{stem}.fly-{suffix}"))
+    }
+}
+
+/// `--guided-timeout`: 0, or ArduPilot's GUID_TIMEOUT range 0.1-5 s.
+fn guided_timeout(s: &str) -> Result<f64, String> {
+    let v = muralist::args::seconds(s)?;
+    if v == 0.0 || (0.1..=5.0).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("must be 0 (the vehicle's own) or 0.1-5 s, found {s}"))
     }
 }
 

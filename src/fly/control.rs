@@ -242,6 +242,32 @@ impl Tracker {
     }
 }
 
+/// How long ArduPilot takes to stop from a speed, per m/s of it, s (its stop from 0.5 m/s after
+/// a zero velocity target: 0.36-0.40 m; flight.md).
+pub const BRAKE_TIME: f64 = 0.8;
+
+/// The wall-normal part of a velocity setpoint, `v` m/s with its acceleration feed-forward `a`
+/// m/s² (positive away from the wall), limited so that it may be the last one the autopilot
+/// hears: flown blind for `hold` s (GUID_TIMEOUT: ArduPilot keeps a velocity target that long,
+/// integrating its acceleration into it) and then braked ([`BRAKE_TIME`]), it closes at most
+/// `room` m on the wall. Half the room is the acceleration's at most; motion away from the
+/// wall is never limited; with no room (`room` <= 0) the setpoint may not approach at all.
+pub fn blind_limit(v: f64, a: f64, room: f64, hold: f64) -> (f64, f64) {
+    let room = room.max(0.0);
+    let hold = hold.max(0.0);
+    // Closing distance, per unit of approach, of a speed and of an acceleration held `hold` s.
+    let per_v = hold + BRAKE_TIME;
+    let per_a = 0.5 * hold * hold + hold * BRAKE_TIME;
+    let a = if per_a > 0.0 {
+        a.max(-0.5 * room / per_a)
+    } else {
+        a
+    };
+    let used = (-a).max(0.0) * per_a;
+    let v = v.max(-(room - used).max(0.0) / per_v);
+    (v, a)
+}
+
 /// The baseline: a position setpoint moving along the line at the painting speed.
 #[derive(Debug, Clone)]
 pub struct Chaser {
@@ -402,6 +428,54 @@ mod tests {
             st.acc
         );
         assert!(st.acc[0].abs() <= g.max_accel && st.acc[1].abs() <= g.max_accel);
+    }
+
+    /// How far a setpoint's wall-normal part, flown blind for `hold` s then braked, closes on
+    /// the wall, m: its own speed and acceleration integrated over a fine time step.
+    fn closing(v: f64, a: f64, hold: f64) -> f64 {
+        let dt = 1e-4;
+        let (mut x, mut t) = (0.0, 0.0);
+        while t < hold {
+            x += (v + a * t) * dt;
+            t += dt;
+        }
+        x += (v + a * hold) * BRAKE_TIME;
+        -x
+    }
+
+    #[test]
+    fn a_setpoint_flown_blind_closes_on_the_wall_at_most_by_the_room() {
+        for &(v, a) in &[
+            (-0.3, 0.0),
+            (-0.05, -0.2),
+            (0.0, -1.0),
+            (-0.6, -2.0),
+            (-0.01, 0.0),
+        ] {
+            for &room in &[0.0, 0.015, 0.055, 0.3] {
+                for &hold in &[0.5, 1.0, 3.0] {
+                    let (lv, la) = blind_limit(v, a, room, hold);
+                    let c = closing(lv, la, hold);
+                    assert!(
+                        c <= room + 1e-3,
+                        "{v},{a} room {room} hold {hold}: {lv},{la} closes {c}"
+                    );
+                    // It only ever slows the approach, and keeps a setpoint that fits.
+                    assert!(lv >= v && la >= a && lv <= v.max(0.0) && la <= a.max(0.0));
+                }
+            }
+        }
+        // Away from the wall: untouched, whatever the room.
+        assert_eq!(blind_limit(0.2, 0.5, 0.0, 3.0), (0.2, 0.5));
+        // A 3 s hold at 5.5 cm of room: under 2 cm/s towards the wall; at 1 s, about 3 cm/s.
+        let (v3, _) = blind_limit(-1.0, 0.0, 0.055, 3.0);
+        let (v1, _) = blind_limit(-1.0, 0.0, 0.055, 1.0);
+        assert!(
+            (v3 + 0.055 / 3.8).abs() < 1e-9 && (v1 + 0.055 / 1.8).abs() < 1e-9,
+            "{v3} {v1}"
+        );
+        // A small approach that fits is sent as it is.
+        assert_eq!(blind_limit(-0.01, 0.0, 0.055, 1.0), (-0.01, 0.0));
     }
 
     #[test]

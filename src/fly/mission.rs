@@ -82,6 +82,12 @@ pub const ESCAPE_DECEL: f64 = 1.2;
 pub const ESCAPE_CLEARANCE: f64 = 0.015;
 /// Speed away from the wall while escaping, m/s.
 const ESCAPE_SPEED: f64 = 0.8;
+/// The nozzle's gap to the wall that a velocity setpoint flown blind must leave, m: every one
+/// is limited ([`super::control::blind_limit`]) as if it were the last the autopilot hears (fly
+/// killed, the companion computer down), kept for GUID_TIMEOUT.
+pub const BLIND_CLEARANCE: f64 = 0.02;
+/// ArduPilot's GUID_TIMEOUT until the vehicle has told its own, s.
+const GUID_TIMEOUT_DEFAULT: f64 = 3.0;
 /// Acceleration feed-forward away from the wall while still closing on it, m/s² (the autopilot
 /// adds it to its velocity loop's output, the quickest lever a companion computer has; 2.5 is
 /// ArduPilot's WPNAV_ACCEL default, which caps it).
@@ -187,6 +193,10 @@ pub struct Options {
     pub max_wind_push: f64,
     /// How long to wait off the wall for the wind to calm before flying home, s.
     pub wind_wait: f64,
+    /// GUID_TIMEOUT set for the flight (how long the autopilot flies on along a velocity
+    /// setpoint nobody renews: fly dead, the companion computer down), s; 0 leaves the
+    /// vehicle's. The vehicle's own value is given back when fly ends.
+    pub guided_timeout: f64,
 }
 
 impl Default for Options {
@@ -226,6 +236,7 @@ impl Default for Options {
             tilt_compensation: true,
             max_wind_push: 1.5,
             wind_wait: 120.0,
+            guided_timeout: 0.5,
         }
     }
 }
@@ -296,6 +307,18 @@ pub enum Outcome {
     Finished(String),
     /// Could not go on (takeover, failsafe, battery, paint, a refusal): exit 1.
     Aborted(String),
+}
+
+/// The vehicle's GUID_TIMEOUT as fly sets it for the flight and gives it back at the end.
+#[derive(Debug, Clone, Copy, Default)]
+struct GuidTimeout {
+    /// The vehicle's own value, as first reported.
+    original: Option<f32>,
+    /// The last PARAM_SET, s, and how many were sent.
+    sent: Option<f64>,
+    tries: u32,
+    /// Settled: taken, given up on, or not to be set.
+    done: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -418,6 +441,8 @@ pub struct Executive {
     wind_hold: Option<(f64, Wall3)>,
     /// When fly escaped from a closing wall, s (the last minute's).
     escapes: VecDeque<f64>,
+    /// Setting GUID_TIMEOUT to `--guided-timeout` for the flight.
+    guid: GuidTimeout,
     queue: VecDeque<usize>,
     route: VecDeque<Leg>,
     phase: Phase,
@@ -509,6 +534,7 @@ impl Executive {
             wind_logged: f64::NEG_INFINITY,
             wind_hold: None,
             escapes: VecDeque::new(),
+            guid: GuidTimeout::default(),
             phase: Phase::WaitHeartbeat,
             effects: Vec::new(),
             vehicle: None,
@@ -564,6 +590,22 @@ impl Executive {
         std::mem::take(&mut self.effects)
     }
 
+    /// What the executive is doing, in a few words (its phase and the leg flown): for tests'
+    /// and logs' messages.
+    pub fn doing(&self) -> String {
+        let leg = match self.route.front() {
+            Some(Leg::Move { .. }) => "move",
+            Some(Leg::Settle { .. }) => "settle",
+            Some(Leg::Pass(p)) if self.valve_open => return format!("painting path {}", p.path),
+            Some(Leg::Pass(p)) => return format!("passing path {} (valve shut)", p.path),
+            Some(Leg::Brake { .. }) => "brake",
+            Some(Leg::Escape { .. }) => "escape",
+            Some(Leg::Land) => "land",
+            None => "no leg",
+        };
+        format!("{:?}, {leg}", self.phase)
+    }
+
     /// The next vehicle time at which the executive must be ticked (a valve command due).
     pub fn next_deadline(&self) -> Option<f64> {
         self.valve_due.map(|v| v.0)
@@ -604,6 +646,7 @@ impl Executive {
 
     fn finish(&mut self, o: Outcome) {
         if self.outcome.is_none() {
+            self.restore_guided_timeout();
             let text = match &o {
                 Outcome::Finished(s) | Outcome::Aborted(s) => s.clone(),
             };
@@ -1391,6 +1434,7 @@ impl Executive {
         self.resolve_marks(now);
         self.try_recover(now);
         self.valve_watch(now);
+        self.set_guided_timeout(now);
         // Link loss.
         if self.lost.is_none()
             && self.vehicle.is_some()
@@ -2089,6 +2133,7 @@ impl Executive {
     /// A setpoint; `acc` (with a velocity) is an acceleration feed-forward.
     fn setpoint_acc(&mut self, now: f64, pos: Option<Wall3>, vel: Option<Wall3>, acc: Option<Wall3>) {
         let f = self.opts.frame;
+        let (vel, acc) = self.blind_safe(vel, acc);
         let (mask, p, v) = match (pos, vel) {
             (Some(p), _) => (MASK_POSITION_YAW, f.to_ned(p), [0.0; 3]),
             (None, Some(v)) if acc.is_some() => (MASK_VELOCITY_ACCEL_YAW, [0.0; 3], f.vec_to_ned(v)),
@@ -2130,6 +2175,98 @@ impl Executive {
                 ..dialect::SET_POSITION_TARGET_LOCAL_NED_DATA::DEFAULT
             },
         ));
+    }
+
+    fn param_set(&mut self, name: &str, value: f32) {
+        self.send(MavMessage::PARAM_SET(dialect::PARAM_SET_DATA {
+            param_value: value,
+            target_system: self.vehicle.unwrap_or(1),
+            target_component: 1,
+            param_id: name.into(),
+            param_type: dialect::MavParamType::MAV_PARAM_TYPE_REAL32,
+        }));
+    }
+
+    /// Sets GUID_TIMEOUT to `--guided-timeout` once the vehicle has reported its own (every
+    /// second, three times at most, until its PARAM_VALUE echo says it took it); says so, or
+    /// warns that the longer blind flight stays (the setpoints are limited for it all the same).
+    fn set_guided_timeout(&mut self, now: f64) {
+        let want = self.opts.guided_timeout as f32;
+        if self.guid.done || self.vehicle.is_none() {
+            return;
+        }
+        let Some(have) = self.tel.param("GUID_TIMEOUT") else {
+            return;
+        };
+        if self.guid.original.is_none() {
+            self.guid.original = Some(have);
+            if want <= 0.0 || (have - want).abs() < 0.005 {
+                self.guid.done = true;
+                return;
+            }
+        }
+        if (have - want).abs() < 0.005 {
+            self.guid.done = true;
+            self.say(
+                Level::Info,
+                format!(
+                    "GUID_TIMEOUT {} s -> {want} s for the flight: should fly stop, the drone flies on blind {want} s (given back at the end)",
+                    self.guid.original.unwrap_or(have)
+                ),
+            );
+            return;
+        }
+        if self.guid.sent.is_some_and(|t| now - t < 1.0) {
+            return;
+        }
+        if self.guid.tries >= 3 {
+            self.guid.done = true;
+            self.say(
+                Level::Warning,
+                format!(
+                    "the autopilot kept GUID_TIMEOUT at {have} s (asked {want} s): should fly stop, the drone flies on blind {have} s; the setpoints near the wall are limited for that"
+                ),
+            );
+            return;
+        }
+        self.param_set("GUID_TIMEOUT", want);
+        self.guid.sent = Some(now);
+        self.guid.tries += 1;
+    }
+
+    /// Gives the vehicle its own GUID_TIMEOUT back (when fly changed it), as fly ends.
+    fn restore_guided_timeout(&mut self) {
+        if let (Some(o), Some(_)) = (self.guid.original, self.guid.sent)
+            && self
+                .tel
+                .param("GUID_TIMEOUT")
+                .is_none_or(|v| (v - o).abs() >= 0.005)
+        {
+            self.param_set("GUID_TIMEOUT", o);
+        }
+    }
+
+    /// How long the autopilot keeps flying a velocity setpoint that is not renewed, s:
+    /// GUID_TIMEOUT as it last reported it.
+    pub fn blind_hold(&self) -> f64 {
+        self.tel
+            .param("GUID_TIMEOUT")
+            .map(f64::from)
+            .filter(|t| t.is_finite() && *t > 0.0)
+            .unwrap_or(GUID_TIMEOUT_DEFAULT)
+    }
+
+    /// A velocity setpoint's wall-normal part limited so that, should it be the last the
+    /// autopilot hears, flown for GUID_TIMEOUT then braked, it leaves the nozzle
+    /// [`BLIND_CLEARANCE`] off the wall (as far as the last wall distance tells).
+    fn blind_safe(&self, vel: Option<Wall3>, acc: Option<Wall3>) -> (Option<Wall3>, Option<Wall3>) {
+        let (Some(mut v), Some(w)) = (vel, self.src.wall()) else {
+            return (vel, acc);
+        };
+        let room = w.distance - self.opts.nozzle[0] - BLIND_CLEARANCE;
+        let mut a = acc.unwrap_or_default();
+        (v[2], a[2]) = super::control::blind_limit(v[2], a[2], room, self.blind_hold());
+        (Some(v), acc.map(|_| a))
     }
 
     fn velocity(&mut self, v: Wall3, now: f64) {

@@ -985,6 +985,157 @@ mod lockstep_tests {
     }
 }
 
+/// fly dying (killed, the companion computer crashing) leaves the autopilot flying its last
+/// setpoint: a velocity (and acceleration, which ArduPilot integrates into it) for GUID_TIMEOUT,
+/// then a stop; a position target to its end. Whatever the moment, that must not put the
+/// nozzle on the wall.
+#[cfg(test)]
+mod blind_tests {
+    use super::testing::*;
+    use crate::fly::mission::{BLIND_CLEARANCE, Options};
+    use crate::sim::{Config, physics};
+
+    /// What fly dying at each of the moments of a flight of `doc` does (every `every` s while
+    /// the nozzle is within 0.5 m of the wall): the smallest nozzle gap over the `watch` s after
+    /// (m) and when fly died for it, the crashes in the 5 s after (a resumed fly has taken over
+    /// by then: the binary tests' kill -9 and resume take 2-3 s), with how long after, and
+    /// how many moments were tried.
+    fn blind_flights(
+        doc: crate::doc::Document,
+        cfg: Config,
+        opts: Options,
+        every: f64,
+        watch: f64,
+    ) -> ((f64, f64), Vec<(f64, String)>, usize) {
+        let mut h = harness(doc, cfg, opts);
+        let mut next = 0.0;
+        let mut worst = (f64::INFINITY, 0.0);
+        let mut tried = 0;
+        let mut crashes = Vec::new();
+        h.run(600.0, |h| {
+            let rig = h.sim.cfg.airframe.rig;
+            let t = h.sim.t;
+            if t < next || !h.sim.ap.armed || physics::nozzle_gap(&rig, &h.sim.pose()) > 0.5 {
+                return;
+            }
+            next = t + every;
+            tried += 1;
+            let mut alone = h.sim.clone();
+            while alone.t < t + 5.0 && !alone.finished() {
+                alone.step();
+                let g = physics::nozzle_gap(&rig, &alone.pose());
+                if alone.t < t + watch && g < worst.0 {
+                    worst = (g, t);
+                }
+            }
+            if let Some(c) = &alone.crash {
+                crashes.push((
+                    c.t - t,
+                    format!("fly dead at t={t:.2} s ({}): {c}", h.exec.doing()),
+                ));
+            }
+        });
+        (worst, crashes, tried)
+    }
+
+    #[test]
+    fn guid_timeout_is_set_for_the_flight_and_given_back() {
+        let doc = plan(vec![path("line", vec![[0.5, 1.5], [2.0, 1.5]], 0.5, 0.15)]);
+        for (asked, during) in [(0.5, 0.5), (1.0, 1.0), (0.0, 3.0)] {
+            let opts = Options {
+                guided_timeout: asked,
+                ..Options::default()
+            };
+            let mut h = harness(doc.clone(), sim_config(), opts);
+            let mut seen = Vec::new();
+            let out = h.run(400.0, |h| {
+                if h.sim.ap.armed {
+                    seen.push(h.sim.ap.params.get("GUID_TIMEOUT"));
+                }
+            });
+            assert!(
+                matches!(out, Some(crate::fly::mission::Outcome::Finished(_))),
+                "{out:?}"
+            );
+            assert!(
+                !seen.is_empty() && seen.iter().all(|v| *v == during),
+                "{asked}: {seen:?}"
+            );
+            // Given back once fly has ended (the PARAM_SET of its last tick).
+            h.sim.run_until(h.sim.t + 0.5);
+            assert_eq!(h.sim.ap.params.get("GUID_TIMEOUT"), 3.0, "{asked}");
+            let said = h
+                .said
+                .iter()
+                .any(|(_, _, s)| s.contains(&format!("GUID_TIMEOUT 3 s -> {asked} s")));
+            assert_eq!(said, asked > 0.0, "{asked}: {:?}", h.said);
+        }
+    }
+
+    #[test]
+    fn fly_dying_at_any_moment_leaves_the_nozzle_off_the_wall() {
+        // A straight pass and a round one (the centripetal feed-forward is the largest
+        // acceleration fly sends), in calm air and in a gusty wind.
+        let doc = plan(vec![
+            path("line", vec![[0.5, 1.5], [2.5, 1.5]], 0.5, 0.15),
+            path(
+                "round",
+                (0..=24)
+                    .map(|i| {
+                        let a = i as f64 / 24.0 * std::f64::consts::TAU;
+                        [3.5 + 0.5 * a.cos(), 2.0 + 0.5 * a.sin()]
+                    })
+                    .collect(),
+                0.5,
+                0.15,
+            ),
+        ]);
+        // fly sets GUID_TIMEOUT to 0.5 s for the flight (--guided-timeout); an autopilot that
+        // keeps its 3 s (--guided-timeout 0 here) gets setpoints limited for a 3 s blind flight.
+        // Over the blind flight and the stop after it, the nozzle keeps the clearance the
+        // setpoints leave (BLIND_CLEARANCE, 2 cm) less what the vehicle's own motion when fly
+        // died adds (1 cm). Afterwards the hover is the autopilot's own: in calm air no crash
+        // in the 5 s a resumed fly needs to take over. In gusts the 0.5 s blind flight never
+        // reaches the wall, but the sim's hover drifts (its velocity hold has no position
+        // feedback) and a gust towards the wall can push the stopped drone onto it 2-5 s after
+        // fly died (docs/tools/fly.md: a limit); a 3 s blind flight meets such gusts too.
+        for hold in [0.5, 0.0] {
+            let blind = if hold > 0.0 { hold } else { 3.0 };
+            let watch = blind + 1.5;
+            let clearance = BLIND_CLEARANCE - 0.01;
+            for (wind, gust) in [(0.0, 0.0), (2.0, 1.0)] {
+                let cfg = Config {
+                    wind: [wind, 0.0, 0.0],
+                    gust,
+                    ..sim_config()
+                };
+                let opts = Options {
+                    guided_timeout: hold,
+                    ..Options::default()
+                };
+                let ((gap, at), crashes, tried) = blind_flights(doc.clone(), cfg, opts, 0.25, watch);
+                let soon: Vec<&String> = crashes.iter().filter(|c| c.0 <= blind).map(|c| &c.1).collect();
+                eprintln!(
+                    "--guided-timeout {hold}, wind {wind} m/s: {tried} moments, nearest {gap:.3} m (fly dead at t={at:.2} s); {} crashes within 5 s",
+                    crashes.len()
+                );
+                assert!(tried > 100, "{tried}");
+                assert!(
+                    hold == 0.0 || soon.is_empty(),
+                    "crashes in the blind flight: {soon:#?}"
+                );
+                if gust == 0.0 {
+                    assert!(crashes.is_empty(), "{crashes:#?}");
+                    assert!(
+                        gap > clearance,
+                        "--guided-timeout {hold}: the nozzle came within {gap:.3} m of the wall (fly dead at t={at:.2} s)"
+                    );
+                }
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod wind_tests {
     use super::testing::*;

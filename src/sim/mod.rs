@@ -454,7 +454,7 @@ impl std::fmt::Display for Summary {
 }
 
 /// The simulated world.
-#[derive(Debug)]
+#[derive(Debug, Clone)]
 pub struct Sim {
     /// The configuration it was built from.
     pub cfg: Config,

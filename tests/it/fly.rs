@@ -8,7 +8,7 @@ use muralist::doc::paint_log::{PaintSample, read_log};
 use muralist::doc::{self, Document};
 use muralist::fly::line::{Intervals, Line};
 use muralist::fly::run::testing::{path, plan};
-use std::io::Read;
+use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -31,6 +31,8 @@ struct Sim {
     child: Child,
     port: String,
     dir: PathBuf,
+    /// What sim has written on stderr so far (read by a thread so that it never blocks).
+    stderr: std::sync::Arc<std::sync::Mutex<String>>,
 }
 
 impl Drop for Sim {
@@ -94,20 +96,38 @@ impl Sim {
             .next()
             .unwrap_or_else(|| panic!("sim said {line}"))
             .to_string();
-        // Drain the rest so sim never blocks on a full pipe.
+        // Drain the rest so sim never blocks on a full pipe; keep it for failure messages.
+        let stderr = std::sync::Arc::new(std::sync::Mutex::new(String::new()));
+        let kept = stderr.clone();
         std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = err.read_to_string(&mut s);
+            for line in std::io::BufReader::new(err).lines() {
+                let Ok(line) = line else { break };
+                let mut k = kept.lock().unwrap();
+                if k.len() < 64 * 1024 {
+                    k.push_str(&line);
+                    k.push('\n');
+                }
+            }
         });
         Sim {
             child,
             port,
             dir: dir.to_path_buf(),
+            stderr,
         }
     }
 
     fn url(&self) -> String {
         format!("udpout:127.0.0.1:{}", self.port)
+    }
+
+    /// Whether sim still runs, and what it has said: for a failure's message.
+    fn report(&mut self) -> String {
+        let status = match self.child.try_wait() {
+            Ok(Some(s)) => format!("sim ended: {s}"),
+            _ => "sim still runs".to_string(),
+        };
+        format!("{status}; sim's stderr:\n{}", self.stderr.lock().unwrap())
     }
 
     /// Stops the sim (it writes its outputs on SIGTERM) and reads the paint log and trace.
@@ -205,6 +225,11 @@ fn sim_then_fly(dir: &Path, plan: &Path, fly_extra: &[&str], sim_extra: &[&str])
 
 impl FlyChild {
     fn wait(self, timeout_s: u64) -> Flown {
+        self.wait_at_most(timeout_s).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// fly's exit and stderr, or (killed after `timeout_s`) what it had said.
+    fn wait_at_most(self, timeout_s: u64) -> Result<Flown, String> {
         let FlyChild { mut child, reader } = self;
         let end = Instant::now() + Duration::from_secs(timeout_s);
         let code = loop {
@@ -215,14 +240,14 @@ impl FlyChild {
                 let _ = child.kill();
                 let _ = child.wait();
                 let s = reader.join().unwrap();
-                panic!("fly did not finish in {timeout_s} s:\n{s}");
+                return Err(format!("fly did not finish in {timeout_s} s:\n{s}"));
             }
             std::thread::sleep(Duration::from_millis(50));
         };
-        Flown {
+        Ok(Flown {
             code,
             stderr: reader.join().unwrap(),
-        }
+        })
     }
 }
 
@@ -757,7 +782,7 @@ fn after_kill_9_mid_path_resume_finishes_repainting_only_what_it_marked_suspect(
     let dir = tempfile::tempdir().unwrap();
     let d = long_line();
     let plan = write_plan(dir.path(), &d);
-    let sim = Sim::start(dir.path(), &["--valve-latency", "0.15,0.15"]);
+    let mut sim = Sim::start(dir.path(), &["--valve-latency", "0.15,0.15"]);
     let mut f = spawn_fly(dir.path(), &sim.url(), &plan, &[]);
     let end = Instant::now() + Duration::from_secs(120);
     loop {
@@ -779,9 +804,15 @@ fn after_kill_9_mid_path_resume_finishes_repainting_only_what_it_marked_suspect(
         .args(["-9", &f.child.id().to_string()])
         .status();
     let _ = f.child.wait();
+    // The dead run had shortened the drone's blind flight (GUID_TIMEOUT) and limited its
+    // setpoints for it: the drone stops short of the wall (fly::run::blind_tests).
+    let first = f.reader.join().unwrap();
+    assert!(first.contains("GUID_TIMEOUT 3 s -> 0.5 s"), "{first}");
     std::thread::sleep(Duration::from_millis(500));
-    let out = fly(dir.path(), &sim, &plan, &["--resume"], 240);
-    assert_eq!(out.code, Some(0), "{}", out.stderr);
+    let out = spawn_fly(dir.path(), &sim.url(), &plan, &["--resume"])
+        .wait_at_most(240)
+        .unwrap_or_else(|e| panic!("{e}\n{}", sim.report()));
+    assert_eq!(out.code, Some(0), "{}\n{}", out.stderr, sim.report());
     assert!(out.stderr.contains("ended with the valve open"), "{}", out.stderr);
     assert!(out.stderr.contains("in the air"), "{}", out.stderr);
     let (paint, trace) = sim.finish();
@@ -829,7 +860,7 @@ fn bad_input_exits_2_and_flies_nothing() {
     let vehicle = "udpout:127.0.0.1:9";
     // (the plan file, stdin, --connect, more flags, the state file before, what the message says)
     #[allow(clippy::type_complexity)]
-    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 21] = [
+    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 22] = [
         (None, b"not json", vehicle, &[], None, "not valid JSON"),
         // The shared value parsers: a negative reaches the flag's own check, units are read.
         (
@@ -839,6 +870,14 @@ fn bad_input_exits_2_and_flies_nothing() {
             &["--max-cross-track", "-1"],
             None,
             "must be a positive length, found -1",
+        ),
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--guided-timeout", "7"],
+            None,
+            "must be 0 (the vehicle's own) or 0.1-5 s, found 7",
         ),
         (
             Some(p.as_str()),
