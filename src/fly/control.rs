@@ -242,8 +242,8 @@ impl Tracker {
     }
 }
 
-/// How long ArduPilot takes to stop from a speed, per m/s of it, s (its stop from 0.5 m/s after
-/// a zero velocity target: 0.36-0.40 m; flight.md).
+/// How far ArduPilot travels stopping from a speed, per m/s of it, m/(m/s) (from 0.5 m/s after
+/// a zero velocity target: 0.36-0.40 m, in 1.1-1.5 s; docs/ardupilot.md).
 pub const BRAKE_TIME: f64 = 0.8;
 
 /// The wall-normal part of a velocity setpoint, `v` m/s with its acceleration feed-forward `a`
@@ -253,8 +253,10 @@ pub const BRAKE_TIME: f64 = 0.8;
 /// `room` m on the wall. Half the room is the acceleration's at most; motion away from the
 /// wall is never limited; with no room (`room` <= 0) the setpoint may not approach at all.
 pub fn blind_limit(v: f64, a: f64, room: f64, hold: f64) -> (f64, f64) {
-    let room = room.max(0.0);
-    let hold = hold.max(0.0);
+    let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+    let (v, a) = (finite(v), finite(a));
+    let room = finite(room).max(0.0);
+    let hold = finite(hold).max(0.0);
     // Closing distance, per unit of approach, of a speed and of an acceleration held `hold` s.
     let per_v = hold + BRAKE_TIME;
     let per_a = 0.5 * hold * hold + hold * BRAKE_TIME;
@@ -467,6 +469,11 @@ mod tests {
         }
         // Away from the wall: untouched, whatever the room.
         assert_eq!(blind_limit(0.2, 0.5, 0.0, 3.0), (0.2, 0.5));
+        // Nothing known (a NaN wall distance, setpoint or hold): no approach.
+        assert_eq!(blind_limit(-0.3, -1.0, f64::NAN, 3.0), (0.0, 0.0));
+        assert_eq!(blind_limit(f64::NAN, f64::NAN, 0.05, 3.0), (0.0, 0.0));
+        let (v, a) = blind_limit(-0.3, 0.0, 0.05, f64::NAN);
+        assert!(v == -0.05 / BRAKE_TIME && a == 0.0, "{v} {a}");
         // A 3 s hold at 5.5 cm of room: under 2 cm/s towards the wall; at 1 s, about 3 cm/s.
         let (v3, _) = blind_limit(-1.0, 0.0, 0.055, 3.0);
         let (v1, _) = blind_limit(-1.0, 0.0, 0.055, 1.0);

@@ -88,6 +88,9 @@ const ESCAPE_SPEED: f64 = 0.8;
 pub const BLIND_CLEARANCE: f64 = 0.02;
 /// ArduPilot's GUID_TIMEOUT until the vehicle has told its own, s.
 const GUID_TIMEOUT_DEFAULT: f64 = 3.0;
+/// How long ArduPilot's velocity loop takes to turn the vehicle's speed to a new target, s (63%
+/// of a step at 0.63-0.69 s; docs/ardupilot.md).
+const VELOCITY_LAG: f64 = 0.65;
 /// Acceleration feed-forward away from the wall while still closing on it, m/s² (the autopilot
 /// adds it to its velocity loop's output, the quickest lever a companion computer has; 2.5 is
 /// ArduPilot's WPNAV_ACCEL default, which caps it).
@@ -314,11 +317,18 @@ pub enum Outcome {
 struct GuidTimeout {
     /// The vehicle's own value, as first reported.
     original: Option<f32>,
-    /// The last PARAM_SET, s, and how many were sent.
+    /// When it was last asked for (PARAM_REQUEST_READ), s.
+    asked: Option<f64>,
+    /// How many times it was asked for.
+    asks: u32,
+    /// When the last PARAM_SET went out, s.
     sent: Option<f64>,
+    /// How many PARAM_SETs went out.
     tries: u32,
     /// Settled: taken, given up on, or not to be set.
     done: bool,
+    /// When the last PARAM_SET giving the vehicle its own value back went out, s.
+    restored: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -646,7 +656,8 @@ impl Executive {
 
     fn finish(&mut self, o: Outcome) {
         if self.outcome.is_none() {
-            self.restore_guided_timeout();
+            let now = self.last_tick;
+            self.restore_guided_timeout(now);
             let text = match &o {
                 Outcome::Finished(s) | Outcome::Aborted(s) => s.clone(),
             };
@@ -1482,12 +1493,7 @@ impl Executive {
                         "FLTMODE_CH".into(),
                         "GUID_TIMEOUT".into(),
                     ] {
-                        self.send(MavMessage::PARAM_REQUEST_READ(dialect::PARAM_REQUEST_READ_DATA {
-                            param_index: -1,
-                            target_system: self.vehicle.unwrap_or(1),
-                            target_component: 1,
-                            param_id: p.as_str().into(),
-                        }));
+                        self.param_request(&p);
                     }
                     self.phase = Phase::Setup { since: now };
                 }
@@ -1820,7 +1826,7 @@ impl Executive {
             .filter(|(i, _)| self.lines.contains_key(i))
             .collect();
         for (i, o) in open {
-            // The drone flew on along its last setpoint for GUID_TIMEOUT (3 s) before stopping.
+            // The drone flew on along its last setpoint for GUID_TIMEOUT before stopping.
             let (from, to, how) = self.record_unseen(now, i, o);
             let id = self.doc.paths[i].id.clone();
             self.say(
@@ -2133,7 +2139,7 @@ impl Executive {
     /// A setpoint; `acc` (with a velocity) is an acceleration feed-forward.
     fn setpoint_acc(&mut self, now: f64, pos: Option<Wall3>, vel: Option<Wall3>, acc: Option<Wall3>) {
         let f = self.opts.frame;
-        let (vel, acc) = self.blind_safe(vel, acc);
+        let (vel, acc) = self.blind_safe(now, vel, acc);
         let (mask, p, v) = match (pos, vel) {
             (Some(p), _) => (MASK_POSITION_YAW, f.to_ned(p), [0.0; 3]),
             (None, Some(v)) if acc.is_some() => (MASK_VELOCITY_ACCEL_YAW, [0.0; 3], f.vec_to_ned(v)),
@@ -2177,6 +2183,15 @@ impl Executive {
         ));
     }
 
+    fn param_request(&mut self, name: &str) {
+        self.send(MavMessage::PARAM_REQUEST_READ(dialect::PARAM_REQUEST_READ_DATA {
+            param_index: -1,
+            target_system: self.vehicle.unwrap_or(1),
+            target_component: 1,
+            param_id: name.into(),
+        }));
+    }
+
     fn param_set(&mut self, name: &str, value: f32) {
         self.send(MavMessage::PARAM_SET(dialect::PARAM_SET_DATA {
             param_value: value,
@@ -2187,33 +2202,50 @@ impl Executive {
         }));
     }
 
-    /// Sets GUID_TIMEOUT to `--guided-timeout` once the vehicle has reported its own (every
-    /// second, three times at most, until its PARAM_VALUE echo says it took it); says so, or
-    /// warns that the longer blind flight stays (the setpoints are limited for it all the same).
+    /// Sets GUID_TIMEOUT to `--guided-timeout` once the vehicle has reported its own (asked
+    /// for every 2 s, three times; then every second, three times at most, until its
+    /// PARAM_VALUE echo says it took it); says so, or warns that the longer blind flight stays
+    /// (the setpoints are limited for it all the same). Nothing is sent while the link is down.
     fn set_guided_timeout(&mut self, now: f64) {
         let want = self.opts.guided_timeout as f32;
-        if self.guid.done || self.vehicle.is_none() {
+        if self.guid.done || self.vehicle.is_none() || self.lost.is_some() {
+            return;
+        }
+        if want <= 0.0 {
+            self.guid.done = true;
             return;
         }
         let Some(have) = self.tel.param("GUID_TIMEOUT") else {
+            // Asked for with the setup's parameters first; again if the answer was lost.
+            let asked = *self.guid.asked.get_or_insert(now);
+            if now - asked > 2.0 {
+                if self.guid.asks >= 3 {
+                    self.guid.done = true;
+                    self.say(
+                        Level::Warning,
+                        format!(
+                            "the autopilot did not report GUID_TIMEOUT: should fly stop, the drone flies on blind for it (ArduPilot's default {GUID_TIMEOUT_DEFAULT} s); the setpoints near the wall are limited for that"
+                        ),
+                    );
+                    return;
+                }
+                self.param_request("GUID_TIMEOUT");
+                self.guid.asked = Some(now);
+                self.guid.asks += 1;
+            }
             return;
         };
-        if self.guid.original.is_none() {
-            self.guid.original = Some(have);
-            if want <= 0.0 || (have - want).abs() < 0.005 {
-                self.guid.done = true;
-                return;
-            }
-        }
+        let original = *self.guid.original.get_or_insert(have);
         if (have - want).abs() < 0.005 {
             self.guid.done = true;
-            self.say(
-                Level::Info,
-                format!(
-                    "GUID_TIMEOUT {} s -> {want} s for the flight: should fly stop, the drone flies on blind {want} s (given back at the end)",
-                    self.guid.original.unwrap_or(have)
-                ),
-            );
+            if self.guid.sent.is_some() {
+                self.say(
+                    Level::Info,
+                    format!(
+                        "GUID_TIMEOUT {original} s -> {want} s for the flight: should fly stop, the drone flies on blind {want} s (given back at the end)"
+                    ),
+                );
+            }
             return;
         }
         if self.guid.sent.is_some_and(|t| now - t < 1.0) {
@@ -2234,21 +2266,40 @@ impl Executive {
         self.guid.tries += 1;
     }
 
-    /// Gives the vehicle its own GUID_TIMEOUT back (when fly changed it), as fly ends.
-    fn restore_guided_timeout(&mut self) {
+    /// Gives the vehicle its own GUID_TIMEOUT back (when fly set one), as fly ends.
+    fn restore_guided_timeout(&mut self, now: f64) {
         if let (Some(o), Some(_)) = (self.guid.original, self.guid.sent)
-            && self
-                .tel
-                .param("GUID_TIMEOUT")
-                .is_none_or(|v| (v - o).abs() >= 0.005)
+            && (o - self.opts.guided_timeout as f32).abs() >= 0.005
         {
             self.param_set("GUID_TIMEOUT", o);
+            self.guid.restored = Some(now);
         }
+    }
+
+    /// After the end: true while the vehicle has not echoed its own GUID_TIMEOUT back, the
+    /// PARAM_SET sent again every 0.3 s; the caller gives it a moment (a lost message would
+    /// leave the vehicle the flight's value, which ArduPilot stores).
+    pub fn restoring(&mut self, now: f64) -> bool {
+        let (Some(o), Some(at)) = (self.guid.original, self.guid.restored) else {
+            return false;
+        };
+        if self
+            .tel
+            .param("GUID_TIMEOUT")
+            .is_some_and(|v| (v - o).abs() < 0.005)
+        {
+            return false;
+        }
+        if now - at > 0.3 {
+            self.param_set("GUID_TIMEOUT", o);
+            self.guid.restored = Some(now);
+        }
+        true
     }
 
     /// How long the autopilot keeps flying a velocity setpoint that is not renewed, s:
     /// GUID_TIMEOUT as it last reported it.
-    pub fn blind_hold(&self) -> f64 {
+    fn blind_hold(&self) -> f64 {
         self.tel
             .param("GUID_TIMEOUT")
             .map(f64::from)
@@ -2258,12 +2309,22 @@ impl Executive {
 
     /// A velocity setpoint's wall-normal part limited so that, should it be the last the
     /// autopilot hears, flown for GUID_TIMEOUT then braked, it leaves the nozzle
-    /// [`BLIND_CLEARANCE`] off the wall (as far as the last wall distance tells).
-    fn blind_safe(&self, vel: Option<Wall3>, acc: Option<Wall3>) -> (Option<Wall3>, Option<Wall3>) {
-        let (Some(mut v), Some(w)) = (vel, self.src.wall()) else {
+    /// [`BLIND_CLEARANCE`] off the wall. The wall distance is the last measured, carried on to
+    /// `now` at the measured approach speed (else the position estimate's; with neither, no
+    /// approach at all), less what the vehicle's own approach adds while its velocity loop
+    /// (~[`VELOCITY_LAG`]) turns it to the setpoint's.
+    fn blind_safe(&self, now: f64, vel: Option<Wall3>, acc: Option<Wall3>) -> (Option<Wall3>, Option<Wall3>) {
+        let Some(mut v) = vel else {
             return (vel, acc);
         };
-        let room = w.distance - self.opts.nozzle[0] - BLIND_CLEARANCE;
+        let fix = self.src.position();
+        let closing = fix.map_or(0.0, |f| (-f.vel[2]).max(0.0));
+        let d = match (self.src.wall(), fix) {
+            (Some(w), _) => w.distance - closing * (now - w.t).max(0.0),
+            (None, Some(f)) => f.pos[2],
+            (None, None) => f64::NAN,
+        };
+        let room = d - self.opts.nozzle[0] - BLIND_CLEARANCE - closing * VELOCITY_LAG;
         let mut a = acc.unwrap_or_default();
         (v[2], a[2]) = super::control::blind_limit(v[2], a[2], room, self.blind_hold());
         (Some(v), acc.map(|_| a))

@@ -168,6 +168,14 @@ pub fn run(exec: &mut Executive, link: &Link, io: &mut RunIo) -> Result<Outcome>
         r.effects(exec, link, now);
         if let Some(o) = exec.outcome.clone() {
             r.effects(exec, link, now);
+            // The vehicle's own GUID_TIMEOUT given back: a second at most for its echo.
+            let until = Instant::now() + Duration::from_secs(1);
+            while exec.restoring(clock.now()) && Instant::now() < until {
+                if let Some((h, m)) = link.recv_timeout(Duration::from_millis(20)) {
+                    exec.on_message(clock.now(), &h, &m);
+                }
+                r.effects(exec, link, clock.now());
+            }
             if let Err(e) = exec.state.save(&r.io.state_path) {
                 crate::cli::stderr_line(&format!("fly: WARNING: cannot write the state file: {e}"));
             }
@@ -1041,12 +1049,20 @@ mod blind_tests {
     #[test]
     fn guid_timeout_is_set_for_the_flight_and_given_back() {
         let doc = plan(vec![path("line", vec![[0.5, 1.5], [2.0, 1.5]], 0.5, 0.15)]);
-        for (asked, during) in [(0.5, 0.5), (1.0, 1.0), (0.0, 3.0)] {
+        // (--guided-timeout, the vehicle's own, during the flight, said)
+        for (asked, own, during, said) in [
+            (0.5, 3.0, 0.5, true),
+            (1.0, 3.0, 1.0, true),
+            (0.0, 3.0, 3.0, false),
+            // A resumed fly after a kill -9 finds the dead run's value: nothing to set.
+            (0.5, 0.5, 0.5, false),
+        ] {
             let opts = Options {
                 guided_timeout: asked,
                 ..Options::default()
             };
             let mut h = harness(doc.clone(), sim_config(), opts);
+            h.sim.ap.params.set("GUID_TIMEOUT", own as f32);
             let mut seen = Vec::new();
             let out = h.run(400.0, |h| {
                 if h.sim.ap.armed {
@@ -1061,14 +1077,13 @@ mod blind_tests {
                 !seen.is_empty() && seen.iter().all(|v| *v == during),
                 "{asked}: {seen:?}"
             );
-            // Given back once fly has ended (the PARAM_SET of its last tick).
-            h.sim.run_until(h.sim.t + 0.5);
-            assert_eq!(h.sim.ap.params.get("GUID_TIMEOUT"), 3.0, "{asked}");
-            let said = h
+            // Given back by fly's last tick (lock-step delivers it at once).
+            assert_eq!(h.sim.ap.params.get("GUID_TIMEOUT"), own, "{asked}");
+            let told = h
                 .said
                 .iter()
-                .any(|(_, _, s)| s.contains(&format!("GUID_TIMEOUT 3 s -> {asked} s")));
-            assert_eq!(said, asked > 0.0, "{asked}: {:?}", h.said);
+                .any(|(_, _, s)| s.contains(&format!("GUID_TIMEOUT {own} s -> {asked} s")));
+            assert_eq!(told, said, "{asked}: {:?}", h.said);
         }
     }
 
@@ -1097,8 +1112,8 @@ mod blind_tests {
         // died adds (1 cm). Afterwards the hover is the autopilot's own: in calm air no crash
         // in the 5 s a resumed fly needs to take over. In gusts the 0.5 s blind flight never
         // reaches the wall, but the sim's hover drifts (its velocity hold has no position
-        // feedback) and a gust towards the wall can push the stopped drone onto it 2-5 s after
-        // fly died (docs/tools/fly.md: a limit); a 3 s blind flight meets such gusts too.
+        // feedback) and a gust towards the wall can push the stopped drone onto it 1.5-5 s
+        // after fly died (docs/tools/fly.md: a limit); a 3 s blind flight meets such gusts too.
         for hold in [0.5, 0.0] {
             let blind = if hold > 0.0 { hold } else { 3.0 };
             let watch = blind + 1.5;
@@ -1115,8 +1130,9 @@ mod blind_tests {
                 };
                 let ((gap, at), crashes, tried) = blind_flights(doc.clone(), cfg, opts, 0.25, watch);
                 let soon: Vec<&String> = crashes.iter().filter(|c| c.0 <= blind).map(|c| &c.1).collect();
+                let first = crashes.iter().map(|c| c.0).fold(f64::INFINITY, f64::min);
                 eprintln!(
-                    "--guided-timeout {hold}, wind {wind} m/s: {tried} moments, nearest {gap:.3} m (fly dead at t={at:.2} s); {} crashes within 5 s",
+                    "--guided-timeout {hold}, wind {wind} m/s: {tried} moments, nearest {gap:.3} m (fly dead at t={at:.2} s); {} crashes within 5 s, the soonest {first:.2} s after",
                     crashes.len()
                 );
                 assert!(tried > 100, "{tried}");
