@@ -327,6 +327,22 @@ impl Chaser {
 /// curves a drone paints (split-corners cuts the sharp turns).
 const CURVE_WINDOW: f64 = 0.1;
 
+/// The tightest curve of `line` between arc lengths `from` and `to` as fly's feed-forward sees
+/// it: the largest |curvature|, 1/m, of the circles through the points [`CURVE_WINDOW`] before
+/// and after each point, sampled every 2 cm (and at both ends).
+pub fn max_curvature(line: &Line, from: f64, to: f64) -> f64 {
+    if to.partial_cmp(&from) != Some(std::cmp::Ordering::Greater) {
+        return 0.0;
+    }
+    let n = ((to - from) / 0.02).ceil().clamp(1.0, 1e8) as usize;
+    (0..=n)
+        .map(|i| {
+            let s = from + (to - from) * i as f64 / n as f64;
+            menger(line.at(s - CURVE_WINDOW), line.at(s), line.at(s + CURVE_WINDOW)).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The signed curvature (1/m, positive turning left) of the circle through `a`, `b`, `c`.
 fn menger(a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> f64 {
     let (u, v) = ([b[0] - a[0], b[1] - a[1]], [c[0] - a[0], c[1] - a[1]]);
@@ -483,6 +499,38 @@ mod tests {
         );
         // A small approach that fits is sent as it is.
         assert_eq!(blind_limit(-0.01, 0.0, 0.055, 1.0), (-0.01, 0.0));
+    }
+
+    #[test]
+    fn the_tightest_curve_is_the_circles_and_a_straight_line_has_none() {
+        let circle = |r: f64, n: usize| -> Vec<[f64; 2]> {
+            (0..=n)
+                .map(|i| {
+                    let a = i as f64 / n as f64 * std::f64::consts::TAU;
+                    [2.0 + r * a.cos(), 2.0 + r * a.sin()]
+                })
+                .collect()
+        };
+        for r in [0.15, 0.25, 0.5, 1.0] {
+            // 2 cm segments, as svg2paths flattens curves finely.
+            let line = Line::through(&circle(r, (std::f64::consts::TAU * r / 0.02) as usize));
+            let k = max_curvature(&line, 0.0, line.len());
+            assert!((k * r - 1.0).abs() < 0.03, "r {r}: curvature {k}");
+        }
+        let straight = Line::through(&[[0.0, 1.0], [1.0, 1.0], [3.0, 1.0]]);
+        assert_eq!(max_curvature(&straight, 0.0, straight.len()), 0.0);
+        // A line with a curve only beyond the stretch looked at: none within it.
+        let mut pts = vec![[0.0, 1.0], [2.0, 1.0]];
+        pts.extend(
+            circle(0.2, 36)
+                .iter()
+                .map(|p| [p[0], p[1] - 0.8])
+                .skip(27)
+                .take(5),
+        );
+        let l = Line::through(&pts);
+        assert!(max_curvature(&l, 0.0, 1.5) < 1e-9 && max_curvature(&l, 0.0, l.len()) > 1.0);
+        assert_eq!(max_curvature(&l, 1.0, 1.0), 0.0);
     }
 
     #[test]

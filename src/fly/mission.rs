@@ -1228,15 +1228,43 @@ impl Executive {
             }
             return;
         }
+        // With the link down nothing reaches the vehicle: the stop and the landing wait for the
+        // link to return; a third key leaves fly (the vehicle's own failsafe then in charge).
+        if self.lost.is_some() {
+            let said = match self.stops {
+                1 => {
+                    "operator: stop, with the link to the vehicle down: fly closes the valve, flies to the start and lands once it returns (again: land there; a third time: leave fly now)"
+                }
+                2 => {
+                    "operator: land, with the link to the vehicle down: fly lands where the drone is once the link returns (again: leave fly now)"
+                }
+                _ => {
+                    self.say(
+                        Level::Action,
+                        "operator: leaving fly with the link to the vehicle down",
+                    );
+                    self.save();
+                    self.finish(Outcome::Aborted(
+                        "left by the operator with the link to the vehicle down: the drone was last in the air, in GUIDED; its own failsafe (FS_GCS_ENABLE) or the pilot must bring it down".into(),
+                    ));
+                    return;
+                }
+            };
+            self.say(Level::Action, said);
+        }
         if self.stops == 1 {
-            self.say(
-                Level::Action,
-                "operator: stop. Closing the valve, flying to the start and landing (again: land here)",
-            );
+            if self.lost.is_none() {
+                self.say(
+                    Level::Action,
+                    "operator: stop. Closing the valve, flying to the start and landing (again: land here)",
+                );
+            }
             self.interrupt_pass(now, "stopped by the operator", false);
             self.go_home(now, "stopped by the operator".into());
         } else if !matches!(self.phase, Phase::Landing { .. }) {
-            self.say(Level::Action, "operator: land here now");
+            if self.lost.is_none() {
+                self.say(Level::Action, "operator: land here now");
+            }
             self.close_now(now);
             self.route.clear();
             self.hold = None;

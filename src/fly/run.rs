@@ -935,6 +935,53 @@ mod lockstep_tests {
     }
 
     #[test]
+    fn with_the_link_down_the_third_stop_leaves_fly_and_the_first_two_wait_for_it() {
+        // The link cut for a minute while painting: the operator's first two keys are kept for
+        // when it returns (nothing can reach the vehicle), the third ends fly (exit 1).
+        let doc = plan(vec![path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15)]);
+        let t0 = paint_start(&doc, &sim_config());
+        let cfg = Config {
+            faults: vec![Fault {
+                kind: FaultKind::LinkLoss,
+                at: t0 + 1.0,
+                duration: 60.0,
+                size: None,
+            }],
+            ..sim_config()
+        };
+        let mut h = harness(doc, cfg, Options::default());
+        let mut pressed: Vec<f64> = Vec::new();
+        let out = h.run(t0 + 30.0, |h| {
+            let t = h.sim.t;
+            if t > t0 + 4.0 && pressed.len() < 3 && pressed.last().is_none_or(|p| t - p > 1.0) {
+                pressed.push(t);
+                h.exec.operator_stop(t);
+            }
+        });
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        assert_eq!(pressed.len(), 3, "{said:?}");
+        match &out {
+            Some(Outcome::Aborted(why)) => assert!(why.contains("link to the vehicle down"), "{why}"),
+            _ => panic!("{out:?} {said:?}"),
+        }
+        assert!(
+            said.iter().any(|s| s.contains("lands once it returns")),
+            "{said:?}"
+        );
+        assert!(
+            said.iter()
+                .any(|s| s.contains("lands where the drone is once the link returns")),
+            "{said:?}"
+        );
+        // It ended at the third key, a second after the second one, the link still down.
+        assert!(
+            h.sim.t < pressed[2] + 0.1 && !h.sim.link_up(),
+            "{} {pressed:?}",
+            h.sim.t
+        );
+    }
+
+    #[test]
     fn an_interrupted_path_is_finished_from_where_paint_stopped_within_1_cm() {
         // Seeds 1-12 gave seams of -0.7..8.8 mm with a jitter-free valve (the position noise,
         // 5 mm a fix, and the valve trigger's timing); five of them are checked here.

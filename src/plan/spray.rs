@@ -14,6 +14,12 @@
 //! it (back-off, move, approach, settle), with the position controller's measured lags.
 //! Takeoff and landing add fixed overheads.
 //!
+//! # Curves
+//! A path with curves is painted at most at `sqrt(max_lateral_accel * r)`, `r` the radius of its
+//! tightest curve as fly's feed-forward sees it ([`crate::fly::control::max_curvature`]): fly
+//! follows a curve within a centimetre only up to about 0.7 m/s² across the path. The whole path
+//! is slowed (a uniform line, more paint per metre), never under `min_speed`.
+//!
 //! # Valve timing
 //! The valve opens `latency` seconds after its command and closes `close_latency` seconds after
 //! its command. Both are settable because they need not be equal: pressing a cap against its
@@ -125,6 +131,12 @@ pub struct Options {
     /// Valve closing latency: command to paint stopping, seconds. Default: --latency.
     #[arg(long, value_name = "S", value_parser = args::seconds)]
     pub close_latency: Option<f64>,
+    /// Largest acceleration across the path its curves may ask at its speed, m/s²: a path
+    /// whose tightest curve (radius r) asks more is painted at sqrt(a r), not under
+    /// --min-speed (more paint per metre). fly follows a curve within 1 cm up to about 0.7
+    /// (docs/benchmarks.md, circles).
+    #[arg(long, default_value = "0.7", value_name = "M/S2", value_parser = args::positive)]
+    pub max_lateral_accel: f64,
     /// Too-short lead-in/out: `lengthen` it along its tangent (keeps the speed) or `slow` the
     /// path to what the leads allow (more paint per metre).
     #[arg(long, value_enum, value_name = "POLICY", default_value_t = ShortLead::Lengthen)]
@@ -243,6 +255,7 @@ impl Options {
             (self.fill_flow, "--fill-flow"),
             (self.min_speed, "--min-speed"),
             (self.accel, "--accel"),
+            (self.max_lateral_accel, "--max-lateral-accel"),
             (self.travel_speed, "--travel-speed"),
             (self.transit_distance, "--transit-distance"),
             (self.approach_speed, "--approach-speed"),
@@ -718,6 +731,8 @@ struct Adjusted {
     lead_in: Vec<(String, f64)>,
     lead_out: Vec<(String, f64)>,
     slowed: Vec<(String, f64)>,
+    /// Slowed for a curve: the speed, and the curve's radius.
+    curved: Vec<(String, (f64, f64))>,
     slowed_area: Vec<(String, f64)>,
     outside: Vec<(String, ())>,
     fallback: Vec<String>,
@@ -772,6 +787,21 @@ fn plan_path(path: &mut Path, at: &str, p: &Params, area: Option<&Area>, adj: &m
             format!("path {}: no usable painting speed ({target} m/s)", path.id),
         ));
     }
+    // The tightest curve of the painted stretch, as fly's feed-forward sees it, sets a speed
+    // limit: v^2 / r at most --max-lateral-accel.
+    let target = {
+        let line = crate::fly::line::Line::of(path);
+        let k = crate::fly::control::max_curvature(&line, line.paint_start, line.paint_end);
+        // Rounded down to the mm/s: what the document holds is what the figures use.
+        let v_curve = ((p.max_lateral_accel / k).sqrt() * 1000.0).floor() / 1000.0;
+        let v_curve = v_curve.max(p.min_speed);
+        if k > 0.0 && v_curve < target * (1.0 - 1e-9) {
+            adj.curved.push((path.id.clone(), (v_curve, 1.0 / k)));
+            v_curve
+        } else {
+            target
+        }
+    };
     let (lin, lout) = (lead_len(&path.lead_in), lead_len(&path.lead_out));
     let (a, lat) = (p.accel, p.latency);
     // The fastest speed the existing leads allow.
@@ -1071,6 +1101,28 @@ fn adjustment_warnings(adj: &Adjusted, p: &Params) -> Vec<Warning> {
                 adj.slowed.len(),
                 slowest,
                 first_ids(&adj.slowed)
+            ),
+        ));
+    }
+    if !adj.curved.is_empty() {
+        let (v, r) = adj
+            .curved
+            .iter()
+            .map(|x| x.1)
+            .fold(
+                (f64::INFINITY, f64::INFINITY),
+                |a, b| if b.1 < a.1 { b } else { a },
+            );
+        w.push(Warning::new(
+            "",
+            format!(
+                "{} path(s): curves too tight for the speed (over --max-lateral-accel {} m/s² across \
+                 the path); painted slower, the tightest (r {:.2} m) at {:.2} m/s: more paint per metre ({})",
+                adj.curved.len(),
+                p.max_lateral_accel,
+                r,
+                v,
+                first_ids(&adj.curved)
             ),
         ));
     }

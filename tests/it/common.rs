@@ -11,6 +11,38 @@ pub fn run(exe: &str, args: &[&str], stdin: &[u8]) -> Output {
     run_with(exe, args, stdin, false)
 }
 
+/// Runs one pipeline stage, asserting it succeeds: its stdout.
+pub fn stage(exe: &str, args: &[&str], stdin: &[u8]) -> Vec<u8> {
+    let out = run(exe, args, stdin);
+    assert!(out.status.success(), "{exe} {args:?}: {}", stderr(&out));
+    out.stdout
+}
+
+/// The planning tools after svg2paths, in the pipeline's order.
+pub const PLANNING: [&str; 5] = [
+    env!("CARGO_BIN_EXE_split-corners"),
+    env!("CARGO_BIN_EXE_infill"),
+    env!("CARGO_BIN_EXE_sort-paths"),
+    env!("CARGO_BIN_EXE_extend-paths"),
+    env!("CARGO_BIN_EXE_plan-spray"),
+];
+
+/// svg2paths with `svg_args`, then each of `stages` (a tool and its flags) on the last one's
+/// output, each asserted to succeed: the last stdout.
+pub fn pipeline(svg_args: &[&str], stages: &[(&str, &[&str])]) -> Vec<u8> {
+    let mut doc = stage(env!("CARGO_BIN_EXE_svg2paths"), svg_args, b"");
+    for (exe, args) in stages {
+        doc = stage(exe, args, &doc);
+    }
+    doc
+}
+
+/// svg2paths with `svg_args`, then the first `n` of [`PLANNING`] at their defaults.
+pub fn planned(svg_args: &[&str], n: usize) -> Vec<u8> {
+    let stages: Vec<(&str, &[&str])> = PLANNING[..n].iter().map(|&e| (e, &[][..])).collect();
+    pipeline(svg_args, &stages)
+}
+
 /// As [`run`], with stderr a pipe whose reader is gone (`tool 2>&1 >out.json | head` once `head`
 /// has exited): the read end is closed before the input is written, so before the tool can
 /// print anything.

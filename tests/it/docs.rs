@@ -176,23 +176,18 @@ fn sims_flags_show_the_librarys_defaults() {
 fn the_workflows_summary_is_what_plan_spray_prints() {
     let args = crate::common::harbour_args(&["--origin-height", "0", "--layer", "left"]);
     let argv: Vec<&str> = args.iter().map(String::as_str).collect();
-    let stage = |exe: &str, args: &[&str], stdin: &[u8]| {
-        let out = run(exe, args, stdin);
-        assert!(out.status.success(), "{exe} {args:?}: {}", stderr(&out));
-        out
-    };
-    let mut doc = stage(env!("CARGO_BIN_EXE_svg2paths"), &argv, b"").stdout;
-    for (exe, args) in [
-        (env!("CARGO_BIN_EXE_split-corners"), &[][..]),
-        (
-            env!("CARGO_BIN_EXE_infill"),
-            &["--cap-width", "0.1", "--overlap", "0.2"][..],
-        ),
-        (env!("CARGO_BIN_EXE_sort-paths"), &["--from", "bottom"][..]),
-        (env!("CARGO_BIN_EXE_extend-paths"), &["--min-height", "0.5"][..]),
-    ] {
-        doc = stage(exe, args, &doc).stdout;
-    }
+    let doc = crate::common::pipeline(
+        &argv,
+        &[
+            (env!("CARGO_BIN_EXE_split-corners"), &[]),
+            (
+                env!("CARGO_BIN_EXE_infill"),
+                &["--cap-width", "0.1", "--overlap", "0.2"],
+            ),
+            (env!("CARGO_BIN_EXE_sort-paths"), &["--from", "bottom"]),
+            (env!("CARGO_BIN_EXE_extend-paths"), &["--min-height", "0.5"]),
+        ],
+    );
     let spray = [
         "--flight-minutes",
         "10",
@@ -203,7 +198,9 @@ fn the_workflows_summary_is_what_plan_spray_prints() {
         "--latency",
         "0.15",
     ];
-    let printed = stderr(&stage(env!("CARGO_BIN_EXE_plan-spray"), &spray, &doc));
+    let out = run(env!("CARGO_BIN_EXE_plan-spray"), &spray, &doc);
+    assert!(out.status.success(), "plan-spray {spray:?}: {}", stderr(&out));
+    let printed = stderr(&out);
     let text = std::fs::read_to_string(root().join("docs/workflow.md")).unwrap();
     let block = text
         .split_once("Read the summary first; it is also on the terminal:\n\n```text\n")

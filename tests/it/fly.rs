@@ -1023,23 +1023,9 @@ fn bad_input_exits_2_and_flies_nothing() {
 fn plan_and_fly(dir: &Path, svg: &str, svg_args: &[&str]) -> (Document, Vec<PaintSample>) {
     let file = dir.join("art.svg");
     std::fs::write(&file, svg).unwrap();
-    let stage = |exe: &str, args: &[&str], stdin: &[u8]| {
-        let out = common::run(exe, args, stdin);
-        assert!(out.status.success(), "{exe}: {}", common::stderr(&out));
-        out.stdout
-    };
     let mut args = svg_args.to_vec();
     args.push(file.to_str().unwrap());
-    let mut d = stage(env!("CARGO_BIN_EXE_svg2paths"), &args, b"");
-    for exe in [
-        env!("CARGO_BIN_EXE_split-corners"),
-        env!("CARGO_BIN_EXE_infill"),
-        env!("CARGO_BIN_EXE_sort-paths"),
-        env!("CARGO_BIN_EXE_extend-paths"),
-        env!("CARGO_BIN_EXE_plan-spray"),
-    ] {
-        d = stage(exe, &[], &d);
-    }
+    let d = common::planned(&args, common::PLANNING.len());
     let planned = doc::read_str(std::str::from_utf8(&d).unwrap()).unwrap();
     let plan = dir.join("plan.json");
     std::fs::write(&plan, &d).unwrap();
@@ -1149,11 +1135,12 @@ fn a_filled_rectangle_flown_in_its_two_caps_covers_the_art() {
 }
 
 /// The same on a disc 0.5 m across: fill lines ending on a curved edge, a round outline flown
-/// whole. Fails today: fly cannot follow the outline's 0.23 m radius at the thin lines' 0.6 m/s
-/// (3-4 cm off at the trigger, skipped after its retries; 88% of the disc covered):
-/// `fly::run::tests::circle_table` and docs/benchmarks.md.
+/// whole. Still short: with plan-spray slowing the outline to what fly follows on a curve
+/// (0.41 m/s on its 0.25 m radius, --max-lateral-accel) the outline is painted and 97.8% of the
+/// disc is covered (1.9% outside, a 2.4 mm band), under the 98% asserted; at 0.6 m/s the outline
+/// was skipped after its retries (88%): `fly::run::tests::circle_table` and docs/benchmarks.md.
 #[test]
-#[ignore = "fly cannot yet follow a 0.23 m radius at 0.6 m/s (docs/benchmarks.md, circles)"]
+#[ignore = "97.8% of the disc covered, under the 98% asserted (docs/benchmarks.md, circles)"]
 fn a_filled_disc_flown_in_its_two_caps_covers_the_art() {
     let dir = tempfile::tempdir().unwrap();
     let (planned, paint) = plan_and_fly(

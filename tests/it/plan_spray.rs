@@ -1,6 +1,6 @@
 //! plan-spray: valve timing against the time model, flight budgets, the summary, bad input.
 
-use crate::common;
+use crate::common::{self, stage};
 
 use muralist::doc::{self, Cap, Color, Document, Path, Point, Role, Wall};
 use muralist::geom::{dist, point_at, polyline_length};
@@ -99,10 +99,14 @@ fn paint_starts_and_stops_within_a_centimetre_at_painting_speeds() {
                 "0.1",
                 "--short-lead",
                 policy,
+                // The wavy paths' curves would slow them: the curve limit is tested below.
+                "--max-lateral-accel",
+                "1000",
             ];
             let out = common::run_doc(EXE, &args, input.as_bytes());
             let params = Params {
                 speed,
+                max_lateral_accel: 1000.0,
                 latency: 0.15,
                 close_latency: Some(0.1),
                 short_lead: if policy == "slow" {
@@ -411,26 +415,11 @@ proptest! {
     }
 }
 
-/// Runs one pipeline stage, asserting success; returns stdout.
-fn stage(exe: &str, args: &[&str], stdin: &[u8]) -> Vec<u8> {
-    let out = common::run(exe, args, stdin);
-    assert!(out.status.success(), "{exe} {args:?}: {}", common::stderr(&out));
-    out.stdout
-}
-
 #[test]
 fn the_harbour_section_plans_end_to_end_and_its_patch_too() {
     let args = common::harbour_args(&["--layer", "left"]);
     let argv: Vec<&str> = args.iter().map(String::as_str).collect();
-    let mut doc = stage(env!("CARGO_BIN_EXE_svg2paths"), &argv, b"");
-    for exe in [
-        env!("CARGO_BIN_EXE_split-corners"),
-        env!("CARGO_BIN_EXE_infill"),
-        env!("CARGO_BIN_EXE_sort-paths"),
-        env!("CARGO_BIN_EXE_extend-paths"),
-    ] {
-        doc = stage(exe, &[], &doc);
-    }
+    let doc = common::planned(&argv, 4);
     let dir = tempfile::tempdir().unwrap();
     let sum = dir.path().join("summary.json").display().to_string();
     // A small can, so that the section needs several flights of some colours.
@@ -699,12 +688,79 @@ fn a_time_stepped_flight_with_valve_delays_paints_from_the_first_point_to_the_la
 }
 
 #[test]
+fn a_path_with_a_tight_curve_is_slowed_to_what_fly_follows() {
+    // A straight line keeps --speed; circles of 0.2 and 0.45 m radius are painted at
+    // sqrt(0.7 r) (0.374 and 0.561 m/s: fly follows up to 0.7 m/s² across the path within a
+    // centimetre), rounded down to the mm/s; one warning counts them and names the tightest.
+    let circle = |id: &str, r: f64| {
+        let pts: Vec<Point> = (0..=90)
+            .map(|i| {
+                let a = i as f64 / 90.0 * std::f64::consts::TAU;
+                [3.0 + r * a.cos(), 2.0 + r * a.sin()]
+            })
+            .collect();
+        Path::new(id, Role::Stroke, Color::BLACK, Cap::Thin, 0.04, pts)
+    };
+    let line = Path::new(
+        "line",
+        Role::Stroke,
+        Color::BLACK,
+        Cap::Thin,
+        0.04,
+        vec![[1.0, 3.0], [4.0, 3.0]],
+    );
+    let input = doc::write_string(&document(vec![line, circle("tight", 0.2), circle("wide", 0.45)]));
+    let out = common::run(EXE, &[], input.as_bytes());
+    assert!(out.status.success(), "{}", common::stderr(&out));
+    let plan = doc::read_str(std::str::from_utf8(&out.stdout).unwrap()).unwrap();
+    let speed = |id: &str| plan.paths.iter().find(|p| p.id == id).unwrap().speed.unwrap();
+    assert_eq!(speed("line"), 0.6);
+    for (id, r) in [("tight", 0.2), ("wide", 0.45)] {
+        let want = (0.7_f64 * r).sqrt();
+        // The polygon's curvature as fly sees it is within 5% of the circle's.
+        assert!(
+            speed(id) <= want * 1.03 && speed(id) >= want * 0.95,
+            "{id}: {}",
+            speed(id)
+        );
+        assert_eq!(
+            (speed(id) * 1000.0).round() / 1000.0,
+            speed(id),
+            "{id}: whole mm/s"
+        );
+    }
+    let err = common::stderr(&out);
+    assert!(
+        err.contains("2 path(s): curves too tight for the speed")
+            && err.contains("(r 0.2")
+            && err.contains("tight, wide"),
+        "{err}"
+    );
+    // A higher limit leaves the wide circle alone; the flag is checked.
+    let out = common::run(EXE, &["--max-lateral-accel", "1.0"], input.as_bytes());
+    let plan = doc::read_str(std::str::from_utf8(&out.stdout).unwrap()).unwrap();
+    assert_eq!(
+        plan.paths.iter().find(|p| p.id == "wide").unwrap().speed,
+        Some(0.6)
+    );
+    common::refuses(
+        "plan-spray",
+        EXE,
+        &["--max-lateral-accel", "0"],
+        input.as_bytes(),
+        2,
+        "--max-lateral-accel",
+    );
+}
+
+#[test]
 fn the_time_stepped_check_sees_an_uncompensated_valve() {
     // Guards the check above: with the commands sent at the ends themselves (no latency
     // compensation), paint lands speed * latency late, over a centimetre at 0.3 m/s and up.
     for speed in [0.3, 0.6, 1.0] {
         let params = Params {
             speed,
+            max_lateral_accel: 1000.0,
             ..Params::default()
         };
         let path = wavy("p", Color::BLACK, Cap::Thin, 1.0, 2.0, 3.0, Some(1.0));

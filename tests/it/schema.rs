@@ -3,7 +3,7 @@
 
 use crate::common;
 
-use common::{root, run};
+use common::{root, stage};
 use serde_json::{Value, json};
 use std::collections::BTreeSet;
 use std::path::Path;
@@ -24,16 +24,6 @@ fn assert_conforms(v: &jsonschema::Validator, doc: &Value, what: &str) {
         "{what} does not conform to the schema:\n{}",
         errors.join("\n")
     );
-}
-
-fn stage(bin: &str, args: &[&str], input: &[u8]) -> Vec<u8> {
-    let out = run(bin, args, input);
-    assert!(
-        out.status.success(),
-        "{bin}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out.stdout
 }
 
 #[test]
