@@ -86,6 +86,11 @@ const ESCAPE_SPEED: f64 = 0.8;
 /// is limited ([`super::control::blind_limit`]) as if it were the last the autopilot hears (fly
 /// killed, the companion computer down), kept for GUID_TIMEOUT.
 pub const BLIND_CLEARANCE: f64 = 0.02;
+/// Two GUID_TIMEOUTs alike within the float parameter's rounding (5 ms).
+fn same_timeout(a: f32, b: f32) -> bool {
+    (a - b).abs() < 0.005
+}
+
 /// ArduPilot's GUID_TIMEOUT until the vehicle has told its own, s.
 const GUID_TIMEOUT_DEFAULT: f64 = 3.0;
 /// How long ArduPilot's velocity loop takes to turn the vehicle's speed to a new target, s (63%
@@ -2264,7 +2269,7 @@ impl Executive {
             return;
         };
         let original = *self.guid.original.get_or_insert(have);
-        if (have - want).abs() < 0.005 {
+        if same_timeout(have, want) {
             self.guid.done = true;
             if self.guid.sent.is_some() {
                 self.say(
@@ -2297,7 +2302,7 @@ impl Executive {
     /// Gives the vehicle its own GUID_TIMEOUT back (when fly set one), as fly ends.
     fn restore_guided_timeout(&mut self, now: f64) {
         if let (Some(o), Some(_)) = (self.guid.original, self.guid.sent)
-            && (o - self.opts.guided_timeout as f32).abs() >= 0.005
+            && !same_timeout(o, self.opts.guided_timeout as f32)
         {
             self.param_set("GUID_TIMEOUT", o);
             self.guid.restored = Some(now);
@@ -2311,11 +2316,7 @@ impl Executive {
         let (Some(o), Some(at)) = (self.guid.original, self.guid.restored) else {
             return false;
         };
-        if self
-            .tel
-            .param("GUID_TIMEOUT")
-            .is_some_and(|v| (v - o).abs() < 0.005)
-        {
+        if self.tel.param("GUID_TIMEOUT").is_some_and(|v| same_timeout(v, o)) {
             return false;
         }
         if now - at > 0.3 {
