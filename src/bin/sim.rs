@@ -316,12 +316,15 @@ fn main() -> ExitCode {
             }
             None => None,
         };
-        let why = muralist::sim::run::run_with(&mut sim, &link, &opts, &stop, &mut |s| {
+        let ran = muralist::sim::run::run_with(&mut sim, &link, &opts, &stop, &mut |s| {
             if let Some(d) = devices.as_mut() {
                 d.step(s);
             }
         })?;
         link.close();
+        if let Some(s) = ran.slips_said() {
+            cli.note(s);
+        }
         if let Some(d) = &devices {
             cli.note(d.summary());
         }
@@ -329,7 +332,7 @@ fn main() -> ExitCode {
         for line in sim.summary().to_string().lines() {
             cli.note(line);
         }
-        match (why, &sim.crash) {
+        match (ran.stop, &sim.crash) {
             (Stop::Crash, Some(c)) => Err(Error::Runtime(c.to_string())),
             _ => Ok(()),
         }

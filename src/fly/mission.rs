@@ -920,12 +920,25 @@ impl Executive {
             if m.end {
                 if let Some(open) = st.open.take() {
                     let end = u.unwrap_or(open.progress).max(open.from);
-                    st.painted.add(open.from, end);
                     let id = st.id.clone();
+                    if open.confirmed {
+                        st.painted.add(open.from, end);
+                    } else {
+                        st.suspect.push([open.from, end]);
+                    }
                     self.effects.push(Effect::Log(
                         "/fly/valve",
-                        json!({"event": "paint stopped", "path": m.path, "id": id, "from": open.from, "to": end}),
+                        json!({"event": "paint stopped", "path": m.path, "id": id, "from": open.from, "to": end, "confirmed": open.confirmed}),
                     ));
+                    if !open.confirmed {
+                        self.say(
+                            Level::Warning,
+                            format!(
+                                "path {id}: the autopilot never confirmed the valve opening (no ack, servo output not seen pressed): {:.3}..{end:.3} m is painted again, marked suspect",
+                                open.from
+                            ),
+                        );
+                    }
                 }
             } else if let (Some(open), Some(u)) = (st.open.as_mut(), u) {
                 open.from = u;
@@ -975,7 +988,11 @@ impl Executive {
                 if let Some((path, s_hint)) = self.valve_path {
                     let lat = self.open_latency(path);
                     let from = self.current_pass().map_or(0.0, |p| p.from);
-                    self.state.path_mut(&self.doc, path).open = Some(Open { from, progress: from });
+                    self.state.path_mut(&self.doc, path).open = Some(Open {
+                        from,
+                        progress: from,
+                        confirmed: false,
+                    });
                     self.marks.push(Mark {
                         at: now + lat,
                         path,
@@ -1005,6 +1022,37 @@ impl Executive {
         if shown.is_some_and(|pwm| pwm != want) && now - self.valve_sent > 0.5 && self.vehicle.is_some() {
             let open = self.valve_open;
             self.valve_cmd(now, open);
+            // The opening had not arrived (the output shown released well after it went out):
+            // paint starts with this one, its latency from now.
+            if open
+                && let Some((path, s_hint)) = self.valve_path
+                && self
+                    .state
+                    .paths
+                    .get(&path)
+                    .and_then(|p| p.open)
+                    .is_some_and(|o| !o.confirmed)
+            {
+                let lat = self.open_latency(path);
+                self.valve_opened_at = Some(now + lat);
+                self.marks.push(Mark {
+                    at: now + lat,
+                    path,
+                    end: false,
+                    s_hint,
+                    planned: None,
+                    unseen: None,
+                });
+            }
+        }
+        // The servo output shown pressed since the opening went out confirms it.
+        let pressed = self.tel.servo.is_some_and(|s| {
+            s.0 > self.valve_sent
+                && s.1.get(usize::from(self.opts.spray_servo).saturating_sub(1))
+                    == Some(&self.opts.pwm_pressed)
+        });
+        if self.valve_open && pressed {
+            self.valve_confirmed(now, "servo output");
         }
         // While paint flows, note how far it has come (for a resume after a hard stop).
         if let Some((path, s_hint)) = self.valve_path
@@ -1081,7 +1129,30 @@ impl Executive {
                 );
                 self.valve_fault(now, why);
             }
+            // DO_SET_SERVO's ack does not say which command it answers: while the valve is meant
+            // open, it is the opening's (a close is acked within the round trip, long before
+            // the next opening, which comes after a brake and a new lead-in).
+            MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_SERVO && self.valve_open => {
+                self.valve_confirmed(now, "ack");
+            }
             _ => {}
+        }
+    }
+
+    /// The autopilot has shown that the open valve command arrived (`how`: its ack, the servo
+    /// output): the burst's paint is real.
+    fn valve_confirmed(&mut self, now: f64, how: &str) {
+        let Some((path, _)) = self.valve_path else {
+            return;
+        };
+        let st = self.state.path_mut(&self.doc, path);
+        if let Some(open) = st.open.as_mut().filter(|o| !o.confirmed) {
+            open.confirmed = true;
+            self.effects.push(Effect::Log(
+                "/fly/valve",
+                json!({"event": "open confirmed", "path": path, "by": how, "after_s": now - self.valve_sent}),
+            ));
+            self.save();
         }
     }
 
@@ -1887,6 +1958,18 @@ impl Executive {
         let width = self.doc.paths[path].width.max(0.004);
         let st = self.state.path_mut(&self.doc, path);
         st.open = None;
+        if !open.confirmed {
+            let to = here.map_or(open.progress, |h| h.0).max(open.progress);
+            st.suspect.push([open.from, to]);
+            return (
+                open.from,
+                open.from,
+                format!(
+                    "; the autopilot never confirmed the valve opening: {:.3}..{to:.3} m is painted again, marked suspect",
+                    open.from
+                ),
+            );
+        }
         let Some((u, s, lateral)) = here.filter(|h| h.0 > open.progress) else {
             st.painted.add(open.from, open.progress);
             return (open.from, open.progress, String::new());

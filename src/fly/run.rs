@@ -189,6 +189,9 @@ pub fn run(exec: &mut Executive, link: &Link, io: &mut RunIo) -> Result<Outcome>
     }
 }
 
+/// Whether a message to the vehicle at vehicle time `t` arrives ([`LockStep::uplink`]).
+pub type Uplink = Box<dyn FnMut(f64, &MavMessage) -> bool>;
+
 /// The executive against the simulator library, one physics step at a time.
 pub struct LockStep {
     /// The simulated world.
@@ -203,6 +206,9 @@ pub struct LockStep {
     pub keep_records: bool,
     /// Messages sent to the vehicle.
     pub sent: usize,
+    /// When set, a message to the vehicle arrives only if this says so (vehicle time, the
+    /// message): a lossy uplink.
+    pub uplink: Option<Uplink>,
     last_tick: f64,
 }
 
@@ -216,6 +222,7 @@ impl LockStep {
             records: Vec::new(),
             keep_records: false,
             sent: 0,
+            uplink: None,
             last_tick: f64::NEG_INFINITY,
         }
     }
@@ -231,7 +238,9 @@ impl LockStep {
             match e {
                 Effect::Send(m) => {
                     self.sent += 1;
-                    self.sim.handle(&gcs, &m);
+                    if self.uplink.as_mut().is_none_or(|pass| pass(now, &m)) {
+                        self.sim.handle(&gcs, &m);
+                    }
                 }
                 Effect::Say(l, t) => self.said.push((now, l, t)),
                 Effect::Confirm(_) => self.exec.confirm(now, true),
@@ -979,6 +988,174 @@ mod lockstep_tests {
             "{} {pressed:?}",
             h.sim.t
         );
+    }
+
+    /// A valve opening (DO_SET_SERVO to the pressed PWM) as fly sends it.
+    fn is_opening(m: &crate::mav::dialect::MavMessage) -> bool {
+        matches!(m, crate::mav::dialect::MavMessage::COMMAND_LONG(c)
+            if c.command == crate::mav::dialect::MavCmd::MAV_CMD_DO_SET_SERVO
+                && c.param2 == f32::from(Options::default().pwm_pressed))
+    }
+
+    /// When `doc`'s first valve opening goes out (vehicle s) and how much of `line` is covered
+    /// (m) in a flight without faults (lock-step is deterministic: a second run repeats it).
+    fn dry_run(doc: &crate::doc::Document, line: &Line) -> (f64, f64) {
+        let mut dry = harness(doc.clone(), sim_config(), Options::default());
+        let opens = std::rc::Rc::new(std::cell::Cell::new(f64::NAN));
+        let seen = opens.clone();
+        dry.uplink = Some(Box::new(move |t, m| {
+            if is_opening(m) && seen.get().is_nan() {
+                seen.set(t);
+            }
+            true
+        }));
+        dry.run(400.0, |_| {});
+        let b = bursts(line, dry.sim.paint_log());
+        (opens.get(), cover_and_overlap(&b, line.painted_len()).0)
+    }
+
+    /// How much of `[0, len]` the bursts cover, and the longest stretch painted twice, m.
+    fn cover_and_overlap(b: &[[f64; 2]], len: f64) -> (f64, f64) {
+        let mut iv = crate::fly::line::Intervals::default();
+        let mut twice = 0.0_f64;
+        for (i, x) in b.iter().enumerate() {
+            for y in &b[i + 1..] {
+                twice = twice.max(x[1].min(y[1]) - x[0].max(y[0]));
+            }
+            iv.add(x[0].max(0.0), x[1].min(len));
+        }
+        (iv.covered(), twice)
+    }
+
+    #[test]
+    fn a_lost_valve_opening_is_sent_again_and_paint_recorded_from_where_it_began() {
+        // The first opening lost on the way (UDP drops it): the servo output, still released,
+        // makes fly send it again; paint begins 0.5 s late, and the record says so, so that
+        // the stretch it missed is painted afterwards (not recorded painted, a gap).
+        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
+        let line = Line::of(&p);
+        let doc = plan(vec![p]);
+        let (_, base) = dry_run(&doc, &line);
+        let mut h = harness(doc, sim_config(), Options::default());
+        let mut dropped = 0;
+        h.uplink = Some(Box::new(move |_, m| {
+            let lose = is_opening(m) && dropped == 0;
+            dropped += usize::from(lose);
+            !lose
+        }));
+        let out = h.run(400.0, |_| {});
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
+        let b = bursts(&line, h.sim.paint_log());
+        assert_eq!(b.len(), 2, "late, then the start painted after: {b:?}");
+        assert!(b[0][0] > 0.15, "the first burst began late: {b:?}");
+        let (covered, twice) = cover_and_overlap(&b, 2.5);
+        assert!(
+            covered > base - 0.01,
+            "{covered} m of 2.5 covered ({base} unfaulted): {b:?}"
+        );
+        assert!(twice < 0.01, "{twice} m painted twice: {b:?}");
+        let st = &h.exec.state.paths[&0];
+        assert!(st.suspect.is_empty(), "{st:?}");
+    }
+
+    #[test]
+    fn a_valve_opening_the_link_lost_is_painted_again_and_marked_suspect() {
+        // The link drops as the opening goes out: nothing says whether it arrived (here it did
+        // not). The stretch is recorded unpainted and painted again; what may be painted twice
+        // is marked suspect. (Recording it painted left a 32 cm gap.)
+        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
+        let line = Line::of(&p);
+        let doc = plan(vec![p]);
+        let (opens, base) = dry_run(&doc, &line);
+        let cfg = Config {
+            faults: vec![Fault {
+                kind: FaultKind::LinkLoss,
+                at: opens - 0.002,
+                duration: 0.7,
+                size: None,
+            }],
+            ..sim_config()
+        };
+        let mut h = harness(doc, cfg, Options::default());
+        let out = h.run(400.0, |_| {});
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        assert!(
+            said.iter()
+                .any(|s| s.contains("never confirmed the valve opening")),
+            "{said:?}"
+        );
+        let b = bursts(&line, h.sim.paint_log());
+        let (covered, twice) = cover_and_overlap(&b, 2.5);
+        assert!(
+            covered > base - 0.01,
+            "{covered} m of 2.5 covered ({base} unfaulted): {b:?}"
+        );
+        let st = &h.exec.state.paths[&0];
+        assert!(!st.suspect.is_empty(), "{st:?}");
+        assert!(
+            twice < 0.02 || st.suspect.iter().any(|s| s[0] < 0.05),
+            "{b:?} {st:?}"
+        );
+    }
+
+    /// The link lost for 0.3, 0.7 or 1.6 s from every 60 ms of a 4 m line's pass (three seeds,
+    /// 450 flights): how much of the line the paint covers at worst, and the longest stretch
+    /// painted twice outside what fly marked suspect. `cargo test --release --lib link_loss_table
+    /// -- --ignored --nocapture` (docs/tools/fly.md, "Paint counts once the autopilot confirms it").
+    #[test]
+    #[ignore = "a table: 450 lock-step flights"]
+    fn link_loss_table() {
+        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
+        let line = Line::of(&p);
+        let doc = plan(vec![p]);
+        let (mut least, mut twice_worst) = (f64::INFINITY, 0.0_f64);
+        for seed in [sim_config().seed, 2, 3] {
+            let cfg = Config { seed, ..sim_config() };
+            let t0 = paint_start(&doc, &cfg);
+            for k in 0..150_u32 {
+                let at = t0 - 0.5 + 0.06 * f64::from(k / 3);
+                let duration = [0.3, 0.7, 1.6][k as usize % 3];
+                let cfg = Config {
+                    faults: vec![Fault {
+                        kind: FaultKind::LinkLoss,
+                        at,
+                        duration,
+                        size: None,
+                    }],
+                    ..cfg.clone()
+                };
+                let mut h = harness(doc.clone(), cfg, Options::default());
+                let out = h.run(600.0, |_| {});
+                assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
+                let b = bursts(&line, h.sim.paint_log());
+                let suspect = h
+                    .exec
+                    .state
+                    .paths
+                    .get(&0)
+                    .map(|p| p.suspect.clone())
+                    .unwrap_or_default();
+                for (i, x) in b.iter().enumerate() {
+                    for y in &b[i + 1..] {
+                        let (lo, hi) = (x[0].max(y[0]), x[1].min(y[1]));
+                        if !suspect.iter().any(|s| s[0] - 0.02 <= lo && hi <= s[1] + 0.02) {
+                            twice_worst = twice_worst.max(hi - lo);
+                        }
+                    }
+                }
+                let covered = cover_and_overlap(&b, 4.0).0;
+                if covered < least {
+                    eprintln!(
+                        "seed {seed}, lost {:+.2} s after paint began for {duration} s: {covered:.3} m covered, {b:.3?}, suspect {suspect:.3?}",
+                        at - t0
+                    );
+                }
+                least = least.min(covered);
+            }
+        }
+        eprintln!("worst: {least:.3} m of 4 covered; {twice_worst:.3} m painted twice outside suspect");
+        assert!(least > 3.94 && twice_worst < 0.05, "{least} {twice_worst}");
     }
 
     #[test]

@@ -13,9 +13,9 @@
 //! Per path (keyed by its index in the plan): `painted`, the arc-length intervals (metres along
 //! its `points`) known to be painted; `open`, while the valve is open, `{from, progress}`: where
 //! this burst began and how far it had come at the last save (after a `kill -9` the next run
-//! finds it here); `retries` spent; `skipped`, the reason when fly gave up on the path;
+//! finds it here; `confirmed` once the autopilot acknowledged the opening); `retries` spent; `skipped`, the reason when fly gave up on the path;
 //! `suspect`, stretches where paint may have landed off the path (the valve stayed open while
-//! the link was lost). `plan_sha256` is the SHA-256 of the plan's `paths` array as JSON: a
+//! the link was lost) or twice (an opening the autopilot never confirmed, painted again). `plan_sha256` is the SHA-256 of the plan's `paths` array as JSON: a
 //! state file of another plan is refused.
 
 use super::line::Intervals;
@@ -37,6 +37,16 @@ pub struct Open {
     pub from: f64,
     /// How far it had come at the last save, m.
     pub progress: f64,
+    /// The autopilot confirmed the opening (an accepted COMMAND_ACK, or the servo output shown
+    /// pressed). A burst never confirmed may have painted nothing (the command lost on the
+    /// way, a link dropping as it went out): it is recorded unpainted, to be painted again,
+    /// and marked suspect. Absent (older files): true.
+    #[serde(default = "confirmed_when_absent")]
+    pub confirmed: bool,
+}
+
+fn confirmed_when_absent() -> bool {
+    true
 }
 
 /// What is known of one path.
@@ -209,10 +219,18 @@ mod tests {
         st.path_mut(&d, 0).open = Some(Open {
             from: 1.2,
             progress: 1.5,
+            confirmed: false,
         });
         st.save(&f).unwrap();
         let back = State::load(&f, &d).unwrap();
         assert_eq!(back, st);
+        // A file written before `confirmed` existed reads as confirmed.
+        let mut old: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
+        let open = old["paths"]["0"]["open"].as_object_mut().unwrap();
+        assert_eq!(open.remove("confirmed"), Some(serde_json::Value::Bool(false)));
+        let old = old.to_string();
+        let back = State::parse(&old, &d).unwrap();
+        assert!(back.paths[&0].open.unwrap().confirmed);
         assert_eq!(back.remaining(&d, 0, 0.01), vec![[1.2, 2.0]]);
         assert!(!back.finished(&d, &[0], 0.01));
     }

@@ -4,8 +4,14 @@
 //! turn of the loop hands the messages that arrived to [`Sim::handle`], advances the fixed
 //! steps that the wall clock says are due, sends what the vehicle said, and sleeps about a
 //! millisecond. Message timestamps (`time_boot_ms`) are simulated time. A client that keeps
-//! real-time deadlines (a 3 s guided timeout, 20 Hz setpoints) sees them scaled by `speedup`,
-//! so `fly` should run against `speedup = 1`; faster runs suit scripted clients and tests.
+//! wall-clock deadlines sees them scaled by `speedup`; `fly` paces itself on the vehicle's clock
+//! (`time_boot_ms`), so it flies the same at any speedup its machine keeps up with.
+//!
+//! When the sim process itself falls behind (descheduled on a loaded machine), it does not run
+//! the missed physics in one burst, which would fly the drone for that long on commands its
+//! clients had no chance to renew (a 0.5 s GUID_TIMEOUT is 0.17 wall seconds at speedup 3): it
+//! catches up at most [`Pace::max_burst`] and lets the simulated clock slip behind the wall
+//! clock by the rest, as if the world had paused. Slips are counted and said at exit.
 //! Exact repeatability needs lock-step: drive [`Sim::step`] and [`Sim::handle`] directly.
 
 use super::Sim;
@@ -62,8 +68,79 @@ pub enum Stop {
     Interrupted,
 }
 
+/// How a run ended: why, and how far the machine let the sim fall behind the wall clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Ran {
+    /// Why it stopped.
+    pub stop: Stop,
+    /// How often the simulated clock slipped ([`Pace`]).
+    pub slips: u32,
+    /// By how much in all, simulated s.
+    pub slipped: f64,
+}
+
+impl Ran {
+    /// What a slipping clock means, for stderr; `None` when it never slipped.
+    pub fn slips_said(&self) -> Option<String> {
+        (self.slips > 0).then(|| {
+            format!(
+                "the machine fell behind {} time(s): the simulated clock was held back {:.2} s in all (the world paused; no command was flown on unheard)",
+                self.slips, self.slipped
+            )
+        })
+    }
+}
+
+/// The simulated clock against the wall clock: `speedup` simulated seconds per wall second from
+/// `t0`, less what slipped. A sim that falls more than [`Pace::max_burst`] behind (its process
+/// descheduled) slips by the excess instead of running it all at once.
+#[derive(Debug, Clone)]
+pub struct Pace {
+    t0: f64,
+    speedup: f64,
+    slipped: f64,
+    slips: u32,
+}
+
+impl Pace {
+    /// A clock that starts at simulated time `t0`.
+    pub fn new(t0: f64, speedup: f64) -> Pace {
+        Pace {
+            t0,
+            speedup,
+            slipped: 0.0,
+            slips: 0,
+        }
+    }
+
+    /// The most simulated time run in one turn of the loop, s: 50 ms (well inside the 0.5 s
+    /// GUID_TIMEOUT fly sets and its 50 Hz setpoints), or at high speedups 5 ms of wall time.
+    pub fn max_burst(&self) -> f64 {
+        (0.05_f64).max(0.005 * self.speedup)
+    }
+
+    /// The simulated time due `elapsed` wall seconds into the run, the sim being at `t`: at
+    /// most [`Pace::max_burst`] past `t`, the clock slipping by the rest.
+    pub fn due(&mut self, elapsed: f64, t: f64) -> f64 {
+        let due = self.t0 + elapsed * self.speedup - self.slipped;
+        let excess = due - t - self.max_burst();
+        if excess > 0.0 {
+            self.slipped += excess;
+            self.slips += 1;
+            due - excess
+        } else {
+            due
+        }
+    }
+
+    /// How often and by how much (simulated s) the clock has slipped.
+    pub fn slipped(&self) -> (u32, f64) {
+        (self.slips, self.slipped)
+    }
+}
+
 /// Runs until the duration, a crash, a disarm after flight (if asked) or `stop` is set.
-pub fn run(sim: &mut Sim, link: &Link, opts: &RunOptions, stop: &AtomicBool) -> Result<Stop> {
+pub fn run(sim: &mut Sim, link: &Link, opts: &RunOptions, stop: &AtomicBool) -> Result<Ran> {
     run_with(sim, link, opts, stop, &mut |_| {})
 }
 
@@ -74,21 +151,29 @@ pub fn run_with(
     opts: &RunOptions,
     stop: &AtomicBool,
     each_step: &mut dyn FnMut(&Sim),
-) -> Result<Stop> {
+) -> Result<Ran> {
     let start = Instant::now();
     let t0 = sim.t;
+    let mut pace = Pace::new(t0, opts.speedup);
     let mut flew = false;
     let mut disarmed_at: Option<f64> = None;
+    let ran = |stop: Stop, pace: &Pace| {
+        let (slips, slipped) = pace.slipped();
+        Ok(Ran { stop, slips, slipped })
+    };
     loop {
         if stop.load(Ordering::Relaxed) {
-            return Ok(Stop::Interrupted);
+            return ran(Stop::Interrupted, &pace);
         }
-        while let Some((h, m)) = link.try_recv() {
-            sim.handle(&h, &m);
-        }
-        let due = t0 + start.elapsed().as_secs_f64() * opts.speedup;
+        let due = pace.due(start.elapsed().as_secs_f64(), sim.t);
         let end = opts.duration.map_or(due, |d| due.min(t0 + d));
-        while sim.t + sim.cfg.dt <= end + 1e-9 && !sim.finished() {
+        loop {
+            while let Some((h, m)) = link.try_recv() {
+                sim.handle(&h, &m);
+            }
+            if sim.t + sim.cfg.dt > end + 1e-9 || sim.finished() {
+                break;
+            }
             sim.step();
             each_step(sim);
             flew |= sim.ap.armed && !sim.ap.landed;
@@ -97,17 +182,17 @@ pub fn run_with(
                 let at = *disarmed_at.get_or_insert(sim.t);
                 if sim.t - at > 1.5 {
                     flush(sim, link);
-                    return Ok(Stop::Disarmed);
+                    return ran(Stop::Disarmed, &pace);
                 }
             }
             flush(sim, link);
         }
         flush(sim, link);
         if sim.finished() {
-            return Ok(Stop::Crash);
+            return ran(Stop::Crash, &pace);
         }
         if opts.duration.is_some_and(|d| sim.t + sim.cfg.dt > t0 + d + 1e-9) {
-            return Ok(Stop::Duration);
+            return ran(Stop::Duration, &pace);
         }
         std::thread::sleep(Duration::from_millis(1));
     }
@@ -163,6 +248,34 @@ mod tests {
                 .check()
             ),
             "--duration must be a number > 0, not -1"
+        );
+    }
+
+    #[test]
+    fn a_sim_that_falls_behind_slips_its_clock_instead_of_bursting() {
+        let mut p = Pace::new(60.0, 3.0);
+        // Keeping up: the wall clock's time, three times faster.
+        assert!((p.due(0.01, 60.0) - 60.03).abs() < 1e-12);
+        assert!((p.due(0.02, 60.03) - 60.06).abs() < 1e-12);
+        assert_eq!(p.slipped(), (0, 0.0));
+        // Descheduled for half a wall second (1.5 simulated s): only 50 ms is run at once, the
+        // clock held back by the rest, and it goes on from there at the same pace.
+        let t = 60.06;
+        let due = p.due(0.52, t);
+        assert!((due - (t + 0.05)).abs() < 1e-9, "{due}");
+        let (n, slipped) = p.slipped();
+        assert!(n == 1 && (slipped - 1.45).abs() < 1e-9, "{n} {slipped}");
+        assert!((p.due(0.53, due) - (due + 0.03)).abs() < 1e-9);
+        // High speedups burst 5 ms of wall time.
+        assert!((Pace::new(0.0, 100.0).max_burst() - 0.5).abs() < 1e-12);
+        assert_eq!(
+            Ran {
+                stop: Stop::Duration,
+                slips: 0,
+                slipped: 0.0
+            }
+            .slips_said(),
+            None
         );
     }
 

@@ -380,9 +380,10 @@ fn twice_only_where_suspect(b: &[[f64; 2]], p: &serde_json::Value, stderr: &str)
             if hi - lo < SLACK {
                 continue;
             }
+            // fly's stderr first: CI keeps a log's end, where the bursts then are.
             assert!(
                 suspect.iter().any(|s| s[0] - SLACK <= lo && hi <= s[1] + SLACK),
-                "painted twice outside what fly marked suspect ({suspect:?}): {b:?}\n{stderr}"
+                "{stderr}\npainted twice ({lo:.3}..{hi:.3} m) outside what fly marked suspect ({suspect:?}): {b:?}"
             );
             assert!(stderr.contains("marked suspect"), "{stderr}");
         }

@@ -1033,6 +1033,43 @@ impl Client {
         }
     }
 
+    /// Streams asked for, GUIDED, armed and `alt` m up, each step confirmed by the vehicle.
+    fn airborne(&mut self, alt: f32) {
+        self.request_streams();
+        self.wait(10.0, "a position", |m| {
+            matches!(m, MavMessage::LOCAL_POSITION_NED(_))
+        });
+        assert_eq!(
+            self.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        self.wait(
+            5.0,
+            "GUIDED in the heartbeat",
+            |m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == copter::GUIDED),
+        );
+        assert_eq!(
+            self.command(
+                MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
+                [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+            ),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        self.wait(5.0, "armed", |m| {
+            matches!(m, MavMessage::HEARTBEAT(h) if h.base_mode.contains(dialect::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))
+        });
+        assert_eq!(
+            self.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, alt]),
+            MavResult::MAV_RESULT_ACCEPTED
+        );
+        self.wait(
+            20.0,
+            &format!("{alt} m up"),
+            |m| matches!(m, MavMessage::LOCAL_POSITION_NED(p) if p.z < 0.1 - alt),
+        );
+        assert!(self.armed());
+    }
+
     fn armed(&self) -> bool {
         self.heartbeat.as_ref().is_some_and(|h| {
             h.base_mode
@@ -1082,39 +1119,7 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
     };
     assert_eq!(hb.mavtype, dialect::MavType::MAV_TYPE_HEXAROTOR);
     assert_eq!(hb.autopilot, dialect::MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA);
-    c.request_streams();
-    c.wait(10.0, "a position", |m| {
-        matches!(m, MavMessage::LOCAL_POSITION_NED(_))
-    });
-    assert_eq!(
-        c.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    c.wait(
-        5.0,
-        "GUIDED in the heartbeat",
-        |m| matches!(m, MavMessage::HEARTBEAT(h) if h.custom_mode == copter::GUIDED),
-    );
-    assert_eq!(
-        c.command(
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM,
-            [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-        ),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    c.wait(5.0, "armed", |m| {
-        matches!(m, MavMessage::HEARTBEAT(h) if h.base_mode.contains(dialect::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED))
-    });
-    assert_eq!(
-        c.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0]),
-        MavResult::MAV_RESULT_ACCEPTED
-    );
-    c.wait(
-        20.0,
-        "2 m up",
-        |m| matches!(m, MavMessage::LOCAL_POSITION_NED(p) if p.z < -1.9),
-    );
-    assert!(c.armed());
+    c.airborne(2.0);
     let x0 = c.position.as_ref().unwrap().x;
     assert_eq!(
         c.command(
@@ -1211,6 +1216,93 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
     assert!(sum["crash"].is_null());
     assert!(sum["paint_used_g"].as_f64().unwrap() > 3.0);
     assert!(std::fs::read_to_string(&trace).unwrap().lines().count() > 100);
+}
+
+/// Sends SIGSTOP or SIGCONT to a child.
+fn signal(child: &Child, sig: &str) {
+    let ok = std::process::Command::new("kill")
+        .args([sig, &child.0.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(ok.success(), "kill {sig}");
+}
+
+#[test]
+fn a_stalled_sim_pauses_its_world_instead_of_flying_on_unheard_commands() {
+    // A loaded machine deschedules sim for a while. Running the missed physics at once would fly
+    // the drone on a velocity command its client had no time to renew: at speedup 3 fly's 0.5 s
+    // GUID_TIMEOUT is 0.17 wall seconds, so the drone would brake mid-stroke (a CI run saw a
+    // stroke interrupted so). The sim slips its clock instead: the world pauses, then goes on.
+    let (child, addr, mut err) = spawn_sim(&[
+        "--listen",
+        "udpin:127.0.0.1:0",
+        "--uptime",
+        "46",
+        "--speedup",
+        "3",
+        "--duration",
+        "120",
+        "--param",
+        "GUID_TIMEOUT=0.5",
+        "--start",
+        "0,0,1.5",
+    ]);
+    let mut c = Client::connect(&addr);
+    c.wait(10.0, "a heartbeat", |m| matches!(m, MavMessage::HEARTBEAT(_)));
+    c.airborne(2.0);
+    // 0.5 m/s along the wall, renewed 20 times a wall second (every 0.15 simulated s); the
+    // speed seen in LOCAL_POSITION_NED, by simulated time.
+    let mut seen: Vec<(f64, f32)> = Vec::new();
+    let mut stalled: Option<f64> = None;
+    let leg = Instant::now();
+    let stall = (Duration::from_millis(1500), Duration::from_millis(2000));
+    while leg.elapsed() < Duration::from_secs(3) {
+        if stalled.is_none() && leg.elapsed() >= stall.0 {
+            let before = seen.last().map_or(0.0, |s| s.0);
+            signal(&child, "-STOP");
+            std::thread::sleep(stall.1 - stall.0);
+            signal(&child, "-CONT");
+            stalled = Some(before);
+        }
+        c.link.send(&velocity(
+            [0.5, 0.0, 0.0],
+            typemask::VELOCITY_YAW,
+            -std::f32::consts::FRAC_PI_2,
+        ));
+        let until = Instant::now() + Duration::from_millis(50);
+        while Instant::now() < until {
+            if let Some((_, MavMessage::LOCAL_POSITION_NED(p))) =
+                c.link.recv_timeout(Duration::from_millis(10))
+            {
+                seen.push((f64::from(p.time_boot_ms) / 1e3, p.vx));
+            }
+        }
+    }
+    let wall = leg.elapsed().as_secs_f64();
+    let before = stalled.expect("stalled");
+    // The world paused: the leg's 3 wall seconds were 9 simulated ones less the stall's 1.5.
+    let span = seen.last().unwrap().0 - seen[0].0;
+    assert!(
+        span < 3.0 * wall - 1.2,
+        "{span:.2} simulated s in {wall:.2} wall s"
+    );
+    // Up to speed before the stall, and still at it after: no stop on the old command.
+    let slowest = seen
+        .iter()
+        .filter(|s| s.0 > before - 1.0)
+        .map(|s| s.1)
+        .fold(f32::INFINITY, f32::min);
+    assert!(slowest > 0.4, "slowed to {slowest} m/s: {seen:?}");
+    signal(&child, "-TERM");
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut err, &mut rest).unwrap();
+    // Said at exit: at least the stall's 1.5 s less the 50 ms run at once.
+    let held: f64 = rest
+        .split_once("the simulated clock was held back ")
+        .and_then(|(_, r)| r.split_once(" s in all"))
+        .and_then(|(n, _)| n.parse().ok())
+        .unwrap_or_else(|| panic!("no slip said: {rest}"));
+    assert!(held >= 1.4, "{held} s: {rest}");
 }
 
 #[test]
