@@ -405,7 +405,47 @@ struct Mark {
     /// velocity setpoint. (Arc length on the line when the link was lost, vehicle time the link
     /// came back: the position used must be newer.)
     unseen: Option<(f64, f64)>,
+    /// When the valve command this mark times went out first (vehicle s): if the vehicle shows
+    /// that a later copy is the one that arrived, the mark moves with it.
+    cmd: f64,
 }
+
+/// The valve command in force (open or close): when each copy went out and when the vehicle
+/// first showed it had it (an accepted COMMAND_ACK, or SERVO_OUTPUT_RAW at its PWM).
+#[derive(Debug, Clone, Default)]
+struct ValveCmd {
+    open: bool,
+    sends: Vec<f64>,
+    shown: Option<f64>,
+}
+
+impl ValveCmd {
+    /// The copy that arrived: the last one sent before the vehicle showed it (copies go out
+    /// [`VALVE_RESEND`] apart, over three SERVO_OUTPUT_RAW periods: the output shows the first
+    /// that arrived before the next goes out).
+    fn effective(&self) -> Option<f64> {
+        let shown = self.shown?;
+        let first = *self.sends.first()?;
+        Some(
+            self.sends
+                .iter()
+                .copied()
+                .rfind(|&t| t <= shown + 1e-9)
+                .unwrap_or(first),
+        )
+    }
+}
+
+/// A valve command the vehicle has not shown this long after its last copy is sent again,
+/// vehicle s (ArduPilot acks DO_SET_SERVO at once; SERVO_OUTPUT_RAW comes at 20 Hz).
+const VALVE_RESEND: f64 = 0.15;
+
+/// Copies of one valve command sent on that rule (then every 0.5 s while the servo output
+/// shows otherwise).
+const VALVE_COPIES: usize = 6;
+
+/// How long the end of paint waits for the vehicle to show the close, vehicle s.
+const VALVE_SETTLE: f64 = 1.0;
 
 /// A measured start or end of paint this close to the planned one is taken as planned: the
 /// measurement (position noise, valve jitter) is not better than that.
@@ -473,6 +513,7 @@ pub struct Executive {
     ground_y: f64,
     valve_open: bool,
     valve_sent: f64,
+    valve_now: ValveCmd,
     valve_due: Option<(f64, bool)>,
     valve_path: Option<(usize, f64)>,
     valve_opened_at: Option<f64>,
@@ -512,7 +553,7 @@ const STREAMS: [(u32, f32); 11] = [
     (1, 100_000.0),   // SYS_STATUS 10 Hz (position health: a dropout is seen fast)
     (147, 500_000.0), // BATTERY_STATUS 2 Hz
     (65, 200_000.0),  // RC_CHANNELS 5 Hz
-    (36, 200_000.0),  // SERVO_OUTPUT_RAW 5 Hz
+    (36, 50_000.0),   // SERVO_OUTPUT_RAW 20 Hz (times the valve commands: VALVE_RESEND)
     (245, 500_000.0), // EXTENDED_SYS_STATE 2 Hz
     (193, 100_000.0), // EKF_STATUS_REPORT 10 Hz
     (2, 1_000_000.0), // SYSTEM_TIME 1 Hz
@@ -566,6 +607,7 @@ impl Executive {
             ground_y: 0.0,
             valve_open: false,
             valve_sent: f64::NEG_INFINITY,
+            valve_now: ValveCmd::default(),
             valve_due: None,
             valve_path: None,
             valve_opened_at: None,
@@ -691,6 +733,15 @@ impl Executive {
         } else {
             self.opts.pwm_released
         };
+        if open != self.valve_now.open || self.valve_now.sends.is_empty() {
+            self.valve_now = ValveCmd {
+                open,
+                sends: vec![now],
+                shown: None,
+            };
+        } else if self.valve_now.sends.len() < 64 {
+            self.valve_now.sends.push(now);
+        }
         self.valve_open = open;
         self.valve_sent = now;
         self.command(
@@ -746,6 +797,7 @@ impl Executive {
                 s_hint,
                 planned,
                 unseen: None,
+                cmd: now,
             });
             self.count_paint(now + lat);
         }
@@ -896,14 +948,19 @@ impl Executive {
         // A record rests on a position measured after the moment it records (or, with none
         // for half a second, the latest carried forward).
         let measured = |m: &Mark| now - m.at > 0.5 || self.src.position().is_some_and(|f| f.t >= m.at);
-        let due: Vec<Mark> = self
-            .marks
-            .iter()
-            .copied()
-            .filter(|m| m.at <= now && fresh_after(m) && measured(m))
-            .collect();
-        self.marks
-            .retain(|m| m.at > now || !fresh_after(m) || !measured(m));
+        // The end of paint waits (up to VALVE_SETTLE) for the vehicle to show the close, whose
+        // copy that arrived times it.
+        let c = &self.valve_now;
+        let settled = |m: &Mark| {
+            !m.end
+                || m.unseen.is_some()
+                || c.sends.first() != Some(&m.cmd)
+                || c.shown.is_some()
+                || now - m.cmd > VALVE_SETTLE
+        };
+        let ready = |m: &Mark| m.at <= now && fresh_after(m) && measured(m) && settled(m);
+        let due: Vec<Mark> = self.marks.iter().copied().filter(|m| ready(m)).collect();
+        self.marks.retain(|m| !ready(m));
         for m in due {
             if m.unseen.is_some() {
                 self.resolve_unseen(m.at.min(now), m.path);
@@ -1000,6 +1057,7 @@ impl Executive {
                         s_hint,
                         planned: Some(from),
                         unseen: None,
+                        cmd: now,
                     });
                     self.save();
                 }
@@ -1008,51 +1066,35 @@ impl Executive {
                 self.close_planned(now, planned);
             }
         }
-        // Re-send a command the servo output does not show yet (UDP may drop it).
+        // The servo output at the command's PWM since its first copy went out shows it.
         let want = if self.valve_open {
             self.opts.pwm_pressed
         } else {
             self.opts.pwm_released
         };
-        let shown = self.tel.servo.filter(|s| s.0 > self.valve_sent + 0.3).map(|s| {
-            s.1.get(usize::from(self.opts.spray_servo).saturating_sub(1))
-                .copied()
-                .unwrap_or(0)
-        });
-        if shown.is_some_and(|pwm| pwm != want) && now - self.valve_sent > 0.5 && self.vehicle.is_some() {
+        let servo = usize::from(self.opts.spray_servo).saturating_sub(1);
+        let output = move |s: &(f64, [u16; 16])| s.1.get(servo).copied().unwrap_or(0);
+        if let Some(s) = self.tel.servo
+            && self.valve_now.sends.first().is_some_and(|&t| s.0 >= t)
+            && output(&s) == want
+        {
+            self.valve_shown(s.0, "servo output");
+        }
+        // A command not shown yet goes again (UDP may drop it); the copy that arrived times it.
+        let c = &self.valve_now;
+        let unshown = c.shown.is_none()
+            && c.sends.len() < VALVE_COPIES
+            && c.sends.last().is_some_and(|&t| now - t >= VALVE_RESEND);
+        // Whatever changed it since, an output shown otherwise half a second on goes again.
+        let otherwise = self
+            .tel
+            .servo
+            .filter(|s| s.0 > self.valve_sent + 0.3)
+            .is_some_and(|s| output(&s) != want)
+            && now - self.valve_sent > 0.5;
+        if (unshown || otherwise) && self.vehicle.is_some() && self.lost.is_none() {
             let open = self.valve_open;
             self.valve_cmd(now, open);
-            // The opening had not arrived (the output shown released well after it went out):
-            // paint starts with this one, its latency from now.
-            if open
-                && let Some((path, s_hint)) = self.valve_path
-                && self
-                    .state
-                    .paths
-                    .get(&path)
-                    .and_then(|p| p.open)
-                    .is_some_and(|o| !o.confirmed)
-            {
-                let lat = self.open_latency(path);
-                self.valve_opened_at = Some(now + lat);
-                self.marks.push(Mark {
-                    at: now + lat,
-                    path,
-                    end: false,
-                    s_hint,
-                    planned: None,
-                    unseen: None,
-                });
-            }
-        }
-        // The servo output shown pressed since the opening went out confirms it.
-        let pressed = self.tel.servo.is_some_and(|s| {
-            s.0 > self.valve_sent
-                && s.1.get(usize::from(self.opts.spray_servo).saturating_sub(1))
-                    == Some(&self.opts.pwm_pressed)
-        });
-        if self.valve_open && pressed {
-            self.valve_confirmed(now, "servo output");
         }
         // While paint flows, note how far it has come (for a resume after a hard stop).
         if let Some((path, s_hint)) = self.valve_path
@@ -1129,13 +1171,61 @@ impl Executive {
                 );
                 self.valve_fault(now, why);
             }
-            // DO_SET_SERVO's ack does not say which command it answers: while the valve is meant
-            // open, it is the opening's (a close is acked within the round trip, long before
-            // the next opening, which comes after a brake and a new lead-in).
-            MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_SERVO && self.valve_open => {
-                self.valve_confirmed(now, "ack");
+            // DO_SET_SERVO's ack does not say which command it answers: it is taken for the one
+            // in force (the one before was acked within the round trip, long before this one,
+            // which comes after a brake and a new lead-in, or the end of a path).
+            MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_SERVO => {
+                self.valve_shown(now, "ack");
             }
             _ => {}
+        }
+    }
+
+    /// The vehicle has shown, at `t`, that it has the valve command in force (`how`: its ack,
+    /// the servo output). When the copy that arrived is a later one than the first, the marks
+    /// timed from the first move with it: paint began (or stopped) that much later.
+    fn valve_shown(&mut self, t: f64, how: &str) {
+        if self.valve_now.shown.is_some() || self.valve_now.sends.is_empty() {
+            return;
+        }
+        self.valve_now.shown = Some(t);
+        let first = self.valve_now.sends[0];
+        let eff = self.valve_now.effective().unwrap_or(first);
+        let late = eff - first;
+        self.effects.push(Effect::Log(
+            "/fly/valve",
+            json!({"event": "shown", "open": self.valve_now.open, "by": how,
+                   "after_s": t - first, "copies": self.valve_now.sends.len(), "late_s": late}),
+        ));
+        if late > 1e-9 {
+            for m in self
+                .marks
+                .iter_mut()
+                .filter(|m| m.cmd == first && m.unseen.is_none())
+            {
+                m.at += late;
+            }
+            if self.valve_now.open {
+                self.valve_opened_at = self.valve_opened_at.map(|o| o + late);
+                // A start already recorded from the first copy is recorded again from this one.
+                if let Some((path, s_hint)) = self.valve_path
+                    && !self.marks.iter().any(|m| m.cmd == first && !m.end)
+                {
+                    let lat = self.open_latency(path);
+                    self.marks.push(Mark {
+                        at: eff + lat,
+                        path,
+                        end: false,
+                        s_hint,
+                        planned: None,
+                        unseen: None,
+                        cmd: first,
+                    });
+                }
+            }
+        }
+        if self.valve_now.open {
+            self.valve_confirmed(t, how);
         }
     }
 
@@ -3313,6 +3403,7 @@ impl Executive {
                 s_hint: s_last,
                 planned: None,
                 unseen: Some((s_last, now)),
+                cmd: now,
             });
             self.state.path_mut(&self.doc, path).retries += 1;
             self.count_paint(now + lat);

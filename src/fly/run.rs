@@ -1029,9 +1029,10 @@ mod lockstep_tests {
 
     #[test]
     fn a_lost_valve_opening_is_sent_again_and_paint_recorded_from_where_it_began() {
-        // The first opening lost on the way (UDP drops it): the servo output, still released,
-        // makes fly send it again; paint begins 0.5 s late, and the record says so, so that
-        // the stretch it missed is painted afterwards (not recorded painted, a gap).
+        // The first opening lost on the way (UDP drops it): neither an ack nor the servo output
+        // shows it, so fly sends it again 0.15 s on; paint begins that much late, and the record
+        // says so (the copy that arrived times it), so that the stretch it missed is painted
+        // afterwards (not recorded painted, a gap).
         let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
         let line = Line::of(&p);
         let doc = plan(vec![p]);
@@ -1047,7 +1048,11 @@ mod lockstep_tests {
         assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
         let b = bursts(&line, h.sim.paint_log());
         assert_eq!(b.len(), 2, "late, then the start painted after: {b:?}");
-        assert!(b[0][0] > 0.15, "the first burst began late: {b:?}");
+        // A copy went out VALVE_RESEND (0.15 s) after the first: 7.5 cm late at 0.5 m/s.
+        assert!(
+            b[0][0] > 0.05 && b[0][0] < 0.12,
+            "the first burst began late: {b:?}"
+        );
         let (covered, twice) = cover_and_overlap(&b, 2.5);
         assert!(
             covered > base - 0.01,
@@ -1056,6 +1061,48 @@ mod lockstep_tests {
         assert!(twice < 0.01, "{twice} m painted twice: {b:?}");
         let st = &h.exec.state.paths[&0];
         assert!(st.suspect.is_empty(), "{st:?}");
+    }
+
+    #[test]
+    fn a_lost_valve_close_is_sent_again_at_once_and_the_paint_end_recorded_from_it() {
+        // The close at the path's end lost on the way: with nothing showing it (no ack, the
+        // servo output still pressed) fly sends it again 0.15 s on, so paint runs on 7.5 cm at
+        // 0.5 m/s, not the 30-60 cm of the half-second servo-output check alone (a flight of the
+        // example mural had a 16 cm stroke run on 62 cm so).
+        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
+        let line = Line::of(&p);
+        let doc = plan(vec![p]);
+        let mut h = harness(doc, sim_config(), Options::default());
+        let mut dropped = 0;
+        let released = f32::from(Options::default().pwm_released);
+        h.uplink = Some(Box::new(move |_, m| {
+            let close = matches!(m, crate::mav::dialect::MavMessage::COMMAND_LONG(c)
+                if c.command == crate::mav::dialect::MavCmd::MAV_CMD_DO_SET_SERVO && c.param2 == released);
+            // The first close goes at connection; the second ends the paint.
+            let lose = close && dropped < 2 && {
+                dropped += 1;
+                dropped == 2
+            };
+            !lose
+        }));
+        h.keep_records = true;
+        let out = h.run(400.0, |_| {});
+        assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
+        let b = bursts(&line, h.sim.paint_log());
+        assert_eq!(b.len(), 1, "{b:?}");
+        let over = b[0][1] - 2.5;
+        assert!(
+            over > 0.04 && over < 0.11,
+            "ran on {over:.3} m past the end: {b:?}"
+        );
+        let late: Vec<f64> = h
+            .records
+            .iter()
+            .filter(|r| r.1 == "/fly/valve" && r.2["event"] == "shown" && r.2["open"] == false)
+            .filter_map(|r| r.2["late_s"].as_f64())
+            .collect();
+        assert!(late.iter().any(|&l| (l - 0.15).abs() < 0.03), "{late:?}");
+        assert!(h.exec.state.finished(&h.exec.doc, &[0], 0.01));
     }
 
     #[test]
