@@ -420,32 +420,42 @@ struct ValveCmd {
 }
 
 impl ValveCmd {
-    /// The copy that arrived: the last one sent before the vehicle showed it (copies go out
-    /// [`VALVE_RESEND`] apart, over three SERVO_OUTPUT_RAW periods: the output shows the first
-    /// that arrived before the next goes out).
-    fn effective(&self) -> Option<f64> {
+    /// The copy that arrived: the last one sent a round trip (`rtt`, s, the link's shortest
+    /// seen) before the vehicle's answer showed it. Copies go out at least [`VALVE_RESEND`] and
+    /// 1.5 round trips apart, over three SERVO_OUTPUT_RAW periods: the answer to the first that
+    /// arrived is back before the next goes out.
+    fn effective(&self, rtt: f64) -> Option<f64> {
         let shown = self.shown?;
         let first = *self.sends.first()?;
         Some(
             self.sends
                 .iter()
                 .copied()
-                .rfind(|&t| t <= shown + 1e-9)
+                .rfind(|&t| t <= shown - 0.8 * rtt + 1e-9)
                 .unwrap_or(first),
         )
     }
 }
 
 /// A valve command the vehicle has not shown this long after its last copy is sent again,
-/// vehicle s (ArduPilot acks DO_SET_SERVO at once; SERVO_OUTPUT_RAW comes at 20 Hz).
+/// vehicle s (ArduPilot acks DO_SET_SERVO at once; SERVO_OUTPUT_RAW comes at 20 Hz); on a slower
+/// link, 1.5 of its round trips and a SERVO_OUTPUT_RAW period.
 const VALVE_RESEND: f64 = 0.15;
 
 /// Copies of one valve command sent on that rule (then every 0.5 s while the servo output
 /// shows otherwise).
 const VALVE_COPIES: usize = 6;
 
-/// How long the end of paint waits for the vehicle to show the close, vehicle s.
-const VALVE_SETTLE: f64 = 1.0;
+/// How long the end of paint waits for the vehicle to show the close, vehicle s (then it is
+/// recorded from the first copy, the stretch after it marked suspect, with a warning).
+const VALVE_SETTLE: f64 = 3.0;
+
+/// What fly says of a burst `from..to` (m) whose opening the vehicle never showed.
+fn unshown_opening(from: f64, to: f64) -> String {
+    format!(
+        "the vehicle never showed the valve opening (no ack, the servo output not seen pressed): {from:.3}..{to:.3} m is painted again, marked suspect"
+    )
+}
 
 /// A measured start or end of paint this close to the planned one is taken as planned: the
 /// measurement (position noise, valve jitter) is not better than that.
@@ -514,6 +524,11 @@ pub struct Executive {
     valve_open: bool,
     valve_sent: f64,
     valve_now: ValveCmd,
+    /// The link's shortest round trip seen for a valve command shown at its first copy, s.
+    valve_rtt: f64,
+    /// When the DO_SET_SERVO copies not acked yet went out (acks come back in order; one not
+    /// back in 2 s is taken as lost): an ack is the command in force's only when its copy is.
+    valve_unacked: std::collections::VecDeque<f64>,
     valve_due: Option<(f64, bool)>,
     valve_path: Option<(usize, f64)>,
     valve_opened_at: Option<f64>,
@@ -608,6 +623,8 @@ impl Executive {
             valve_open: false,
             valve_sent: f64::NEG_INFINITY,
             valve_now: ValveCmd::default(),
+            valve_rtt: 0.0,
+            valve_unacked: std::collections::VecDeque::new(),
             valve_due: None,
             valve_path: None,
             valve_opened_at: None,
@@ -742,6 +759,10 @@ impl Executive {
         } else if self.valve_now.sends.len() < 64 {
             self.valve_now.sends.push(now);
         }
+        if self.valve_unacked.len() >= 64 {
+            self.valve_unacked.pop_front();
+        }
+        self.valve_unacked.push_back(now);
         self.valve_open = open;
         self.valve_sent = now;
         self.command(
@@ -959,9 +980,16 @@ impl Executive {
                 || now - m.cmd > VALVE_SETTLE
         };
         let ready = |m: &Mark| m.at <= now && fresh_after(m) && measured(m) && settled(m);
-        let due: Vec<Mark> = self.marks.iter().copied().filter(|m| ready(m)).collect();
+        let unshown = |m: &Mark| m.end && c.sends.first() == Some(&m.cmd) && c.shown.is_none();
+        let due: Vec<(Mark, bool)> = self
+            .marks
+            .iter()
+            .copied()
+            .filter(|m| ready(m))
+            .map(|m| (m, unshown(&m)))
+            .collect();
         self.marks.retain(|m| !ready(m));
-        for m in due {
+        for (m, unshown) in due {
             if m.unseen.is_some() {
                 self.resolve_unseen(m.at.min(now), m.path);
                 continue;
@@ -990,9 +1018,19 @@ impl Executive {
                     if !open.confirmed {
                         self.say(
                             Level::Warning,
+                            format!("path {id}: {}", unshown_opening(open.from, end)),
+                        );
+                    }
+                    if unshown {
+                        // The close not shown in VALVE_SETTLE: the paint may have run on as far
+                        // as the drone flew since.
+                        let p = &self.doc.paths[m.path];
+                        let on = (end + p.speed.unwrap_or(0.5) * VALVE_SETTLE).min(p.length());
+                        self.state.path_mut(&self.doc, m.path).suspect.push([end, on]);
+                        self.say(
+                            Level::Warning,
                             format!(
-                                "path {id}: the autopilot never confirmed the valve opening (no ack, servo output not seen pressed): {:.3}..{end:.3} m is painted again, marked suspect",
-                                open.from
+                                "path {id}: the vehicle has not shown the valve closed {VALVE_SETTLE:.0} s after the command: paint may have run on past {end:.3} m ({end:.3}..{on:.3} m marked suspect)"
                             ),
                         );
                     }
@@ -1082,9 +1120,10 @@ impl Executive {
         }
         // A command not shown yet goes again (UDP may drop it); the copy that arrived times it.
         let c = &self.valve_now;
+        let resend = VALVE_RESEND.max(1.5 * self.valve_rtt + 0.05);
         let unshown = c.shown.is_none()
             && c.sends.len() < VALVE_COPIES
-            && c.sends.last().is_some_and(|&t| now - t >= VALVE_RESEND);
+            && c.sends.last().is_some_and(|&t| now - t >= resend);
         // Whatever changed it since, an output shown otherwise half a second on goes again.
         let otherwise = self
             .tel
@@ -1171,11 +1210,18 @@ impl Executive {
                 );
                 self.valve_fault(now, why);
             }
-            // DO_SET_SERVO's ack does not say which command it answers: it is taken for the one
-            // in force (the one before was acked within the round trip, long before this one,
-            // which comes after a brake and a new lead-in, or the end of a path).
+            // DO_SET_SERVO's ack does not say which command it answers: acks come back in the
+            // order of the copies, so it is the command in force's when the oldest copy still
+            // unanswered is one of its own (an earlier command's copy not answered in 2 s is
+            // taken as lost).
             MavMessage::COMMAND_ACK(a) if a.command == MavCmd::MAV_CMD_DO_SET_SERVO => {
-                self.valve_shown(now, "ack");
+                while self.valve_unacked.front().is_some_and(|&t| now - t > 2.0) {
+                    self.valve_unacked.pop_front();
+                }
+                let answers = self.valve_unacked.pop_front();
+                if answers.is_some_and(|t| self.valve_now.sends.first().is_some_and(|&f| t >= f)) {
+                    self.valve_shown(now, "ack");
+                }
             }
             _ => {}
         }
@@ -1190,7 +1236,15 @@ impl Executive {
         }
         self.valve_now.shown = Some(t);
         let first = self.valve_now.sends[0];
-        let eff = self.valve_now.effective().unwrap_or(first);
+        if self.valve_now.sends.len() == 1 {
+            let rtt = t - first;
+            self.valve_rtt = if self.valve_rtt > 0.0 {
+                self.valve_rtt.min(rtt)
+            } else {
+                rtt
+            };
+        }
+        let eff = self.valve_now.effective(self.valve_rtt).unwrap_or(first);
         let late = eff - first;
         self.effects.push(Effect::Log(
             "/fly/valve",
@@ -2001,7 +2055,13 @@ impl Executive {
             .filter(|(_, p)| p.open.is_some())
             .filter_map(|(&i, _)| self.doc.paths.get(i)?.spray.as_ref().map(|s| s.close_latency()))
             .fold(0.0, f64::max);
-        let closed = self.valve_sent + lat;
+        // From the copy of the release that arrived (the first until one is shown).
+        let c = &self.valve_now;
+        let first = c.sends.first().copied().unwrap_or(self.valve_sent);
+        let closed = c.effective(self.valve_rtt).unwrap_or(first) + lat;
+        if c.shown.is_none() && now - first < VALVE_SETTLE {
+            return;
+        }
         let measured = self.src.position().is_some_and(|f| f.t >= closed);
         if (now >= closed && measured) || now - closed > 2.0 {
             self.recover_pending = false;
@@ -2054,10 +2114,7 @@ impl Executive {
             return (
                 open.from,
                 open.from,
-                format!(
-                    "; the autopilot never confirmed the valve opening: {:.3}..{to:.3} m is painted again, marked suspect",
-                    open.from
-                ),
+                format!("; {}", unshown_opening(open.from, to)),
             );
         }
         let Some((u, s, lateral)) = here.filter(|h| h.0 > open.progress) else {
@@ -3386,6 +3443,8 @@ impl Executive {
             Level::Warning,
             format!("link back after {gone:.1} s: valve off again"),
         );
+        // A command of its own (the copies sent into the dead link say nothing of this one).
+        self.valve_now = ValveCmd::default();
         self.valve_cmd(now, false);
         if !self.in_air() {
             return;

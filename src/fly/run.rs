@@ -1064,7 +1064,7 @@ mod lockstep_tests {
     }
 
     #[test]
-    fn a_lost_valve_close_is_sent_again_at_once_and_the_paint_end_recorded_from_it() {
+    fn a_lost_valve_close_is_sent_again_and_the_paint_end_recorded_from_the_copy_that_arrived() {
         // The close at the path's end lost on the way: with nothing showing it (no ack, the
         // servo output still pressed) fly sends it again 0.15 s on, so paint runs on 7.5 cm at
         // 0.5 m/s, not the 30-60 cm of the half-second servo-output check alone (a flight of the
@@ -1107,9 +1107,11 @@ mod lockstep_tests {
 
     #[test]
     fn a_valve_opening_the_link_lost_is_painted_again_and_marked_suspect() {
-        // The link drops as the opening goes out: nothing says whether it arrived (here it did
-        // not). The stretch is recorded unpainted and painted again; what may be painted twice
-        // is marked suspect. (Recording it painted left a 32 cm gap.)
+        // The link drops as the opening goes out (here just before: it did not arrive), and
+        // nothing says whether it arrived: the stretch is recorded unpainted, painted again and
+        // marked suspect (recording it painted left a 32 cm gap); anything painted twice lies in
+        // what is marked. (Lost just after, the ack is back first and the paint is real: an
+        // ordinary interruption.)
         let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
         let line = Line::of(&p);
         let doc = plan(vec![p]);
@@ -1123,33 +1125,38 @@ mod lockstep_tests {
             }],
             ..sim_config()
         };
-        let mut h = harness(doc, cfg, Options::default());
+        let mut h = harness(doc.clone(), cfg, Options::default());
         let out = h.run(400.0, |_| {});
         assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
         let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
         assert!(
-            said.iter()
-                .any(|s| s.contains("never confirmed the valve opening")),
+            said.iter().any(|s| s.contains("never showed the valve opening")),
             "{said:?}"
         );
         let b = bursts(&line, h.sim.paint_log());
-        let (covered, twice) = cover_and_overlap(&b, 2.5);
+        assert_eq!(
+            b.len(),
+            1,
+            "the whole line in one pass, after the link came back: {b:?}"
+        );
+        let covered = cover_and_overlap(&b, 2.5).0;
         assert!(
             covered > base - 0.01,
             "{covered} m of 2.5 covered ({base} unfaulted): {b:?}"
         );
         let st = &h.exec.state.paths[&0];
         assert!(!st.suspect.is_empty(), "{st:?}");
-        assert!(
-            twice < 0.02 || st.suspect.iter().any(|s| s[0] < 0.05),
-            "{b:?} {st:?}"
-        );
+        for (i, x) in b.iter().enumerate() {
+            for y in &b[i + 1..] {
+                let (lo, hi) = (x[0].max(y[0]), x[1].min(y[1]));
+                assert!(
+                    hi - lo < 0.01 || st.suspect.iter().any(|s| s[0] - 0.02 <= lo && hi <= s[1] + 0.02),
+                    "painted twice at {lo:.3}..{hi:.3} m outside what is marked: {b:?} {st:?}"
+                );
+            }
+        }
     }
 
-    /// The link lost for 0.3, 0.7 or 1.6 s from every 60 ms of a 4 m line's pass (three seeds,
-    /// 450 flights): how much of the line the paint covers at worst, and the longest stretch
-    /// painted twice outside what fly marked suspect. `cargo test --release --lib link_loss_table
-    /// -- --ignored --nocapture` (docs/tools/fly.md, "Paint counts once the autopilot confirms it").
     #[test]
     #[ignore = "a table: 450 lock-step flights"]
     fn link_loss_table() {

@@ -13,10 +13,12 @@
 //! Per path (keyed by its index in the plan): `painted`, the arc-length intervals (metres along
 //! its `points`) known to be painted; `open`, while the valve is open, `{from, progress}`: where
 //! this burst began and how far it had come at the last save (after a `kill -9` the next run
-//! finds it here; `confirmed` once the autopilot acknowledged the opening); `retries` spent; `skipped`, the reason when fly gave up on the path;
-//! `suspect`, stretches where paint may have landed off the path (the valve stayed open while
-//! the link was lost) or twice (an opening the autopilot never confirmed, painted again). `plan_sha256` is the SHA-256 of the plan's `paths` array as JSON: a
-//! state file of another plan is refused.
+//! finds it here; `confirmed` once the vehicle showed the opening, by its ack or servo output);
+//! `retries` spent; `skipped`, the reason when fly gave up on the path; `suspect`, stretches
+//! where paint may have landed off the path (the valve stayed open while the link was lost) or
+//! twice (an opening the vehicle never showed, painted again; a close it never showed).
+//! `plan_sha256` is the SHA-256 of the plan's `paths` array as JSON: a state file of another
+//! plan is refused.
 
 use super::line::Intervals;
 use crate::atomic::write_atomic;
@@ -37,7 +39,7 @@ pub struct Open {
     pub from: f64,
     /// How far it had come at the last save, m.
     pub progress: f64,
-    /// The autopilot confirmed the opening (an accepted COMMAND_ACK, or the servo output shown
+    /// The vehicle showed the opening (an accepted COMMAND_ACK, or the servo output shown
     /// pressed). A burst never confirmed may have painted nothing (the command lost on the
     /// way, a link dropping as it went out): it is recorded unpainted, to be painted again,
     /// and marked suspect. Absent (older files): true.

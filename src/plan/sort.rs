@@ -344,7 +344,7 @@ fn sort(
                         &mut chosen,
                         fixed_start,
                         prev,
-                        deadline,
+                        (now, deadline),
                         &mut *progress,
                     );
                     progress.start("sorting", doc.paths.len() as u64);
@@ -1194,7 +1194,9 @@ fn greedy_matching(paths: &[Path], group: &[usize], start: Point) -> Vec<Choice>
     out
 }
 
-/// Improves the greedy order of one group by 2-opt and or-opt until no move helps or `deadline`.
+/// Improves the greedy order of one group by 2-opt and or-opt until no move helps or `deadline`,
+/// its progress the milliseconds since `began` (the time box's own start: the unit comes back
+/// whole when the box ends it).
 ///
 /// With `from`, the order starts there (the travel to the first path counts); without, it may start
 /// anywhere, and it is read in the direction that starts nearer `anchor`.
@@ -1203,10 +1205,9 @@ fn improve(
     chosen: &mut [Choice],
     from: Option<Point>,
     anchor: Point,
-    deadline: Instant,
+    (began, deadline): (Instant, Instant),
     progress: &mut dyn Report,
 ) -> Stats {
-    let began = Instant::now();
     let m = chosen.len();
     let fixed = m as u32;
     let mut ends = Vec::with_capacity(2 * m + 2);
@@ -1839,7 +1840,7 @@ mod tests {
             &mut chosen,
             Some([0.0, 0.0]),
             [0.0, 0.0],
-            Instant::now() + Duration::from_secs(10),
+            (Instant::now(), Instant::now() + Duration::from_secs(10)),
             &mut crate::report::Quiet,
         );
         assert!(stats.converged);

@@ -10,7 +10,7 @@
 //! When the sim process itself falls behind (descheduled on a loaded machine), it does not run
 //! the missed physics in one burst, which would fly the drone for that long on commands its
 //! clients had no chance to renew (a 0.5 s GUID_TIMEOUT is 0.17 wall seconds at speedup 3): it
-//! catches up at most [`Pace::max_burst`] and lets the simulated clock slip behind the wall
+//! catches up at most [`Pace::max_burst`] per turn and lets the simulated clock slip behind the wall
 //! clock by the rest, as if the world had paused. Slips are counted and said at exit.
 //! Exact repeatability needs lock-step: drive [`Sim::step`] and [`Sim::handle`] directly.
 
@@ -113,10 +113,11 @@ impl Pace {
         }
     }
 
-    /// The most simulated time run in one turn of the loop, s: 50 ms (well inside the 0.5 s
-    /// GUID_TIMEOUT fly sets and its 50 Hz setpoints), or at high speedups 5 ms of wall time.
+    /// The most simulated time run in one turn of the loop, s: 50 ms (a tenth of the 0.5 s
+    /// GUID_TIMEOUT fly sets), or at speedups over 10 the 5 ms of wall time a turn may take,
+    /// at most 0.2 s.
     pub fn max_burst(&self) -> f64 {
-        (0.05_f64).max(0.005 * self.speedup)
+        (0.05_f64).max(0.005 * self.speedup).min(0.2)
     }
 
     /// The simulated time due `elapsed` wall seconds into the run, the sim being at `t`: at
@@ -266,8 +267,9 @@ mod tests {
         let (n, slipped) = p.slipped();
         assert!(n == 1 && (slipped - 1.45).abs() < 1e-9, "{n} {slipped}");
         assert!((p.due(0.53, due) - (due + 0.03)).abs() < 1e-9);
-        // High speedups burst 5 ms of wall time.
-        assert!((Pace::new(0.0, 100.0).max_burst() - 0.5).abs() < 1e-12);
+        // High speedups burst 5 ms of wall time, up to 0.2 s.
+        assert!((Pace::new(0.0, 20.0).max_burst() - 0.1).abs() < 1e-12);
+        assert!((Pace::new(0.0, 100.0).max_burst() - 0.2).abs() < 1e-12);
         assert_eq!(
             Ran {
                 stop: Stop::Duration,
