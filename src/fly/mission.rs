@@ -410,6 +410,22 @@ struct Mark {
     cmd: f64,
 }
 
+impl Mark {
+    /// A start of paint at `at` on `path` near `s_hint`, timed from the command first sent at
+    /// `cmd` (struct update for an end, a planned point or an unseen end).
+    fn start(at: f64, path: usize, s_hint: f64, cmd: f64) -> Mark {
+        Mark {
+            at,
+            path,
+            end: false,
+            s_hint,
+            planned: None,
+            unseen: None,
+            cmd,
+        }
+    }
+}
+
 /// The valve command in force (open or close): when each copy went out and when the vehicle
 /// first showed it had it (an accepted COMMAND_ACK, or SERVO_OUTPUT_RAW at its PWM).
 #[derive(Debug, Clone, Default)]
@@ -812,13 +828,9 @@ impl Executive {
         if was_open && let Some((path, s_hint)) = self.valve_path.take() {
             let lat = self.close_latency(path);
             self.marks.push(Mark {
-                at: now + lat,
-                path,
                 end: true,
-                s_hint,
                 planned,
-                unseen: None,
-                cmd: now,
+                ..Mark::start(now + lat, path, s_hint, now)
             });
             self.count_paint(now + lat);
         }
@@ -1089,13 +1101,8 @@ impl Executive {
                         confirmed: false,
                     });
                     self.marks.push(Mark {
-                        at: now + lat,
-                        path,
-                        end: false,
-                        s_hint,
                         planned: Some(from),
-                        unseen: None,
-                        cmd: now,
+                        ..Mark::start(now + lat, path, s_hint, now)
                     });
                     self.save();
                 }
@@ -1266,15 +1273,7 @@ impl Executive {
                     && !self.marks.iter().any(|m| m.cmd == first && !m.end)
                 {
                     let lat = self.open_latency(path);
-                    self.marks.push(Mark {
-                        at: eff + lat,
-                        path,
-                        end: false,
-                        s_hint,
-                        planned: None,
-                        unseen: None,
-                        cmd: first,
-                    });
+                    self.marks.push(Mark::start(eff + lat, path, s_hint, first));
                 }
             }
         }
@@ -3456,13 +3455,9 @@ impl Executive {
             self.valve_path = None;
             let lat = self.close_latency(path);
             self.marks.push(Mark {
-                at: now + lat,
-                path,
                 end: true,
-                s_hint: s_last,
-                planned: None,
                 unseen: Some((s_last, now)),
-                cmd: now,
+                ..Mark::start(now + lat, path, s_last, now)
             });
             self.state.path_mut(&self.doc, path).retries += 1;
             self.count_paint(now + lat);

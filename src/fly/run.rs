@@ -997,6 +997,12 @@ mod lockstep_tests {
                 && c.param2 == f32::from(Options::default().pwm_pressed))
     }
 
+    /// The valve tests' plan: one 2.5 m line at 0.5 m/s, and its line.
+    fn valve_line() -> (Line, crate::doc::Document) {
+        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
+        (Line::of(&p), plan(vec![p]))
+    }
+
     /// When `doc`'s first valve opening goes out (vehicle s) and how much of `line` is covered
     /// (m) in a flight without faults (lock-step is deterministic: a second run repeats it).
     fn dry_run(doc: &crate::doc::Document, line: &Line) -> (f64, f64) {
@@ -1033,9 +1039,7 @@ mod lockstep_tests {
         // shows it, so fly sends it again 0.15 s on; paint begins that much late, and the record
         // says so (the copy that arrived times it), so that the stretch it missed is painted
         // afterwards (not recorded painted, a gap).
-        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
-        let line = Line::of(&p);
-        let doc = plan(vec![p]);
+        let (line, doc) = valve_line();
         let (_, base) = dry_run(&doc, &line);
         let mut h = harness(doc, sim_config(), Options::default());
         let mut dropped = 0;
@@ -1069,9 +1073,7 @@ mod lockstep_tests {
         // servo output still pressed) fly sends it again 0.15 s on, so paint runs on 7.5 cm at
         // 0.5 m/s, not the 30-60 cm of the half-second servo-output check alone (a flight of the
         // example mural had a 16 cm stroke run on 62 cm so).
-        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
-        let line = Line::of(&p);
-        let doc = plan(vec![p]);
+        let (line, doc) = valve_line();
         let mut h = harness(doc, sim_config(), Options::default());
         let mut dropped = 0;
         let released = f32::from(Options::default().pwm_released);
@@ -1112,9 +1114,7 @@ mod lockstep_tests {
         // marked suspect (recording it painted left a 32 cm gap); anything painted twice lies in
         // what is marked. (Lost just after, the ack is back first and the paint is real: an
         // ordinary interruption.)
-        let p = path("a", vec![[1.0, 1.5], [3.5, 1.5]], 0.5, 0.15);
-        let line = Line::of(&p);
-        let doc = plan(vec![p]);
+        let (line, doc) = valve_line();
         let (opens, base) = dry_run(&doc, &line);
         let cfg = Config {
             faults: vec![Fault {

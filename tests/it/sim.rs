@@ -1033,12 +1033,17 @@ impl Client {
         }
     }
 
-    /// Streams asked for, GUIDED, armed and `alt` m up, each step confirmed by the vehicle.
-    fn airborne(&mut self, alt: f32) {
+    /// Streams asked for, and the first position come.
+    fn streaming(&mut self) {
         self.request_streams();
         self.wait(10.0, "a position", |m| {
             matches!(m, MavMessage::LOCAL_POSITION_NED(_))
         });
+    }
+
+    /// Streams asked for, GUIDED, armed and `alt` m up, each step confirmed by the vehicle.
+    fn airborne(&mut self, alt: f32) {
+        self.streaming();
         assert_eq!(
             self.command(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 0.0, 0.0, 0.0, 0.0, 0.0]),
             MavResult::MAV_RESULT_ACCEPTED
@@ -1218,7 +1223,7 @@ fn a_rust_ground_station_flies_the_binary_over_udp_loopback() {
     assert!(std::fs::read_to_string(&trace).unwrap().lines().count() > 100);
 }
 
-/// Sends SIGSTOP or SIGCONT to a child.
+/// Sends a signal (`-STOP`, `-CONT`, `-TERM`) to a child.
 fn signal(child: &Child, sig: &str) {
     let ok = std::process::Command::new("kill")
         .args([sig, &child.0.id().to_string()])
@@ -1322,20 +1327,12 @@ fn the_binary_serves_tcp_and_writes_its_outputs_on_sigterm() {
     c.wait(10.0, "a heartbeat over TCP", |m| {
         matches!(m, MavMessage::HEARTBEAT(_))
     });
-    c.request_streams();
-    c.wait(10.0, "a position", |m| {
-        matches!(m, MavMessage::LOCAL_POSITION_NED(_))
-    });
+    c.streaming();
     assert_eq!(
         c.command(MavCmd::MAV_CMD_NAV_TAKEOFF, [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2.0]),
         MavResult::MAV_RESULT_FAILED
     );
-    let pid = child.0.id().to_string();
-    let ok = std::process::Command::new("kill")
-        .args(["-TERM", &pid])
-        .status()
-        .unwrap();
-    assert!(ok.success());
+    signal(&child, "-TERM");
     let mut child = child;
     let end = Instant::now() + Duration::from_secs(10);
     let status = loop {
