@@ -78,6 +78,13 @@ const WIND_OBSERVE: f64 = 3.0;
 pub const ESCAPE_REACTION: f64 = 0.35;
 /// See [`ESCAPE_REACTION`], m/s².
 pub const ESCAPE_DECEL: f64 = 1.2;
+/// How long after the moment a paint record (where paint started or stopped) refers to fly
+/// waits for the positions that place it, s: the record averages the fixes of the half second
+/// before and of this after, each carried to the moment by the measured velocity (after a lost
+/// link the fixes before are missing, and a record on those since the link came back alone
+/// was up to 1 cm off).
+const RECORD_AFTER: f64 = 0.25;
+
 /// The nozzle's gap to the wall that must remain once stopped, m.
 pub const ESCAPE_CLEARANCE: f64 = 0.015;
 /// Speed away from the wall while escaping, m/s.
@@ -389,6 +396,9 @@ struct Pass {
     chaser: Option<Chaser>,
     started: bool,
     opened: bool,
+    /// How far past `from` paint starts when the trigger came late (the last tick before it
+    /// missed: a stalled link or loop), m: the stretch before is left for a later pass.
+    late_by: f64,
     closing: bool,
     over: u32,
     last_progress_save: f64,
@@ -885,8 +895,9 @@ impl Executive {
 
     /// The position of the centre of mass at vehicle time `t` as the paint records use it
     /// (where paint started and stopped, how far it has come): the velocity integrated along the
-    /// last fixes, placed by the mean of the fixes of the quarter second up to `t` (each carried
-    /// by that integral), so a record rests on a dozen fixes instead of one noisy sample, and on
+    /// last fixes, placed by the mean of the fixes from half a second before `t` to
+    /// [`RECORD_AFTER`] after it (each carried by that integral), so a record rests on a few
+    /// dozen fixes instead of one noisy sample, and on
     /// no fix taken while the autopilot calls its position unhealthy (dead reckoning through a
     /// positioning dropout drifts with a bias its velocity does not show; over the fraction of
     /// a second that matters, the valve closing after the dropout was seen, the velocity holds).
@@ -926,11 +937,13 @@ impl Executive {
             (Some(_), Some(h)) => h,
             _ => f64::INFINITY,
         };
-        let t_ref = t.min(cutoff).min(fix.t);
+        // The fixes of the half second before `t` and of RECORD_AFTER after it, when they have
+        // come (a record waits for them: see `resolve_marks`), none after the cutoff.
+        let (lo, hi) = (t.min(cutoff).min(fix.t) - 0.5, (t + RECORD_AFTER).min(cutoff));
         let mut sum = [0.0; 3];
         let mut n = 0.0;
         for (f, i) in trail.iter().zip(&integral) {
-            if f.t <= t_ref && f.t >= t_ref - 0.5 {
+            if f.t <= hi && f.t >= lo {
                 for k in 0..3 {
                     sum[k] += f.pos[k] - i[k];
                 }
@@ -978,9 +991,11 @@ impl Executive {
             m.unseen
                 .is_none_or(|(_, back)| self.src.position().is_some_and(|f| f.t > back))
         };
-        // A record rests on a position measured after the moment it records (or, with none
-        // for half a second, the latest carried forward).
-        let measured = |m: &Mark| now - m.at > 0.5 || self.src.position().is_some_and(|f| f.t >= m.at);
+        // A record rests on the positions measured up to RECORD_AFTER past the moment it
+        // records (or, with none for half a second more, the latest carried forward).
+        let measured = |m: &Mark| {
+            now - m.at > RECORD_AFTER + 0.5 || self.src.position().is_some_and(|f| f.t >= m.at + RECORD_AFTER)
+        };
         // The end of paint waits (up to VALVE_SETTLE) for the vehicle to show the close, whose
         // copy that arrived times it.
         let c = &self.valve_now;
@@ -1094,7 +1109,7 @@ impl Executive {
                 );
                 if let Some((path, s_hint)) = self.valve_path {
                     let lat = self.open_latency(path);
-                    let from = self.current_pass().map_or(0.0, |p| p.from);
+                    let from = self.current_pass().map_or(0.0, |p| p.from + p.late_by);
                     self.state.path_mut(&self.doc, path).open = Some(Open {
                         from,
                         progress: from,
@@ -3047,6 +3062,7 @@ impl Executive {
             chaser,
             started: false,
             opened: false,
+            late_by: 0.0,
             closing: false,
             over: 0,
             last_progress_save: now,
@@ -3223,6 +3239,9 @@ impl Executive {
                 }
                 if bad.is_empty() {
                     p.opened = true;
+                    if tau.is_finite() {
+                        p.late_by = (along * (p.lat_on - tau)).max(0.0);
+                    }
                     self.valve_path = Some((p.path, s));
                     self.valve_due = Some((now + (tau - p.lat_on).max(0.0), true));
                 } else {

@@ -1003,6 +1003,44 @@ mod lockstep_tests {
         (Line::of(&p), plan(vec![p]))
     }
 
+    #[test]
+    fn the_paint_log_ends_each_stroke_where_the_valve_closed() {
+        // The sim logs paint at --paint-rate (here 16 Hz, out of step with the valve's 50 Hz PWM
+        // frames: 3 cm apart at 0.5 m/s) and, when the paint stops between two samples, its
+        // last step too: a stroke ends where paint stopped, not up to a sample interval short
+        // of it (score's stop errors and fly's seams read it).
+        let (_, doc) = valve_line();
+        let cfg = Config {
+            paint_rate: 16.0,
+            ..sim_config()
+        };
+        let mut h = harness(doc, cfg, Options::default());
+        let (mut was_open, mut closed_at) = (false, Vec::new());
+        h.run(400.0, |h| {
+            if was_open && !h.sim.valve.open {
+                closed_at.push(h.sim.t);
+            }
+            was_open = h.sim.valve.open;
+        });
+        let log = h.sim.paint_log();
+        assert_eq!(closed_at.len(), 1, "one stroke: {closed_at:?}");
+        let last = log.last().expect("painted").t;
+        let dt = sim_config().dt;
+        assert!(
+            last < closed_at[0] && closed_at[0] - last <= dt + 1e-9,
+            "last sample {last:.4} s, valve closed at {:.4} s (step {dt} s)",
+            closed_at[0]
+        );
+        // Samples stay the paint rate's apart but for that last one.
+        let gaps: Vec<f64> = log.windows(2).map(|w| w[1].t - w[0].t).collect();
+        assert!(
+            gaps[..gaps.len() - 1]
+                .iter()
+                .all(|g| (g - 1.0 / 16.0).abs() < 1e-6 + dt),
+            "{gaps:?}"
+        );
+    }
+
     /// When `doc`'s first valve opening goes out (vehicle s) and how much of `line` is covered
     /// (m) in a flight without faults (lock-step is deterministic: a second run repeats it).
     fn dry_run(doc: &crate::doc::Document, line: &Line) -> (f64, f64) {
@@ -1157,59 +1195,108 @@ mod lockstep_tests {
         }
     }
 
+    /// The link lost for 0.3, 0.7 or 1.6 s from every 60 ms of a 4 m line's pass (from 0.5 s
+    /// before paint starts), three seeds, with the valve as planned (its unit's latency drawn
+    /// in 0.1-0.2 s, the plan saying 0.15) and calibrated (the unit's latency the plan's): the
+    /// worst coverage, seam (the gap, or the overlap outside what fly marked suspect, between
+    /// one burst's end and the next one's start), start and end. Prints a table
+    /// (docs/benchmarks.md, "The link lost around the valve").
     #[test]
-    #[ignore = "a table: 450 lock-step flights"]
+    #[ignore = "a table: 900 lock-step flights"]
     fn link_loss_table() {
         let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
         let line = Line::of(&p);
         let doc = plan(vec![p]);
-        let (mut least, mut twice_worst) = (f64::INFINITY, 0.0_f64);
-        for seed in [sim_config().seed, 2, 3] {
-            let cfg = Config { seed, ..sim_config() };
-            let t0 = paint_start(&doc, &cfg);
-            for k in 0..150_u32 {
-                let at = t0 - 0.5 + 0.06 * f64::from(k / 3);
-                let duration = [0.3, 0.7, 1.6][k as usize % 3];
-                let cfg = Config {
-                    faults: vec![Fault {
-                        kind: FaultKind::LinkLoss,
-                        at,
-                        duration,
-                        size: None,
-                    }],
-                    ..cfg.clone()
-                };
-                let mut h = harness(doc.clone(), cfg, Options::default());
-                let out = h.run(600.0, |_| {});
-                assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
-                let b = bursts(&line, h.sim.paint_log());
-                let suspect = h
-                    .exec
-                    .state
-                    .paths
-                    .get(&0)
-                    .map(|p| p.suspect.clone())
-                    .unwrap_or_default();
-                for (i, x) in b.iter().enumerate() {
-                    for y in &b[i + 1..] {
-                        let (lo, hi) = (x[0].max(y[0]), x[1].min(y[1]));
-                        if !suspect.iter().any(|s| s[0] - 0.02 <= lo && hi <= s[1] + 0.02) {
-                            twice_worst = twice_worst.max(hi - lo);
+        println!(
+            "| valve | covered m of 4 | seam gap mm | seam overlap mm | seam beyond the valve's spread mm | start mm | end mm | twice outside suspect mm |"
+        );
+        println!("|---|---|---|---|---|---|---|---|");
+        for calibrated in [false, true] {
+            let (mut least, mut twice_worst) = (f64::INFINITY, 0.0_f64);
+            let (mut gap, mut overlap, mut start, mut end) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+            let mut beyond = f64::NEG_INFINITY;
+            for seed in [sim_config().seed, 2, 3] {
+                let mut cfg = Config { seed, ..sim_config() };
+                if calibrated {
+                    cfg.valve_latency = (0.15, 0.15);
+                }
+                let t0 = paint_start(&doc, &cfg);
+                for k in 0..150_u32 {
+                    let at = t0 - 0.5 + 0.06 * f64::from(k / 3);
+                    let duration = [0.3, 0.7, 1.6][k as usize % 3];
+                    let cfg = Config {
+                        faults: vec![Fault {
+                            kind: FaultKind::LinkLoss,
+                            at,
+                            duration,
+                            size: None,
+                        }],
+                        ..cfg.clone()
+                    };
+                    let mut h = harness(doc.clone(), cfg, Options::default());
+                    let out = h.run(600.0, |_| {});
+                    assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
+                    let mut b = bursts(&line, h.sim.paint_log());
+                    let suspect = h
+                        .exec
+                        .state
+                        .paths
+                        .get(&0)
+                        .map(|p| p.suspect.clone())
+                        .unwrap_or_default();
+                    let marked =
+                        |lo: f64, hi: f64| suspect.iter().any(|s| s[0] - 0.02 <= lo && hi <= s[1] + 0.02);
+                    for (i, x) in b.iter().enumerate() {
+                        for y in &b[i + 1..] {
+                            let (lo, hi) = (x[0].max(y[0]), x[1].min(y[1]));
+                            if !marked(lo, hi) {
+                                twice_worst = twice_worst.max(hi - lo);
+                            }
                         }
                     }
+                    let covered = cover_and_overlap(&b, 4.0).0;
+                    let ev = h.sim.summary().valve_events;
+                    let spread = 0.5 * (ev.max_delay - ev.min_delay);
+                    b.sort_by(|x, y| x[0].total_cmp(&y[0]));
+                    let mut worst_seam = 0.0_f64;
+                    for w in b.windows(2) {
+                        let seam = w[1][0] - w[0][1];
+                        if seam < 0.0 && marked(w[1][0], w[0][1]) {
+                            continue;
+                        }
+                        worst_seam = if seam.abs() > worst_seam.abs() {
+                            seam
+                        } else {
+                            worst_seam
+                        };
+                        beyond = beyond.max(seam.abs() - spread);
+                        gap = gap.max(seam);
+                        overlap = overlap.max(-seam);
+                    }
+                    let (s, e) = (b[0][0], b.iter().map(|x| x[1]).fold(0.0, f64::max) - 4.0);
+                    start = if s.abs() > start.abs() { s } else { start };
+                    end = if e.abs() > end.abs() { e } else { end };
+                    if covered < least || worst_seam.abs() > 0.012 {
+                        eprintln!(
+                            "calibrated {calibrated}, seed {seed}, lost {:+.2} s after paint began for {duration} s: {covered:.3} m covered, seam {worst_seam:+.3}, {b:.3?}, suspect {suspect:.3?}",
+                            at - t0
+                        );
+                    }
+                    least = least.min(covered);
                 }
-                let covered = cover_and_overlap(&b, 4.0).0;
-                if covered < least {
-                    eprintln!(
-                        "seed {seed}, lost {:+.2} s after paint began for {duration} s: {covered:.3} m covered, {b:.3?}, suspect {suspect:.3?}",
-                        at - t0
-                    );
-                }
-                least = least.min(covered);
             }
+            println!(
+                "| {} | {least:.3} | {:.1} | {:.1} | {:.1} | {:+.1} | {:+.1} | {:.1} |",
+                if calibrated { "calibrated" } else { "as planned" },
+                gap * 1000.0,
+                overlap * 1000.0,
+                beyond * 1000.0,
+                start * 1000.0,
+                end * 1000.0,
+                twice_worst * 1000.0
+            );
+            assert!(least > 3.94 && twice_worst < 0.05, "{least} {twice_worst}");
         }
-        eprintln!("worst: {least:.3} m of 4 covered; {twice_worst:.3} m painted twice outside suspect");
-        assert!(least > 3.94 && twice_worst < 0.05, "{least} {twice_worst}");
     }
 
     #[test]

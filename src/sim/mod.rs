@@ -487,6 +487,9 @@ pub struct Sim {
     fix: Option<(f64, [f64; 3])>,
     outbox: Vec<MavMessage>,
     painting: bool,
+    /// The last painting step's sample when it was not logged (the paint rate's interval had
+    /// not passed): logged when the paint stops, so that a stroke ends where paint stopped.
+    tail: Option<PaintSample>,
     next_paint: f64,
     next_trace: f64,
     flight_time: f64,
@@ -538,6 +541,7 @@ impl Sim {
             fix: None,
             outbox: Vec::new(),
             painting: false,
+            tail: None,
             next_paint: 0.0,
             next_trace: 0.0,
             flight_time: 0.0,
@@ -756,44 +760,55 @@ impl Sim {
     fn paint(&mut self, dt: f64) {
         self.valve.update(self.t);
         if !self.valve.open {
-            self.painting = false;
+            self.stop_painting();
             return;
         }
         let fraction = self.can.spray(dt);
         if fraction <= 0.0 {
-            self.painting = false;
+            self.stop_painting();
             return;
         }
         let air = physics::add(self.wind_now, [0.0, -self.downwash(), 0.0]);
         let Some(hit) = self.cfg.nozzle.hit(&self.pose(), air) else {
             self.wasted += self.can.flow * dt * fraction;
-            self.painting = false;
+            self.stop_painting();
             return;
         };
         self.wasted += self.can.flow * dt * fraction * (1.0 - hit.transfer);
+        let (thickness, angle) = match hit.footprint {
+            crate::footprint::Footprint::Bar { thickness, angle, .. } => (Some(thickness), Some(angle)),
+            crate::footprint::Footprint::Disc { .. } => (None, None),
+        };
+        let sample = PaintSample {
+            t: self.t,
+            x: hit.x,
+            y: hit.y,
+            width: hit.width(),
+            color: self.cfg.color,
+            cap: self.cfg.nozzle.cap,
+            thickness,
+            angle,
+            flow: Some(self.can.flow * fraction * hit.transfer),
+        };
         if !self.painting || self.t + 1e-9 >= self.next_paint {
             let continues = self.painting;
-            let (thickness, angle) = match hit.footprint {
-                crate::footprint::Footprint::Bar { thickness, angle, .. } => (Some(thickness), Some(angle)),
-                crate::footprint::Footprint::Disc { .. } => (None, None),
-            };
-            self.wall.add(
-                PaintSample {
-                    t: self.t,
-                    x: hit.x,
-                    y: hit.y,
-                    width: hit.width(),
-                    color: self.cfg.color,
-                    cap: self.cfg.nozzle.cap,
-                    thickness,
-                    angle,
-                    flow: Some(self.can.flow * fraction * hit.transfer),
-                },
-                continues,
-            );
+            self.wall.add(sample, continues);
+            self.tail = None;
             self.next_paint = self.t + 1.0 / self.cfg.paint_rate;
+        } else {
+            self.tail = Some(sample);
         }
         self.painting = true;
+    }
+
+    /// Ends a stroke: its last step's sample logged if the paint rate skipped it.
+    fn stop_painting(&mut self) {
+        if let Some(s) = self.tail.take()
+            && self.painting
+        {
+            self.wall.add(s, true);
+        }
+        self.painting = false;
     }
 
     /// The body's true pose.
