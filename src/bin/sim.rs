@@ -328,6 +328,7 @@ fn main() -> ExitCode {
         if let Some(d) = &devices {
             cli.note(d.summary());
         }
+        sim.end_stroke();
         muralist::sim::outputs::write(&out, &sim)?;
         for line in sim.summary().to_string().lines() {
             cli.note(line);

@@ -78,13 +78,6 @@ const WIND_OBSERVE: f64 = 3.0;
 pub const ESCAPE_REACTION: f64 = 0.35;
 /// See [`ESCAPE_REACTION`], m/s².
 pub const ESCAPE_DECEL: f64 = 1.2;
-/// How long after the moment a paint record (where paint started or stopped) refers to fly
-/// waits for the positions that place it, s: the record averages the fixes of the half second
-/// before and of this after, each carried to the moment by the measured velocity (after a lost
-/// link the fixes before are missing, and a record on those since the link came back alone
-/// was up to 1 cm off).
-const RECORD_AFTER: f64 = 0.25;
-
 /// The nozzle's gap to the wall that must remain once stopped, m.
 pub const ESCAPE_CLEARANCE: f64 = 0.015;
 /// Speed away from the wall while escaping, m/s.
@@ -486,6 +479,13 @@ fn unshown_opening(from: f64, to: f64) -> String {
 /// A measured start or end of paint this close to the planned one is taken as planned: the
 /// measurement (position noise, valve jitter) is not better than that.
 const SNAP: f64 = 0.03;
+
+/// How long after the moment a paint record (where paint started or stopped) refers to fly
+/// waits for the positions that place it, s: the record averages the fixes of the half second
+/// before and of this after, each carried to the moment by the measured velocity (after a lost
+/// link the fixes before are missing, and a record on those since the link came back alone
+/// was up to 1 cm off).
+const RECORD_AFTER: f64 = 0.25;
 
 /// The oldest position the valve is timed from (vehicle seconds).
 const FRESH_FOR_VALVE: f64 = 0.06;
@@ -1064,7 +1064,8 @@ impl Executive {
                 }
             } else if let (Some(open), Some(u)) = (st.open.as_mut(), u) {
                 open.from = u;
-                open.progress = u;
+                // The paint has come on since (the record waited RECORD_AFTER for its fixes).
+                open.progress = open.progress.max(u);
                 let id = st.id.clone();
                 self.effects.push(Effect::Log(
                     "/fly/valve",
@@ -2076,7 +2077,8 @@ impl Executive {
         if c.shown.is_none() && now - first < VALVE_SETTLE {
             return;
         }
-        let measured = self.src.position().is_some_and(|f| f.t >= closed);
+        // The record rests on the fixes up to RECORD_AFTER past the close, as every record.
+        let measured = self.src.position().is_some_and(|f| f.t >= closed + RECORD_AFTER);
         if (now >= closed && measured) || now - closed > 2.0 {
             self.recover_pending = false;
             self.recover_open(closed.min(now));

@@ -1031,13 +1031,17 @@ mod lockstep_tests {
             "last sample {last:.4} s, valve closed at {:.4} s (step {dt} s)",
             closed_at[0]
         );
-        // Samples stay the paint rate's apart but for that last one.
+        // Samples stay the paint rate's apart but for that last one, which (here) came between
+        // two: only the stroke's last step gives a shorter interval.
         let gaps: Vec<f64> = log.windows(2).map(|w| w[1].t - w[0].t).collect();
+        let (last_gap, regular) = gaps.split_last().expect("a stroke of many samples");
         assert!(
-            gaps[..gaps.len() - 1]
-                .iter()
-                .all(|g| (g - 1.0 / 16.0).abs() < 1e-6 + dt),
+            regular.iter().all(|g| (g - 1.0 / 16.0).abs() < 1e-6 + dt),
             "{gaps:?}"
+        );
+        assert!(
+            *last_gap < 1.0 / 16.0 - dt,
+            "the last step not logged: {last_gap}"
         );
     }
 
@@ -1200,11 +1204,14 @@ mod lockstep_tests {
     /// in 0.1-0.2 s, the plan saying 0.15) and calibrated (the unit's latency the plan's): the
     /// worst coverage, seam (the gap, or the overlap outside what fly marked suspect, between
     /// one burst's end and the next one's start), start and end. Prints a table
-    /// (docs/benchmarks.md, "The link lost around the valve").
+    /// (docs/benchmarks.md, "Link-loss seams apart from the valve's calibration"); with the
+    /// valve calibrated, every seam within 1.2 cm of the valve unit's own spread.
     #[test]
     #[ignore = "a table: 900 lock-step flights"]
     fn link_loss_table() {
-        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], 0.5, 0.15);
+        // The line's speed, m/s: a spread of valve delays (s) at it is one of paint (m).
+        const SPEED: f64 = 0.5;
+        let p = path("long", vec![[0.5, 1.5], [4.5, 1.5]], SPEED, 0.15);
         let line = Line::of(&p);
         let doc = plan(vec![p]);
         println!(
@@ -1214,7 +1221,7 @@ mod lockstep_tests {
         for calibrated in [false, true] {
             let (mut least, mut twice_worst) = (f64::INFINITY, 0.0_f64);
             let (mut gap, mut overlap, mut start, mut end) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
-            let mut beyond = f64::NEG_INFINITY;
+            let mut beyond = 0.0_f64;
             for seed in [sim_config().seed, 2, 3] {
                 let mut cfg = Config { seed, ..sim_config() };
                 if calibrated {
@@ -1256,7 +1263,8 @@ mod lockstep_tests {
                     }
                     let covered = cover_and_overlap(&b, 4.0).0;
                     let ev = h.sim.summary().valve_events;
-                    let spread = 0.5 * (ev.max_delay - ev.min_delay);
+                    let spread = SPEED * (ev.max_delay - ev.min_delay);
+                    assert!(!b.is_empty(), "nothing painted: {:?}", h.said);
                     b.sort_by(|x, y| x[0].total_cmp(&y[0]));
                     let mut worst_seam = 0.0_f64;
                     for w in b.windows(2) {
@@ -1296,6 +1304,10 @@ mod lockstep_tests {
                 twice_worst * 1000.0
             );
             assert!(least > 3.94 && twice_worst < 0.05, "{least} {twice_worst}");
+            assert!(
+                !calibrated || beyond < 0.012,
+                "calibrated: a seam {beyond} m beyond the valve's spread"
+            );
         }
     }
 

@@ -701,6 +701,7 @@ impl Sim {
             what: what.clone(),
         });
         self.valve.command(false, self.t);
+        self.end_stroke();
         self.ap.crash(&what);
         self.body.vel = [0.0; 3];
         self.transmit();
@@ -803,12 +804,17 @@ impl Sim {
 
     /// Ends a stroke: its last step's sample logged if the paint rate skipped it.
     fn stop_painting(&mut self) {
-        if let Some(s) = self.tail.take()
-            && self.painting
-        {
+        if let Some(s) = self.tail.take() {
+            debug_assert!(self.painting, "a tail is kept only while painting");
             self.wall.add(s, true);
         }
         self.painting = false;
+    }
+
+    /// Ends the stroke in progress, if any, when the run ends (its last step logged, as when
+    /// the paint stops); a step after it starts a new stroke.
+    pub fn end_stroke(&mut self) {
+        self.stop_painting();
     }
 
     /// The body's true pose.
