@@ -389,9 +389,6 @@ struct Pass {
     chaser: Option<Chaser>,
     started: bool,
     opened: bool,
-    /// How far past `from` paint starts when the trigger came late (the last tick before it
-    /// missed: a stalled link or loop), m: the stretch before is left for a later pass.
-    late_by: f64,
     closing: bool,
     over: u32,
     last_progress_save: f64,
@@ -479,13 +476,6 @@ fn unshown_opening(from: f64, to: f64) -> String {
 /// A measured start or end of paint this close to the planned one is taken as planned: the
 /// measurement (position noise, valve jitter) is not better than that.
 const SNAP: f64 = 0.03;
-
-/// How long after the moment a paint record (where paint started or stopped) refers to fly
-/// waits for the positions that place it, s: the record averages the fixes of the half second
-/// before and of this after, each carried to the moment by the measured velocity (after a lost
-/// link the fixes before are missing, and a record on those since the link came back alone
-/// was up to 1 cm off).
-const RECORD_AFTER: f64 = 0.25;
 
 /// The oldest position the valve is timed from (vehicle seconds).
 const FRESH_FOR_VALVE: f64 = 0.06;
@@ -895,9 +885,8 @@ impl Executive {
 
     /// The position of the centre of mass at vehicle time `t` as the paint records use it
     /// (where paint started and stopped, how far it has come): the velocity integrated along the
-    /// last fixes, placed by the mean of the fixes from half a second before `t` to
-    /// [`RECORD_AFTER`] after it (each carried by that integral), so a record rests on a few
-    /// dozen fixes instead of one noisy sample, and on
+    /// last fixes, placed by the mean of the fixes of the quarter second up to `t` (each carried
+    /// by that integral), so a record rests on a dozen fixes instead of one noisy sample, and on
     /// no fix taken while the autopilot calls its position unhealthy (dead reckoning through a
     /// positioning dropout drifts with a bias its velocity does not show; over the fraction of
     /// a second that matters, the valve closing after the dropout was seen, the velocity holds).
@@ -937,13 +926,11 @@ impl Executive {
             (Some(_), Some(h)) => h,
             _ => f64::INFINITY,
         };
-        // The fixes of the half second before `t` and of RECORD_AFTER after it, when they have
-        // come (a record waits for them: see `resolve_marks`), none after the cutoff.
-        let (lo, hi) = (t.min(cutoff).min(fix.t) - 0.5, (t + RECORD_AFTER).min(cutoff));
+        let t_ref = t.min(cutoff).min(fix.t);
         let mut sum = [0.0; 3];
         let mut n = 0.0;
         for (f, i) in trail.iter().zip(&integral) {
-            if f.t <= hi && f.t >= lo {
+            if f.t <= t_ref && f.t >= t_ref - 0.5 {
                 for k in 0..3 {
                     sum[k] += f.pos[k] - i[k];
                 }
@@ -991,11 +978,9 @@ impl Executive {
             m.unseen
                 .is_none_or(|(_, back)| self.src.position().is_some_and(|f| f.t > back))
         };
-        // A record rests on the positions measured up to RECORD_AFTER past the moment it
-        // records (or, with none for half a second more, the latest carried forward).
-        let measured = |m: &Mark| {
-            now - m.at > RECORD_AFTER + 0.5 || self.src.position().is_some_and(|f| f.t >= m.at + RECORD_AFTER)
-        };
+        // A record rests on a position measured after the moment it records (or, with none
+        // for half a second, the latest carried forward).
+        let measured = |m: &Mark| now - m.at > 0.5 || self.src.position().is_some_and(|f| f.t >= m.at);
         // The end of paint waits (up to VALVE_SETTLE) for the vehicle to show the close, whose
         // copy that arrived times it.
         let c = &self.valve_now;
@@ -1064,8 +1049,7 @@ impl Executive {
                 }
             } else if let (Some(open), Some(u)) = (st.open.as_mut(), u) {
                 open.from = u;
-                // The paint has come on since (the record waited RECORD_AFTER for its fixes).
-                open.progress = open.progress.max(u);
+                open.progress = u;
                 let id = st.id.clone();
                 self.effects.push(Effect::Log(
                     "/fly/valve",
@@ -1110,7 +1094,7 @@ impl Executive {
                 );
                 if let Some((path, s_hint)) = self.valve_path {
                     let lat = self.open_latency(path);
-                    let from = self.current_pass().map_or(0.0, |p| p.from + p.late_by);
+                    let from = self.current_pass().map_or(0.0, |p| p.from);
                     self.state.path_mut(&self.doc, path).open = Some(Open {
                         from,
                         progress: from,
@@ -2077,8 +2061,7 @@ impl Executive {
         if c.shown.is_none() && now - first < VALVE_SETTLE {
             return;
         }
-        // The record rests on the fixes up to RECORD_AFTER past the close, as every record.
-        let measured = self.src.position().is_some_and(|f| f.t >= closed + RECORD_AFTER);
+        let measured = self.src.position().is_some_and(|f| f.t >= closed);
         if (now >= closed && measured) || now - closed > 2.0 {
             self.recover_pending = false;
             self.recover_open(closed.min(now));
@@ -3064,7 +3047,6 @@ impl Executive {
             chaser,
             started: false,
             opened: false,
-            late_by: 0.0,
             closing: false,
             over: 0,
             last_progress_save: now,
@@ -3241,9 +3223,6 @@ impl Executive {
                 }
                 if bad.is_empty() {
                     p.opened = true;
-                    if tau.is_finite() {
-                        p.late_by = (along * (p.lat_on - tau)).max(0.0);
-                    }
                     self.valve_path = Some((p.path, s));
                     self.valve_due = Some((now + (tau - p.lat_on).max(0.0), true));
                 } else {
