@@ -227,3 +227,44 @@ fn a_skip_fails_under_ci_and_passes_otherwise() {
     assert!(!ci.status.success(), "a skip fails under CI");
     assert!(String::from_utf8_lossy(&ci.stdout).contains("must not skip"));
 }
+
+/// A spawned binary whose stderr a thread drains (it never blocks on a full pipe), so that it
+/// can be waited for with a deadline.
+pub struct Watched {
+    /// The process.
+    pub child: std::process::Child,
+    /// Its stderr, whole once it has ended.
+    pub reader: std::thread::JoinHandle<String>,
+}
+
+impl Watched {
+    /// Watches `child`, spawned with `Stdio::piped()` stderr.
+    pub fn new(mut child: std::process::Child) -> Watched {
+        let mut err = child.stderr.take().expect("stderr piped");
+        let reader = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = std::io::Read::read_to_string(&mut err, &mut s);
+            s
+        });
+        Watched { child, reader }
+    }
+
+    /// The exit code and stderr, or (killed after `timeout_s`) what it had said.
+    pub fn wait_at_most(self, timeout_s: u64) -> Result<(Option<i32>, String), String> {
+        let Watched { mut child, reader } = self;
+        let end = std::time::Instant::now() + std::time::Duration::from_secs(timeout_s);
+        let code = loop {
+            if let Some(s) = child.try_wait().unwrap() {
+                break s.code();
+            }
+            if std::time::Instant::now() > end {
+                let _ = child.kill();
+                let _ = child.wait();
+                let s = reader.join().unwrap();
+                return Err(format!("did not finish in {timeout_s} s:\n{s}"));
+            }
+            std::thread::sleep(std::time::Duration::from_millis(50));
+        };
+        Ok((code, reader.join().unwrap()))
+    }
+}

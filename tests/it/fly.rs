@@ -171,10 +171,7 @@ fn free_port() -> u16 {
         .port()
 }
 
-struct FlyChild {
-    child: Child,
-    reader: std::thread::JoinHandle<String>,
-}
+use common::Watched as FlyChild;
 
 fn fly_args(dir: &Path, url: &str, plan: &Path, extra: &[&str]) -> Vec<String> {
     let mut args: Vec<String> = vec![
@@ -194,20 +191,14 @@ fn fly_args(dir: &Path, url: &str, plan: &Path, extra: &[&str]) -> Vec<String> {
 }
 
 fn spawn_fly(dir: &Path, url: &str, plan: &Path, extra: &[&str]) -> FlyChild {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_fly"))
+    let child = Command::new(env!("CARGO_BIN_EXE_fly"))
         .args(fly_args(dir, url, plan, extra))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
         .expect("fly starts");
-    let mut err = child.stderr.take().unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = err.read_to_string(&mut s);
-        s
-    });
-    FlyChild { child, reader }
+    FlyChild::new(child)
 }
 
 fn fly(dir: &Path, sim: &Sim, plan: &Path, extra: &[&str], timeout_s: u64) -> Flown {
@@ -225,29 +216,14 @@ fn sim_then_fly(dir: &Path, plan: &Path, fly_extra: &[&str], sim_extra: &[&str])
 
 impl FlyChild {
     fn wait(self, timeout_s: u64) -> Flown {
-        self.wait_at_most(timeout_s).unwrap_or_else(|e| panic!("{e}"))
+        self.flown_at_most(timeout_s).unwrap_or_else(|e| panic!("{e}"))
     }
 
     /// fly's exit and stderr, or (killed after `timeout_s`) what it had said.
-    fn wait_at_most(self, timeout_s: u64) -> Result<Flown, String> {
-        let FlyChild { mut child, reader } = self;
-        let end = Instant::now() + Duration::from_secs(timeout_s);
-        let code = loop {
-            if let Some(s) = child.try_wait().unwrap() {
-                break s.code();
-            }
-            if Instant::now() > end {
-                let _ = child.kill();
-                let _ = child.wait();
-                let s = reader.join().unwrap();
-                return Err(format!("fly did not finish in {timeout_s} s:\n{s}"));
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        };
-        Ok(Flown {
-            code,
-            stderr: reader.join().unwrap(),
-        })
+    fn flown_at_most(self, timeout_s: u64) -> Result<Flown, String> {
+        self.wait_at_most(timeout_s)
+            .map(|(code, stderr)| Flown { code, stderr })
+            .map_err(|e| format!("fly {e}"))
     }
 }
 
@@ -811,7 +787,7 @@ fn after_kill_9_mid_path_resume_finishes_repainting_only_what_it_marked_suspect(
     assert!(first.contains("GUID_TIMEOUT 3 s -> 0.5 s"), "{first}");
     std::thread::sleep(Duration::from_millis(500));
     let out = spawn_fly(dir.path(), &sim.url(), &plan, &["--resume"])
-        .wait_at_most(240)
+        .flown_at_most(240)
         .unwrap_or_else(|e| panic!("{e}\n{}", sim.report()));
     assert_eq!(out.code, Some(0), "{}\n{}", out.stderr, sim.report());
     assert!(out.stderr.contains("ended with the valve open"), "{}", out.stderr);

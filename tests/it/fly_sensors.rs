@@ -170,29 +170,9 @@ fn fly_paints_on_track_and_the_lidar_closed_loop() {
         .unwrap();
     // fly waits for a vehicle that stopped answering (as it must in the air): a run that has
     // not ended in 5 minutes is killed and fails here instead of holding CI.
-    let mut fly = fly;
-    let mut fly_stderr = fly.stderr.take().unwrap();
-    let fly_reader = std::thread::spawn(move || {
-        let mut s = String::new();
-        let _ = fly_stderr.read_to_string(&mut s);
-        s
-    });
-    let deadline = Instant::now() + Duration::from_secs(300);
-    let status = loop {
-        if let Some(s) = fly.try_wait().unwrap() {
-            break Some(s);
-        }
-        if Instant::now() > deadline {
-            let _ = fly.kill();
-            let _ = fly.wait();
-            break None;
-        }
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    let fly_err = fly_reader.join().unwrap();
-    let Some(status) = status else {
-        panic!("fly still running after 300 s, killed:\n{fly_err}");
-    };
+    let (code, fly_err) = common::Watched::new(fly)
+        .wait_at_most(300)
+        .unwrap_or_else(|e| panic!("fly {e}"));
     // Let the sim see the disarm and write its outputs.
     let mut sim = sim;
     let end = Instant::now() + Duration::from_secs(20);
@@ -214,7 +194,7 @@ fn fly_paints_on_track_and_the_lidar_closed_loop() {
         String::from("(still running)")
     };
     assert_eq!(
-        status.code(),
+        code,
         Some(0),
         "fly:\n{fly_err}\nsim:\n{sim_err_text}\ntrack:\n{track_err}"
     );
