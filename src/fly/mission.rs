@@ -378,6 +378,8 @@ enum Leg {
 #[derive(Debug, Clone)]
 struct Pass {
     path: usize,
+    /// What was left to paint of the path when the pass was routed, m.
+    left: f64,
     from: f64,
     to: f64,
     speed: f64,
@@ -479,6 +481,9 @@ const SNAP: f64 = 0.03;
 
 /// The oldest position the valve is timed from (vehicle seconds).
 const FRESH_FOR_VALVE: f64 = 0.06;
+/// A pass run to its end must leave this much less of its path to paint, or it counts as a
+/// retry (its paint went unrecorded), m.
+const MIN_PROGRESS: f64 = 0.005;
 
 #[derive(Debug, Clone, Copy)]
 struct Hold {
@@ -566,6 +571,9 @@ pub struct Executive {
     abort_after_land: bool,
     started: Option<f64>,
     closing_at: Option<f64>,
+    /// Per path whose last pass ran to its end: what was left to paint when it was routed (m)
+    /// and the path's retries at its end ([`Executive::unrecorded_pass`]).
+    last_pass: BTreeMap<usize, (f64, u32)>,
 }
 
 fn sub(a: Wall3, b: Wall3) -> Wall3 {
@@ -662,6 +670,7 @@ impl Executive {
             abort_after_land: false,
             started: None,
             closing_at: None,
+            last_pass: BTreeMap::new(),
             opts,
             doc,
             state,
@@ -2960,6 +2969,9 @@ impl Executive {
                 self.go_home(now, why);
                 return;
             }
+            if self.unrecorded_pass(i, &gaps) {
+                continue;
+            }
             let gap = gaps[0];
             self.route_to(now, i, gap);
             return;
@@ -3034,8 +3046,15 @@ impl Executive {
         let tracker = Tracker::new(self.opts.gains, v, standoff, s_begin, s_brake, s_stop, now);
         let chaser = (self.opts.controller == Controller::Waypoint)
             .then(|| Chaser::new(v, standoff, self.opts.gains.accel, s_begin, s_stop, now));
+        let left = self
+            .state
+            .remaining(&self.doc, i, self.opts.min_gap)
+            .iter()
+            .map(|g| g[1] - g[0])
+            .sum();
         let pass = Pass {
             path: i,
+            left,
             from: gap[0],
             to: gap[1],
             speed: v,
@@ -3269,6 +3288,8 @@ impl Executive {
             if self.valve_open || matches!(self.valve_due, Some((_, true))) {
                 self.close_now(now);
             }
+            let retries = self.state.paths.get(&p.path).map_or(0, |st| st.retries);
+            self.last_pass.insert(p.path, (p.left, retries));
             self.after_pass(p.path, false);
             return None;
         }
@@ -3321,6 +3342,43 @@ impl Executive {
             self.close_now(now);
         }
         self.route.clear();
+    }
+
+    /// Counts a retry for path `i` when its last pass ran to its end (not interrupted nor
+    /// retried, which count their own) and left no less of it to paint: the paint went on but
+    /// its record did not advance, and flying the same stretch again could repeat without end.
+    /// True when that skipped the path.
+    fn unrecorded_pass(&mut self, i: usize, gaps: &[[f64; 2]]) -> bool {
+        let Some((before, r)) = self.last_pass.remove(&i) else {
+            return false;
+        };
+        let left: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
+        let st = self.state.path_mut(&self.doc, i);
+        if st.retries != r || left <= before - MIN_PROGRESS {
+            return false;
+        }
+        st.retries += 1;
+        let (n, id) = (st.retries, st.id.clone());
+        let why = format!(
+            "its last pass was flown but its paint not recorded ({:.1} cm still to paint)",
+            left * 100.0
+        );
+        let skipped = n > self.opts.retries;
+        if skipped {
+            let reason = format!("{why} (after {} retries)", self.opts.retries);
+            self.state.path_mut(&self.doc, i).skipped = Some(reason.clone());
+            self.say(Level::Warning, format!("path {id}: skipped: {reason}"));
+        } else {
+            self.say(
+                Level::Warning,
+                format!(
+                    "path {id}: {why}; painting it again ({n} of {})",
+                    self.opts.retries
+                ),
+            );
+        }
+        self.save();
+        skipped
     }
 
     fn retry(&mut self, now: f64, path: usize, why: &str) {

@@ -910,6 +910,45 @@ mod lockstep_tests {
     }
 
     #[test]
+    fn a_pass_whose_paint_goes_unrecorded_is_flown_again_only_as_a_retry() {
+        // Each pass paints the whole line, and each time its record is taken away before fly
+        // plans the next (as the camera chain once placed its start 11 cm late, pass after
+        // pass): fly must count such a pass as a retry and, after --retries, skip the path,
+        // not repaint it until the battery runs out.
+        let doc = plan(vec![path("a", vec![[1.0, 1.5], [2.0, 1.5]], 0.5, 0.15)]);
+        let opts = Options::default();
+        let retries = opts.retries as usize;
+        let mut h = harness(doc, sim_config(), opts);
+        let mut erased = 0;
+        let out = h.run(900.0, |h| {
+            if let Some(st) = h.exec.state.paths.get_mut(&0)
+                && !st.painted.0.is_empty()
+            {
+                st.painted.0.clear();
+                erased += 1;
+            }
+        });
+        let said: Vec<&String> = h.said.iter().map(|(_, _, s)| s).collect();
+        let Some(Outcome::Finished(msg)) = &out else {
+            panic!("{out:?} {said:?}");
+        };
+        assert!(msg.contains("1 path(s) skipped (a)"), "{msg}");
+        let st = &h.exec.state.paths[&0];
+        let why = st.skipped.as_deref().unwrap_or_default();
+        assert!(why.contains("its paint not recorded"), "{why}");
+        assert_eq!(st.retries as usize, retries + 1);
+        // What the drone did: the line painted once, then again for each retry, then home.
+        let line = Line::of(&h.exec.doc.paths[0]);
+        let passes = bursts(&line, h.sim.paint_log());
+        assert_eq!(passes.len(), retries + 1, "{passes:?}");
+        assert_eq!(erased, retries + 1);
+        for b in &passes {
+            assert!(b[0] < 0.03 && b[1] > 0.97, "a whole pass: {passes:?}");
+        }
+        assert!(!h.sim.ap.armed && h.sim.body.pos[1] < 0.05, "landed and disarmed");
+    }
+
+    #[test]
     fn the_autopilot_refusing_the_valve_in_flight_ends_it_at_home() {
         // fly.md's safety table: the output passed preflight (SERVO9_FUNCTION 0), then the
         // autopilot refuses DO_SET_SERVO (its ack FAILED, as ArduPilot's ServoRelayEvents for an
