@@ -144,6 +144,56 @@ pub struct Report {
     pub coverage: f64,
     /// The valve's latency as the paint shows it (None without a path to fit it on).
     pub valve: Option<ValveFit>,
+    /// Where the paint lands against where it was aimed (None without a matched sample).
+    pub aim: Option<AimFit>,
+}
+
+/// Where the paint lands against the paths, one offset for the whole flight, a calibration for
+/// the crew's drone (fly's `--aim-offset`): the wall-plane vector `o` that best explains every
+/// matched sample's signed cross-track error `e` as `n . o` (`n` its segment's left normal),
+/// least squares over the samples. Lines of one direction fix only the offset across them: the
+/// fit is damped so that a direction no path crosses gets 0, not noise.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AimFit {
+    /// Samples the fit rests on.
+    pub samples: usize,
+    /// The offset along the wall's x, m (positive: the paint lands to the right of its aim).
+    pub x: f64,
+    /// The offset along y, m (positive: above).
+    pub y: f64,
+}
+
+/// An aim offset under this is not worth correcting, m (the noise of a flight's fit).
+pub const AIM_FIT_TOLERANCE: f64 = 0.001;
+
+/// Fits [`AimFit`] to samples' `(normal, signed error)` pairs.
+pub fn aim_fit(pairs: &[([f64; 2], f64)]) -> Option<AimFit> {
+    if pairs.is_empty() {
+        return None;
+    }
+    // Normal equations of min sum (n.o - e)^2, damped by 1e-4 of the samples (a direction
+    // that fewer than one sample in ten thousand crosses stays near 0).
+    let lambda = 1e-4 * pairs.len() as f64;
+    let (mut a, mut b) = ([[lambda, 0.0], [0.0, lambda]], [0.0; 2]);
+    for (n, e) in pairs {
+        for i in 0..2 {
+            b[i] += n[i] * e;
+            for j in 0..2 {
+                a[i][j] += n[i] * n[j];
+            }
+        }
+    }
+    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+    if !(det.is_finite() && det > 0.0) {
+        return None;
+    }
+    let x = (a[1][1] * b[0] - a[0][1] * b[1]) / det;
+    let y = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
+    Some(AimFit {
+        samples: pairs.len(),
+        x,
+        y,
+    })
 }
 
 /// The valve's latencies as the paint shows them, a calibration for the crew's unit: a path
@@ -348,6 +398,7 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
     let mut over = Overspray::default();
     let mut prev_unmatched: Option<&PaintSample> = None;
     let mut all_e = Vec::new();
+    let mut aim_pairs = Vec::new();
     let mut n_matched = 0;
     for s in samples {
         let p = [s.x, s.y];
@@ -360,7 +411,14 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
                     return None;
                 }
                 let (arc, e, _) = project(&plan.paths[i], &cums[i], k, p);
-                Some((i, arc, e))
+                let (a, b) = (plan.paths[i].points[k], plan.paths[i].points[k + 1]);
+                let l = crate::geom::dist(a, b);
+                let n = if l > 1e-12 {
+                    [-(b[1] - a[1]) / l, (b[0] - a[0]) / l]
+                } else {
+                    [0.0, 0.0]
+                };
+                Some((i, arc, e, n))
             })
         };
         let hit = (s.cap == Cap::Wide)
@@ -368,9 +426,13 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
             .flatten()
             .or_else(|| by_colour.get(&s.color).and_then(nearest));
         match hit {
-            Some((i, arc, e)) => {
+            Some((i, arc, e, n)) => {
                 matched[i].push(Matched { t: s.t, s: arc, e, p });
                 all_e.push(e);
+                // Beyond the ends the error is partly along the path: left out of the aim.
+                if arc > 0.0 && arc < cums[i][cums[i].len() - 1] {
+                    aim_pairs.push((n, e));
+                }
                 n_matched += 1;
                 prev_unmatched = None;
             }
@@ -430,6 +492,7 @@ pub fn score(plan: &Document, samples: &[PaintSample], opts: &Options) -> Result
     let valve = valve_fit(plan, &scores);
     Ok(Report {
         valve,
+        aim: aim_fit(&aim_pairs),
         paths: scores,
         overspray: over,
         samples: samples.len(),
@@ -589,6 +652,21 @@ impl Report {
                 ));
             }
         }
+        if let Some(a) = &self.aim {
+            let mm = |m: f64| format!("{:+.1}", (m * 1000.0 * 10.0).round() / 10.0 + 0.0);
+            s.push_str(&format!(
+                "\naim: over {} samples the paint landed {} mm along x (right +), {} mm along y (up +) from the paths",
+                a.samples,
+                mm(a.x),
+                mm(a.y)
+            ));
+            if a.x.hypot(a.y) > AIM_FIT_TOLERANCE {
+                s.push_str(&format!(
+                    "; fly with --aim-offset {:.4},{:.4} (added to the flight's own)",
+                    a.x, a.y
+                ));
+            }
+        }
         s
     }
 }
@@ -683,6 +761,7 @@ mod tests {
             cross_track: CrossTrack::default(),
             coverage: 1.0,
             valve: Some(v),
+            aim: None,
         };
         assert!(
             rep.table()
@@ -721,6 +800,56 @@ mod tests {
                 ..Default::default()
             })
             .collect()
+    }
+
+    #[test]
+    fn the_aim_fit_reads_one_offset_from_lines_of_two_directions_and_leaves_an_unseen_one_at_zero() {
+        // Paint landing 2 mm right and 3 mm above: a line along +x, one along -x, one up +y.
+        let (dx, dy) = (0.002, 0.003);
+        let doc = plan(vec![
+            line("right", vec![[0.0, 0.0], [2.0, 0.0]]),
+            line("left", vec![[2.0, 0.5], [0.0, 0.5]]),
+            line("up", vec![[3.0, 0.0], [3.0, 1.0]]),
+        ]);
+        let mut log = samples(0.05, 1.95, dy, 0.01, 0.5, red());
+        let mut back = samples(0.05, 1.95, 0.5 + dy, 0.01, 0.5, red());
+        for p in back.iter_mut() {
+            p.x = 2.0 - p.x + dx;
+            p.t += 10.0;
+        }
+        for p in log.iter_mut() {
+            p.x += dx;
+        }
+        let up: Vec<PaintSample> = samples(0.05, 0.95, 0.0, 0.01, 0.5, red())
+            .into_iter()
+            .map(|p| PaintSample {
+                x: 3.0 + dx,
+                y: p.x + dy,
+                t: p.t + 20.0,
+                ..p
+            })
+            .collect();
+        let horizontal: Vec<PaintSample> = log.iter().chain(&back).cloned().collect();
+        let all: Vec<PaintSample> = horizontal.iter().chain(&up).cloned().collect();
+        let r = score(&doc, &all, &Options::default()).unwrap();
+        let a = r.aim.clone().unwrap();
+        assert!(a.samples <= all.len() && a.samples > all.len() * 9 / 10, "{a:?}");
+        assert!((a.x - dx).abs() < 2e-5 && (a.y - dy).abs() < 2e-5, "{a:?}");
+        assert!(
+            r.table().contains("fly with --aim-offset 0.0020,0.0030"),
+            "{}",
+            r.table()
+        );
+        // Horizontal lines alone see only the offset across them: x stays 0.
+        let r = score(&doc, &horizontal, &Options::default()).unwrap();
+        let a = r.aim.unwrap();
+        assert!(a.x.abs() < 1e-9 && (a.y - dy).abs() < 1e-5, "{a:?}");
+        // Paint on its paths: no correction offered.
+        let exact = samples(0.05, 1.95, 0.0, 0.01, 0.5, red());
+        let r = score(&doc, &exact, &Options::default()).unwrap();
+        assert!(r.aim.as_ref().unwrap().y.abs() < 1e-12);
+        assert!(!r.table().contains("--aim-offset"), "{}", r.table());
+        assert!(score(&doc, &[], &Options::default()).unwrap().aim.is_none());
     }
 
     #[test]

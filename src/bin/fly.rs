@@ -103,6 +103,17 @@ struct Args {
         value_parser = muralist::args::Numbers::<3>
     )]
     nozzle: [f64; 3],
+    /// Where the paint lands against where the nozzle points, wall X,Y metres (right, up):
+    /// `score`'s `aim` line after a flight (the downwash puts it a few mm low); fly aims that
+    /// much the other way.
+    #[arg(
+        long,
+        value_name = "X,Y",
+        default_value = "0,0",
+        allow_hyphen_values = true,
+        value_parser = muralist::args::Numbers::<2>
+    )]
+    aim_offset: [f64; 2],
     /// Nozzle to wall while painting, metres: 0.05-0.10 (the caps' window; their footprints
     /// are for 0.075).
     #[arg(long, value_name = "M", default_value_t = d().spray_distance, value_parser = muralist::args::positive_metres, allow_negative_numbers = true)]
@@ -224,6 +235,13 @@ fn options(a: &Args) -> Result<Options> {
             a.spray_distance
         )));
     }
+    let aim = a.aim_offset[0].hypot(a.aim_offset[1]);
+    if !aim.is_finite() || aim > 0.05 {
+        return Err(Error::Usage(format!(
+            "--aim-offset {},{} m is more than 5 cm: it is where the paint lands against the nozzle's aim, a few millimetres, in metres (score's aim line)",
+            a.aim_offset[0], a.aim_offset[1]
+        )));
+    }
     if !(a.paint_g.is_finite() && a.paint_g >= 0.0) {
         return Err(Error::Usage("--paint-g must be >= 0".into()));
     }
@@ -247,6 +265,7 @@ fn options(a: &Args) -> Result<Options> {
     let opts = Options {
         frame: WallFrame::new(a.wall_origin, a.wall_heading),
         nozzle: a.nozzle,
+        aim_offset: a.aim_offset,
         spray_distance: a.spray_distance,
         transit_distance: a.transit_distance,
         hop_distance: a.hop_distance,

@@ -133,6 +133,10 @@ pub struct Options {
     pub frame: WallFrame,
     /// Spray nozzle offset from the centre of mass, body forward/right/up, m.
     pub nozzle: [f64; 3],
+    /// Where the paint lands relative to where the nozzle's axis meets the wall, wall x and y,
+    /// m (`score`'s `aim`: the propellers' downwash and the jet's droop put it a few mm low);
+    /// fly aims that much the other way.
+    pub aim_offset: [f64; 2],
     /// Nozzle to wall while painting, m.
     pub spray_distance: f64,
     /// Centre of mass to wall while moving between paths, m.
@@ -212,6 +216,7 @@ impl Default for Options {
         Options {
             frame: WallFrame::default(),
             nozzle: crate::rig::Rig::SEED.nozzle,
+            aim_offset: [0.0, 0.0],
             spray_distance: crate::footprint::STANDOFF,
             transit_distance: super::timing::TRANSIT_DISTANCE,
             hop_distance: super::timing::HOP_DISTANCE,
@@ -962,11 +967,18 @@ impl Executive {
     fn painted_u_within(&self, now: f64, path: usize, s_hint: f64, window: f64) -> Option<(f64, f64, f64)> {
         let pos = self.trusted_position(now)?;
         let att = self.attitude();
-        let p = spray_point(&self.opts.frame, pos, att, self.opts.nozzle)?;
+        let p = self.paint_point(pos, att)?;
         let line = self.lines.get(&path)?;
         let pr = line.project(p, s_hint, window);
         let u = (pr.s - line.paint_start).clamp(0.0, line.painted_len());
         Some((u, pr.s, pr.lateral))
+    }
+
+    /// Where the paint lands for the drone at `pos` and `att`: where the nozzle's axis meets
+    /// the wall, plus [`Options::aim_offset`].
+    fn paint_point(&self, pos: Wall3, att: [f64; 3]) -> Option<[f64; 2]> {
+        let p = spray_point(&self.opts.frame, pos, att, self.opts.nozzle)?;
+        Some([p[0] + self.opts.aim_offset[0], p[1] + self.opts.aim_offset[1]])
     }
 
     fn attitude(&self) -> [f64; 3] {
@@ -3128,7 +3140,7 @@ impl Executive {
         let fix = self.src.position()?;
         let d = self.src.wall().map_or(fix.pos[2], |w| w.distance);
         let pos = fix.at(now);
-        let Some(paint) = spray_point(&self.opts.frame, pos, self.attitude(), self.opts.nozzle) else {
+        let Some(paint) = self.paint_point(pos, self.attitude()) else {
             self.say(Level::Warning, "the nozzle does not point at the wall: braking");
             self.interrupt_pass_with(now, &mut p, "nozzle not facing the wall");
             self.after_pass(p.path, true);

@@ -678,6 +678,56 @@ mod tests {
     }
 
     #[test]
+    fn the_aim_score_measures_is_what_fly_corrects() {
+        // The crew's calibration: a flight of lines in three directions, score's aim fit (the
+        // downwash puts the paint a few mm low), and the same flight again with --aim-offset
+        // set to it: the paint then lands on the paths, not beside them.
+        let doc = plan(vec![
+            path("right", vec![[1.0, 1.5], [3.0, 1.5]], 0.5, 0.15),
+            path("left", vec![[3.0, 1.9], [1.0, 1.9]], 0.5, 0.15),
+            path("up", vec![[3.6, 1.2], [3.6, 2.4]], 0.5, 0.15),
+        ]);
+        let fly = |aim: [f64; 2]| {
+            let opts = Options {
+                aim_offset: aim,
+                ..Options::default()
+            };
+            let mut h = harness(doc.clone(), sim_config(), opts);
+            let out = h.run(600.0, |_| {});
+            assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?}");
+            crate::score::score(&doc, h.sim.paint_log(), &crate::score::Options::default())
+                .expect("the plan scores")
+        };
+        let first = fly([0.0, 0.0]);
+        let aim = first.aim.clone().expect("an aim fit");
+        eprintln!("{}", first.table());
+        assert!(aim.y < -0.001, "the paint lands low: {aim:?}");
+        let second = fly([aim.x, aim.y]);
+        eprintln!("{}", second.table());
+        let left = second.aim.clone().expect("an aim fit");
+        assert!(
+            left.x.hypot(left.y) < 0.5 * aim.x.hypot(aim.y),
+            "{aim:?} then {left:?}"
+        );
+        for (a, b) in first.paths.iter().zip(&second.paths) {
+            assert!(b.coverage > 0.95, "{}: {:.3}", b.id, b.coverage);
+            assert!(
+                b.cross_track.mean.abs() < 0.001 || b.cross_track.mean.abs() < 0.5 * a.cross_track.mean.abs(),
+                "{}: mean cross-track {:.2} mm then {:.2} mm",
+                b.id,
+                a.cross_track.mean * 1000.0,
+                b.cross_track.mean * 1000.0
+            );
+        }
+        assert!(
+            second.cross_track.rms < first.cross_track.rms,
+            "{} then {}",
+            first.cross_track.rms,
+            second.cross_track.rms
+        );
+    }
+
+    #[test]
     #[ignore]
     fn peak_gust_table() {
         println!("{}", super::accuracy::peak_gust_table());

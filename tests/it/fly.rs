@@ -837,7 +837,7 @@ fn bad_input_exits_2_and_flies_nothing() {
     let vehicle = "udpout:127.0.0.1:9";
     // (the plan file, stdin, --connect, more flags, the state file before, what the message says)
     #[allow(clippy::type_complexity)]
-    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 22] = [
+    let cases: [(Option<&str>, &[u8], &str, &[&str], Option<&[u8]>, &str); 23] = [
         (None, b"not json", vehicle, &[], None, "not valid JSON"),
         // The shared value parsers: a negative reaches the flag's own check, units are read.
         (
@@ -933,6 +933,15 @@ fn bad_input_exits_2_and_flies_nothing() {
             &["--spray-distance", "0.03"],
             None,
             "--spray-distance 0.03 m",
+        ),
+        // An aim offset in millimetres typed as metres would steer the paint off the wall.
+        (
+            Some(p.as_str()),
+            b"",
+            vehicle,
+            &["--aim-offset", "0,-2"],
+            None,
+            "--aim-offset 0,-2 m is more than 5 cm",
         ),
         (Some(p.as_str()), b"", "http://x", &[], None, "unknown scheme"),
         (Some(p.as_str()), b"", closed.as_str(), &[], None, "cannot open"),
