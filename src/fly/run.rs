@@ -571,6 +571,62 @@ pub mod accuracy {
         table_with([2.0, 4.0, 6.0], 0.2)
     }
 
+    /// Seeds of [`seeds_table`].
+    pub const SEEDS: std::ops::RangeInclusive<u64> = 1..=8;
+
+    /// The peak-gust benchmark ([`peak_gust_table`], and calm air) flown with each of [`SEEDS`]:
+    /// one seed's figures move by a fifth with any change of timing (the gusts that meet a path
+    /// are another stretch of the same draw), so a change of the law is judged on these. Per
+    /// wind and controller: the flights that painted to the end, and over them the mean (and
+    /// range) of the cross-track RMS, the mean p95, |start|, |stop|; the coverage over all.
+    pub fn seeds_table() -> String {
+        let doc = bench_plan();
+        let mut out = String::new();
+        out += "| wind m/s (gust sd) | controller | finished | xt rms mm, mean (range) | xt p95 mm | start mm | stop mm | coverage |\n";
+        out += "|---|---|---|---|---|---|---|---|\n";
+        let n = SEEDS.count();
+        for wind in [0.0, 2.0, 4.0, 6.0] {
+            let gust = wind * 0.2;
+            let mut means = Vec::new();
+            for (name, c) in [("fly", Controller::Fly), ("waypoint", Controller::Waypoint)] {
+                let rows: Vec<Row> = SEEDS.map(|seed| run_gusts(&doc, c, wind, gust, seed)).collect();
+                let done: Vec<&Row> = rows.iter().filter(|r| !r.crashed).collect();
+                let coverage = rows.iter().map(|r| r.coverage).sum::<f64>() / n as f64;
+                let mean =
+                    |f: &dyn Fn(&Row) -> f64| done.iter().map(|r| f(r)).sum::<f64>() / done.len() as f64;
+                let figures = if done.is_empty() {
+                    "n/a | n/a | n/a | n/a".to_string()
+                } else {
+                    let lo = done.iter().map(|r| r.rms).fold(f64::INFINITY, f64::min);
+                    let hi = done.iter().map(|r| r.rms).fold(0.0, f64::max);
+                    means.push([mean(&|r| r.rms), mean(&|r| r.p95)]);
+                    format!(
+                        "{:.1} ({:.1}-{:.1}) | {:.1} | {:.1} | {:.1}",
+                        mean(&|r| r.rms) * 1000.0,
+                        lo * 1000.0,
+                        hi * 1000.0,
+                        mean(&|r| r.p95) * 1000.0,
+                        mean(&|r| r.start) * 1000.0,
+                        mean(&|r| r.stop) * 1000.0
+                    )
+                };
+                out += &format!(
+                    "| {wind:.0} ({gust:.1}) | {name} | {} of {n} | {figures} | {:.0}% |\n",
+                    done.len(),
+                    coverage * 100.0
+                );
+            }
+            if let [f, w] = means[..] {
+                out += &format!(
+                    "| {wind:.0} | waypoint / fly | | {:.1}x | {:.1}x | | | |\n",
+                    w[0] / f[0].max(1e-9),
+                    w[1] / f[1].max(1e-9)
+                );
+            }
+        }
+        out
+    }
+
     /// The markdown table at `winds` m/s with gusts of standard deviation `gust_share` of each.
     fn table_with<const N: usize>(winds: [f64; N], gust_share: f64) -> String {
         let mut out = String::new();
@@ -731,6 +787,12 @@ mod tests {
     #[ignore]
     fn peak_gust_table() {
         println!("{}", super::accuracy::peak_gust_table());
+    }
+
+    #[test]
+    #[ignore]
+    fn seeds_table() {
+        println!("{}", super::accuracy::seeds_table());
     }
 
     #[test]
