@@ -80,6 +80,18 @@ fn score_reports_known_offsets_per_path_as_json() {
     assert!((f(&v["start_offset"]) + 0.03).abs() < 1e-4);
     assert!((f(&v["end_offset"]) - 0.05).abs() < 1e-4);
     assert_eq!(r["overspray"]["samples"], 0);
+    // One aim offset explains both: 1.5 cm above the horizontal path, 5 mm right of the
+    // vertical one; the table says what to fly with.
+    let aim = &r["aim"];
+    assert!(
+        (f(&aim["x"]) - 0.005).abs() < 1e-4 && (f(&aim["y"]) - 0.015).abs() < 1e-4,
+        "{aim}"
+    );
+    assert!(
+        common::stderr(&out).contains("fly with --aim-offset 0.0050,0.0150"),
+        "{}",
+        common::stderr(&out)
+    );
     // Off the plan: the 1.5 cm strip beside "h" (2.7 m long), the 0.5 cm strip beside "v"
     // (2.08 m) and the overshoots at v's ends, about 0.055 m² in all.
     let area = f(&r["overspray"]["area_m2"]);
