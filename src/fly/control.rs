@@ -197,7 +197,15 @@ impl Tracker {
         let raw_n = -g.kp * e - g.kd * lat_v - g.ki * self.i_ct;
         let v_n = raw_n.clamp(-g.max_correction, g.max_correction);
         let d_err = d - self.standoff;
-        self.i_d = (self.i_d + d_err * dt).clamp(-0.1, 0.1);
+        // Not integrated while the drone closes a gap beyond DISTANCE_I_WINDOW within
+        // DISTANCE_I_CLOSING: a run-up begun 2-3 cm out (within the settle's tolerance) wound the
+        // integrator up and carried the pass 3 mm inside the standoff on average (lines 3%
+        // narrower than planned). A push that holds it off is integrated as before (the gap
+        // then closes slowly or not at all).
+        let closing = -d_err.signum() * vel[2];
+        if d_err.abs() < DISTANCE_I_WINDOW || closing * DISTANCE_I_CLOSING < d_err.abs() {
+            self.i_d = (self.i_d + d_err * dt).clamp(-0.1, 0.1);
+        }
         let raw_d = -g.kp_d * d_err - g.kd_d * vel[2] - g.ki_d * self.i_d;
         let v_d = raw_d.clamp(-g.max_correction, g.max_correction);
         let cmd = [v_along * tn[0] + v_n * n[0], v_along * tn[1] + v_n * n[1], v_d];
@@ -241,6 +249,13 @@ impl Tracker {
         }
     }
 }
+
+/// Wall-distance error within which the distance loop integrates while closing it, m.
+pub const DISTANCE_I_WINDOW: f64 = 0.01;
+
+/// Beyond [`DISTANCE_I_WINDOW`], the distance loop integrates unless the gap would close within
+/// this at the measured speed, s.
+pub const DISTANCE_I_CLOSING: f64 = 3.0;
 
 /// How far ArduPilot travels stopping from a speed, per m/s of it, m/(m/s) (from 0.5 m/s after
 /// a zero velocity target: 0.36-0.40 m, in 1.1-1.5 s; docs/ardupilot.md).
@@ -357,14 +372,21 @@ mod tests {
 
     /// A first-order velocity loop (time constant `tau`) and a steady push across the path.
     fn fly(tau: f64, push: [f64; 3]) -> Vec<(f64, Step)> {
+        fly_from(tau, push, 0.6)
+    }
+
+    /// [`fly`] from `d0` m off the wall (the standoff is 0.6).
+    fn fly_from(tau: f64, push: [f64; 3], d0: f64) -> Vec<(f64, Step)> {
         let line = Line::through(&[[0.0, 1.0], [4.0, 1.0]]);
         let mut tr = Tracker::new(Gains::default(), 0.5, 0.6, 0.0, 3.0, 3.5, 0.0);
-        let (mut p, mut v) = ([0.0, 1.0, 0.6], [0.0; 3]);
+        let (mut p, mut v) = ([0.0, 1.0, d0], [0.0; 3]);
         let dt = 0.02;
         let mut out = Vec::new();
         for k in 0..600 {
             let t = k as f64 * dt;
-            let st = tr.step(&line, t, [p[0], p[1]], v, p[2]);
+            // The push moves the drone; the velocity measured is its ground speed.
+            let measured = [v[0] + push[0], v[1] + push[1], v[2] + push[2]];
+            let st = tr.step(&line, t, [p[0], p[1]], measured, p[2]);
             for i in 0..3 {
                 v[i] += (st.cmd[i] - v[i]) * dt / tau;
                 p[i] += (v[i] + push[i]) * dt;
@@ -406,6 +428,23 @@ mod tests {
             assert!(s.proj.lateral.abs() < 0.004, "cross-track {}", s.proj.lateral);
             assert!(s.d_err.abs() < 0.006, "distance {}", s.d_err);
         }
+    }
+
+    #[test]
+    fn a_pass_begun_off_the_standoff_closes_on_it_without_winding_into_the_wall() {
+        // 3 cm out, as a settle may leave it, behind the loop the gains assume (Gains::tau):
+        // the loop closes the gap, and the integrator, held while the gap closes (beyond
+        // DISTANCE_I_WINDOW), does not carry it far inside.
+        let run = fly_from(0.25, [0.0; 3], 0.63);
+        let inside = run.iter().map(|(_, s)| s.d_err).fold(0.0, f64::min);
+        let late = run
+            .iter()
+            .filter(|(t, _)| *t > 6.0)
+            .map(|(_, s)| s.d_err.abs())
+            .fold(0.0, f64::max);
+        // (Integrated all along, it went 5.4 mm inside.)
+        assert!(inside > -0.002, "{:.1} mm inside the standoff", inside * 1000.0);
+        assert!(late < 0.001, "{:.1} mm off after 6 s", late * 1000.0);
     }
 
     #[test]

@@ -443,6 +443,10 @@ pub mod accuracy {
         hit_wall: Option<String>,
         /// Ended off the wall because of the wind (`Options::max_wind_push`).
         wind: bool,
+        /// Mean painted line width, m, and its coefficient of variation (the wall distance's
+        /// steadiness: the thin cap's line widens 0.46 mm per mm of distance).
+        width: f64,
+        width_cv: f64,
     }
 
     /// Flies `doc` with `controller` at `wind` m/s (gusts of half), seed `seed`.
@@ -487,6 +491,11 @@ pub mod accuracy {
         let mean_abs = |f: &dyn Fn(&crate::score::PathScore) -> Option<f64>| {
             rep.paths.iter().filter_map(f).map(f64::abs).sum::<f64>() / n
         };
+        let widths: Vec<f64> = h.sim.paint_log().iter().map(|s| s.width).collect();
+        let width = widths.iter().sum::<f64>() / widths.len().max(1) as f64;
+        let width_cv = (widths.iter().map(|w| (w - width).powi(2)).sum::<f64>() / widths.len().max(1) as f64)
+            .sqrt()
+            / width.max(1e-9);
         let sum = h.sim.summary();
         let fit = rep.valve.clone();
         let row = Row {
@@ -500,6 +509,8 @@ pub mod accuracy {
             crashed,
             hit_wall: h.sim.crash.as_ref().map(|c| c.what.clone()),
             wind: matches!(&out, Some(Outcome::Aborted(w)) if w.contains("wind")),
+            width,
+            width_cv,
         };
         (row, fit)
     }
@@ -582,8 +593,8 @@ pub mod accuracy {
     pub fn seeds_table() -> String {
         let doc = bench_plan();
         let mut out = String::new();
-        out += "| wind m/s (gust sd) | controller | finished | xt rms mm, mean (range) | xt p95 mm | start mm | stop mm | coverage |\n";
-        out += "|---|---|---|---|---|---|---|---|\n";
+        out += "| wind m/s (gust sd) | controller | finished | xt rms mm, mean (range) | xt p95 mm | start mm | stop mm | width mm | width cv | coverage |\n";
+        out += "|---|---|---|---|---|---|---|---|---|---|\n";
         let n = SEEDS.count();
         for wind in [0.0, 2.0, 4.0, 6.0] {
             let gust = wind * 0.2;
@@ -595,19 +606,21 @@ pub mod accuracy {
                 let mean =
                     |f: &dyn Fn(&Row) -> f64| done.iter().map(|r| f(r)).sum::<f64>() / done.len() as f64;
                 let figures = if done.is_empty() {
-                    "n/a | n/a | n/a | n/a".to_string()
+                    "n/a | n/a | n/a | n/a | n/a | n/a".to_string()
                 } else {
                     let lo = done.iter().map(|r| r.rms).fold(f64::INFINITY, f64::min);
                     let hi = done.iter().map(|r| r.rms).fold(0.0, f64::max);
                     means.push([mean(&|r| r.rms), mean(&|r| r.p95)]);
                     format!(
-                        "{:.1} ({:.1}-{:.1}) | {:.1} | {:.1} | {:.1}",
+                        "{:.1} ({:.1}-{:.1}) | {:.1} | {:.1} | {:.1} | {:.1} | {:.3}",
                         mean(&|r| r.rms) * 1000.0,
                         lo * 1000.0,
                         hi * 1000.0,
                         mean(&|r| r.p95) * 1000.0,
                         mean(&|r| r.start) * 1000.0,
-                        mean(&|r| r.stop) * 1000.0
+                        mean(&|r| r.stop) * 1000.0,
+                        mean(&|r| r.width) * 1000.0,
+                        mean(&|r| r.width_cv)
                     )
                 };
                 out += &format!(
@@ -618,7 +631,7 @@ pub mod accuracy {
             }
             if let [f, w] = means[..] {
                 out += &format!(
-                    "| {wind:.0} | waypoint / fly | | {:.1}x | {:.1}x | | | |\n",
+                    "| {wind:.0} | waypoint / fly | | {:.1}x | {:.1}x | | | | | |\n",
                     w[0] / f[0].max(1e-9),
                     w[1] / f[1].max(1e-9)
                 );
@@ -1285,9 +1298,11 @@ mod lockstep_tests {
         assert!(matches!(out, Some(Outcome::Finished(_))), "{out:?} {:?}", h.said);
         let b = bursts(&line, h.sim.paint_log());
         assert_eq!(b.len(), 1, "{b:?}");
+        // 7.5 cm of the resend, 2.5 of the unit's latency over the plan's (~0.2 s against 0.15),
+        // up to 1.7 of the latency's jitter and a control step.
         let over = b[0][1] - 2.5;
         assert!(
-            over > 0.04 && over < 0.11,
+            over > 0.04 && over < 0.12,
             "ran on {over:.3} m past the end: {b:?}"
         );
         let late: Vec<f64> = h

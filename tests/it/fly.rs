@@ -1125,8 +1125,10 @@ fn a_filled_rectangle_flown_in_its_two_caps_covers_the_art() {
 /// (0.41 m/s on its 0.25 m radius, --max-lateral-accel) the outline is painted and 97.8% of the
 /// disc is covered (1.9% outside, a 2.4 mm band), under the 98% asserted; at 0.6 m/s the outline
 /// was skipped after its retries (88%): `fly::run::tests::circle_table` and docs/benchmarks.md.
+/// With the wall distance's integrator held while a gap closes (lines no longer 3% narrow):
+/// 98.08%, 98.18%, 97.81% in three runs (the flight is real-time and varies): on the edge.
 #[test]
-#[ignore = "97.8% of the disc covered, under the 98% asserted (docs/benchmarks.md, circles)"]
+#[ignore = "97.8-98.2% of the disc covered, on the edge of the 98% asserted (docs/benchmarks.md, circles)"]
 fn a_filled_disc_flown_in_its_two_caps_covers_the_art() {
     let dir = tempfile::tempdir().unwrap();
     let (planned, paint) = plan_and_fly(
