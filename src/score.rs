@@ -151,8 +151,8 @@ pub struct Report {
 /// Where the paint lands against the paths, one offset for the whole flight, a calibration for
 /// the crew's drone (fly's `--aim-offset`): the wall-plane vector `o` that best explains every
 /// matched sample's signed cross-track error `e` as `n . o` (`n` its segment's left normal),
-/// least squares over the samples. Lines of one direction fix only the offset across them: the
-/// fit is damped so that a direction no path crosses gets 0, not noise.
+/// least squares over the samples. Lines of one direction fix only the offset across them: a
+/// direction the paths hardly cross ([`AIM_FIT_MIN_SHARE`]) gets 0, not noise.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct AimFit {
     /// Samples the fit rests on.
@@ -166,15 +166,19 @@ pub struct AimFit {
 /// An aim offset under this is not worth correcting, m (the noise of a flight's fit).
 pub const AIM_FIT_TOLERANCE: f64 = 0.001;
 
+/// Share of the samples' weight a direction must carry to be fitted ([`aim_fit`]).
+pub const AIM_FIT_MIN_SHARE: f64 = 0.05;
+
 /// Fits [`AimFit`] to samples' `(normal, signed error)` pairs.
 pub fn aim_fit(pairs: &[([f64; 2], f64)]) -> Option<AimFit> {
     if pairs.is_empty() {
         return None;
     }
-    // Normal equations of min sum (n.o - e)^2, damped by 1e-4 of the samples (a direction
-    // that fewer than one sample in ten thousand crosses stays near 0).
-    let lambda = 1e-4 * pairs.len() as f64;
-    let (mut a, mut b) = ([[lambda, 0.0], [0.0, lambda]], [0.0; 2]);
+    // Normal equations of min sum (n.o - e)^2, solved along the eigenvectors of sum n n^T: a
+    // direction the paths cross with under AIM_FIT_MIN_SHARE of the samples' weight is left at
+    // 0 (lines a few degrees apart would otherwise turn a 1 mm difference between them into a
+    // centimetre along them).
+    let (mut a, mut b) = ([[0.0f64; 2]; 2], [0.0f64; 2]);
     for (n, e) in pairs {
         for i in 0..2 {
             b[i] += n[i] * e;
@@ -183,16 +187,28 @@ pub fn aim_fit(pairs: &[([f64; 2], f64)]) -> Option<AimFit> {
             }
         }
     }
-    let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-    if !(det.is_finite() && det > 0.0) {
+    // The symmetric 2x2's eigenvalues and eigenvectors.
+    let (p, q, r) = (a[0][0], a[0][1], a[1][1]);
+    let mid = 0.5 * (p + r);
+    let rad = (0.25 * (p - r) * (p - r) + q * q).sqrt();
+    let theta = 0.5 * (2.0 * q).atan2(p - r);
+    let v1 = [theta.cos(), theta.sin()];
+    let v2 = [-theta.sin(), theta.cos()];
+    let floor = AIM_FIT_MIN_SHARE * pairs.len() as f64;
+    let mut o = [0.0; 2];
+    for (lam, v) in [(mid + rad, v1), (mid - rad, v2)] {
+        if lam.is_finite() && lam > floor {
+            let k = (v[0] * b[0] + v[1] * b[1]) / lam;
+            o = [o[0] + k * v[0], o[1] + k * v[1]];
+        }
+    }
+    if !(o[0].is_finite() && o[1].is_finite()) {
         return None;
     }
-    let x = (a[1][1] * b[0] - a[0][1] * b[1]) / det;
-    let y = (a[0][0] * b[1] - a[1][0] * b[0]) / det;
     Some(AimFit {
         samples: pairs.len(),
-        x,
-        y,
+        x: o[0],
+        y: o[1],
     })
 }
 
@@ -800,6 +816,17 @@ mod tests {
                 ..Default::default()
             })
             .collect()
+    }
+
+    #[test]
+    fn lines_a_few_degrees_apart_fix_the_offset_across_them_only() {
+        // Two lines 5 degrees apart whose paint lies 2 and 3 mm to their left: solved in full
+        // the difference would read as 11 mm along them; the fit keeps the well-seen direction.
+        let a = 5f64.to_radians();
+        let mut pairs = vec![([0.0, 1.0], 0.002); 500];
+        pairs.extend(vec![([-a.sin(), a.cos()], 0.003); 500]);
+        let f = aim_fit(&pairs).unwrap();
+        assert!(f.x.abs() < 0.0005 && (f.y - 0.0025).abs() < 0.0003, "{f:?}");
     }
 
     #[test]

@@ -3372,7 +3372,7 @@ impl Executive {
         st.retries += 1;
         let (n, id) = (st.retries, st.id.clone());
         let why = format!(
-            "its last pass was flown but its paint not recorded ({:.1} cm still to paint)",
+            "its last pass was flown but its paint not recorded (a misplaced record, the valve not shown open, paint off the path or stale fixes; {:.1} cm still to paint)",
             left * 100.0
         );
         let skipped = n > self.opts.retries;
