@@ -3365,28 +3365,31 @@ impl Executive {
             return false;
         };
         let left: f64 = gaps.iter().map(|g| g[1] - g[0]).sum();
-        let st = self.state.path_mut(&self.doc, i);
-        if st.retries != r || left <= before - MIN_PROGRESS {
+        if self.state.path_mut(&self.doc, i).retries != r || left <= before - MIN_PROGRESS {
             return false;
         }
-        st.retries += 1;
-        let (n, id) = (st.retries, st.id.clone());
         let why = format!(
             "its last pass was flown but its paint not recorded (a misplaced record, the valve not shown open, paint off the path or stale fixes; {:.1} cm still to paint)",
             left * 100.0
         );
-        let skipped = n > self.opts.retries;
+        self.count_retry(i, &why, "painting it again")
+    }
+
+    /// Counts a retry of `path` for `why`: past `--retries` the path is skipped with that
+    /// reason, else `again` is said with the count; the state is saved. True when skipped.
+    fn count_retry(&mut self, path: usize, why: &str, again: &str) -> bool {
+        let st = self.state.path_mut(&self.doc, path);
+        st.retries += 1;
+        let (retries, id) = (st.retries, st.id.clone());
+        let skipped = retries > self.opts.retries;
         if skipped {
             let reason = format!("{why} (after {} retries)", self.opts.retries);
-            self.state.path_mut(&self.doc, i).skipped = Some(reason.clone());
+            self.state.path_mut(&self.doc, path).skipped = Some(reason.clone());
             self.say(Level::Warning, format!("path {id}: skipped: {reason}"));
         } else {
             self.say(
                 Level::Warning,
-                format!(
-                    "path {id}: {why}; painting it again ({n} of {})",
-                    self.opts.retries
-                ),
+                format!("path {id}: {why}; {again} ({retries} of {})", self.opts.retries),
             );
         }
         self.save();
@@ -3395,23 +3398,7 @@ impl Executive {
 
     fn retry(&mut self, now: f64, path: usize, why: &str) {
         self.valve_due = None;
-        let st = self.state.path_mut(&self.doc, path);
-        st.retries += 1;
-        let (retries, id) = (st.retries, st.id.clone());
-        if retries > self.opts.retries {
-            let reason = format!("{why} (after {} retries)", self.opts.retries);
-            self.state.path_mut(&self.doc, path).skipped = Some(reason.clone());
-            self.say(Level::Warning, format!("path {id}: skipped: {reason}"));
-        } else {
-            self.say(
-                Level::Warning,
-                format!(
-                    "path {id}: {why}; looping back to retry ({retries} of {})",
-                    self.opts.retries
-                ),
-            );
-        }
-        self.save();
+        self.count_retry(path, why, "looping back to retry");
         let _ = now;
         self.after_pass(path, true);
     }
